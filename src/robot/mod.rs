@@ -1,0 +1,7 @@
+//! The robot model: a read-only kinematic chain with the inertia each joint moves, loaded from a URDF.
+
+mod model;
+mod urdf;
+
+pub use model::{BodyPoint, Joint, JointKind, LinkFrame, RobotModel};
+pub use urdf::ChainSpec;
