@@ -10,7 +10,7 @@ use crate::workspace::Workspace;
 
 fn rows(model: &RobotModel, configurations: &[f64]) -> Result<usize> {
     let n = model.dof();
-    if configurations.len() % n != 0 {
+    if !configurations.len().is_multiple_of(n) {
         return Err(Error::WrongDof { expected: n, got: configurations.len() % n });
     }
     Ok(configurations.len() / n)

@@ -1,6 +1,8 @@
 //! Joint-space mass matrix by the composite-rigid-body algorithm, done in world coordinates so composite
 //! inertias are plain sums; and its Cholesky factor.
 
+use nalgebra::DMatrix;
+
 use crate::error::{Error, Result};
 use crate::robot::RobotModel;
 use crate::spatial::WorldInertia;
@@ -9,69 +11,76 @@ use crate::workspace::Workspace;
 /// Fill `ws.mass_matrix` with `M(q)` (needs [`crate::kinematics::forward_kinematics`] first).
 pub fn mass_matrix(model: &RobotModel, ws: &mut Workspace) {
     let n = model.dof();
-    for (k, body) in model.bodies().iter().enumerate() {
-        ws.body_inertias[k] = WorldInertia::from_body(body, &ws.rotations[k], &ws.positions[k]);
-    }
     let mut composite = WorldInertia::ZERO;
     for k in (0..n).rev() {
-        composite += ws.body_inertias[k];
+        let body = WorldInertia::from_body(&model.bodies()[k], &ws.rotations[k], &ws.positions[k]);
+        ws.body_inertias[k] = body;
+        composite += body;
         ws.composite[k] = composite;
     }
+    let m = ws.mass_matrix.as_mut_slice(); // column-major: (row, col) at row + col * n
     for k in 0..n {
         // Momentum of everything outboard of joint k moving with unit joint-k velocity.
         let f = ws.composite[k].apply(&ws.subspaces[k]);
-        for j in 0..=k {
-            let m = ws.subspaces[j].dot(&f);
-            ws.mass_matrix[(j, k)] = m;
-            ws.mass_matrix[(k, j)] = m;
+        for (j, s_j) in ws.subspaces[..=k].iter().enumerate() {
+            let value = s_j.dot(&f);
+            m[j + k * n] = value;
+            m[k + j * n] = value;
         }
     }
 }
 
-/// Factor `ws.mass_matrix = L Lᵀ` into `ws.factor` (lower triangle).
+/// Factor `ws.mass_matrix = L Lᵀ` into `ws.factor` (lower triangle; the strict upper triangle is not used).
 pub fn factorize(ws: &mut Workspace) -> Result<()> {
     let n = ws.mass_matrix.nrows();
-    let scale = (0..n).map(|i| ws.mass_matrix[(i, i)]).fold(0.0, f64::max);
+    let m = ws.mass_matrix.as_slice();
+    let l = ws.factor.as_mut_slice(); // column-major: L[i][k] at i + k * n
+    let scale = (0..n).map(|i| m[i + i * n]).fold(0.0, f64::max);
     for j in 0..n {
-        let mut d = ws.mass_matrix[(j, j)];
+        let mut d = m[j + j * n];
         for k in 0..j {
-            d -= ws.factor[(j, k)] * ws.factor[(j, k)];
+            d -= l[j + k * n] * l[j + k * n];
         }
         // M is SPD for any physical chain; a vanishing pivot means a joint moves (numerically) nothing.
-        if !(d > 1e-14 * scale) {
+        if d.is_nan() || d <= 1e-14 * scale {
             return Err(Error::SingularMassMatrix);
         }
         let d = d.sqrt();
-        ws.factor[(j, j)] = d;
+        l[j + j * n] = d;
+        let inv = 1.0 / d;
         for i in j + 1..n {
-            let mut s = ws.mass_matrix[(i, j)];
+            let mut s = m[i + j * n];
             for k in 0..j {
-                s -= ws.factor[(i, k)] * ws.factor[(j, k)];
+                s -= l[i + k * n] * l[j + k * n];
             }
-            ws.factor[(i, j)] = s / d;
+            l[i + j * n] = s * inv;
         }
     }
     Ok(())
 }
 
 /// Solve `L y = b` in place.
-pub(crate) fn solve_lower(ws_factor: &nalgebra::DMatrix<f64>, b: &mut [f64]) {
-    for i in 0..b.len() {
+pub(crate) fn solve_lower(factor: &DMatrix<f64>, b: &mut [f64]) {
+    let n = b.len();
+    let l = factor.as_slice();
+    for i in 0..n {
         let mut s = b[i];
         for k in 0..i {
-            s -= ws_factor[(i, k)] * b[k];
+            s -= l[i + k * n] * b[k];
         }
-        b[i] = s / ws_factor[(i, i)];
+        b[i] = s / l[i + i * n];
     }
 }
 
 /// Solve `Lᵀ x = y` in place.
-pub(crate) fn solve_lower_transpose(ws_factor: &nalgebra::DMatrix<f64>, y: &mut [f64]) {
-    for i in (0..y.len()).rev() {
+pub(crate) fn solve_lower_transpose(factor: &DMatrix<f64>, y: &mut [f64]) {
+    let n = y.len();
+    let l = factor.as_slice();
+    for i in (0..n).rev() {
         let mut s = y[i];
-        for k in i + 1..y.len() {
-            s -= ws_factor[(k, i)] * y[k];
+        for k in i + 1..n {
+            s -= l[k + i * n] * y[k];
         }
-        y[i] = s / ws_factor[(i, i)];
+        y[i] = s / l[i + i * n];
     }
 }

@@ -3,7 +3,7 @@
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use crate::robot::{BodyPoint, JointKind, RobotModel};
-use crate::spatial::{rotation_about, Motion};
+use crate::spatial::Motion;
 use crate::workspace::Workspace;
 
 /// Place every body and joint axis in the world for configuration `q` (length checked by the caller).
@@ -11,17 +11,18 @@ pub fn forward_kinematics(model: &RobotModel, ws: &mut Workspace, q: &[f64]) {
     debug_assert_eq!(q.len(), model.dof());
     let (mut rotation, mut position) = model.base_pose();
     for (k, joint) in model.joints().iter().enumerate() {
-        let joint_rotation = rotation * joint.origin_rotation;
         let origin = position + rotation * joint.origin_translation;
-        let axis = joint_rotation * joint.axis;
+        // The axis is the same in the joint frame before and after the joint's own motion.
         match joint.kind {
             JointKind::Revolute | JointKind::Continuous => {
-                rotation = joint_rotation * rotation_about(&joint.axis, q[k]);
+                rotation *= joint.rotated_origin(q[k]);
+                let axis = rotation * joint.axis;
                 position = origin;
                 ws.subspaces[k] = Motion::new(axis, origin.cross(&axis));
             }
             JointKind::Prismatic => {
-                rotation = joint_rotation;
+                rotation *= joint.origin_rotation;
+                let axis = rotation * joint.axis;
                 position = origin + axis * q[k];
                 ws.subspaces[k] = Motion::new(Vector3::zeros(), axis);
             }

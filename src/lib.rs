@@ -4,6 +4,9 @@
 //! (forward kinematics, Jacobians, mass matrix, written into a reusable [`Workspace`]) → [`reflected_mass`]
 //! (RM, its closed-form gradient, worst-case direction) → [`batch`] and [`iso15066`].
 
+// Numeric kernels index several arrays by joint number; iterator chains would hide that.
+#![allow(clippy::needless_range_loop)]
+
 pub mod batch;
 pub mod crba;
 pub mod error;

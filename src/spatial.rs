@@ -140,12 +140,21 @@ impl WorldInertia {
     #[inline]
     pub fn from_body(body: &BodyInertia, rotation: &Matrix3<f64>, position: &Vector3<f64>) -> WorldInertia {
         let c = rotation * body.com + position;
-        let inertia_c = rotation * body.inertia_com * rotation.transpose();
-        WorldInertia {
-            mass: body.mass,
-            first_moment: c * body.mass,
-            inertia_origin: inertia_c + parallel_axis(body.mass, &c),
+        // R I Rᵀ + m (|c|² 1 − c cᵀ), filling only the upper triangle: this is the hot spot of the mass matrix.
+        let t = rotation * body.inertia_com;
+        let m = body.mass;
+        let c2 = c.norm_squared();
+        let mut inertia = Matrix3::zeros();
+        for i in 0..3 {
+            for j in i..3 {
+                let rotated =
+                    t[(i, 0)] * rotation[(j, 0)] + t[(i, 1)] * rotation[(j, 1)] + t[(i, 2)] * rotation[(j, 2)];
+                let shift = if i == j { m * (c2 - c[i] * c[i]) } else { -m * c[i] * c[j] };
+                inertia[(i, j)] = rotated + shift;
+                inertia[(j, i)] = rotated + shift;
+            }
         }
+        WorldInertia { mass: m, first_moment: c * m, inertia_origin: inertia }
     }
 
     /// Momentum `I v` of a body with this inertia moving with `v`.

@@ -2,6 +2,8 @@
 //! closed-form gradient against central differences of Pinocchio's RM. Fixtures come from
 //! `tests/reference/pinocchio_reference.py` (PyPI `pin`), committed so this test needs no Python.
 
+#![allow(clippy::needless_range_loop)]
+
 use nalgebra::{DMatrix, Rotation3, Vector3};
 use rmplan::{
     kinematics, reflected_mass, reflected_mass_gradient, unit_direction, worst_case, ChainSpec, RmOptions, RobotModel,

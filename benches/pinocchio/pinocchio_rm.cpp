@@ -40,6 +40,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -157,6 +158,29 @@ std::vector<Eigen::VectorXd> random_configs(const Model& m, long n) {
   return qs;
 }
 
+// One configuration per line, whitespace-separated, nq values each (blank lines skipped).
+std::vector<Eigen::VectorXd> read_configs(const std::string& path, const Model& m) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot read " + path);
+  std::vector<Eigen::VectorXd> qs;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream ls(line);
+    Eigen::VectorXd q(m.nq);
+    int k = 0;
+    double v;
+    while (ls >> v) {
+      if (k >= m.nq) throw std::runtime_error(path + ": too many values on a line");
+      q[k++] = v;
+    }
+    if (k == 0) continue;
+    if (k != m.nq) throw std::runtime_error(path + ": expected " + std::to_string(m.nq) + " values a line");
+    qs.push_back(q);
+  }
+  if (qs.empty()) throw std::runtime_error(path + ": no configurations");
+  return qs;
+}
+
 std::string basename(const std::string& path) {
   const auto pos = path.find_last_of('/');
   return pos == std::string::npos ? path : path.substr(pos + 1);
@@ -170,7 +194,7 @@ std::string json_double(double x) {
 
 int usage() {
   std::fprintf(stderr,
-               "usage: pinocchio_rm URDF TIP_FRAME N_CONFIGS [LOCK_JOINT ...]\n"
+               "usage: pinocchio_rm URDF TIP_FRAME (N_CONFIGS | CONFIG_FILE) [LOCK_JOINT ...]\n"
                "       pinocchio_rm --eval=q0,q1,... URDF TIP_FRAME [LOCK_JOINT ...]\n");
   return 2;
 }
@@ -218,12 +242,19 @@ int main(int argc, char** argv) {
     }
     if (args.size() < 3) return usage();
     const std::string urdf = args[0], tip_name = args[1];
-    const long n = std::stol(args[2]);
-    if (n <= 0) throw std::runtime_error("N_CONFIGS must be positive");
     const Model m = load_model(urdf, {args.begin() + 3, args.end()});
     if (!m.existFrame(tip_name)) throw std::runtime_error("no frame named " + tip_name);
     const FrameIndex tip = m.getFrameId(tip_name);
-    const auto qs = random_configs(m, n);
+    // The third argument is a configuration file (shared with the rmplan benchmark) or a count.
+    std::vector<Eigen::VectorXd> qs;
+    if (std::ifstream(args[2]).good()) {
+      qs = read_configs(args[2], m);
+    } else {
+      const long count = std::stol(args[2]);
+      if (count <= 0) throw std::runtime_error("N_CONFIGS must be positive");
+      qs = random_configs(m, count);
+    }
+    const long n = static_cast<long>(qs.size());
 
     Work w(m);
     // Checksum, and a cross-check of the single-pass variant against the reference path.

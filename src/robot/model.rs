@@ -39,6 +39,35 @@ pub struct Joint {
     /// Velocity limit in rad/s or m/s from the URDF (0 when the URDF gives none).
     pub max_velocity: f64,
     pub max_effort: f64,
+    /// `origin_rotation · [axis]×` and `origin_rotation · [axis]×²`, so that the joint's rotated frame is
+    /// `origin_rotation + sin q · rodrigues[0] + (1 − cos q) · rodrigues[1]` (Rodrigues' formula, folded once).
+    pub(crate) rodrigues: [Matrix3<f64>; 2],
+    /// The axis is +z, by far the most common URDF convention: the rotation then only mixes two columns.
+    pub(crate) axis_is_z: bool,
+}
+
+impl Joint {
+    /// Cache what forward kinematics needs from the axis and origin; call after changing either.
+    pub(crate) fn with_cache(mut self) -> Joint {
+        let k = self.axis.cross_matrix();
+        self.rodrigues = [self.origin_rotation * k, self.origin_rotation * k * k];
+        self.axis_is_z = self.axis == Vector3::z();
+        self
+    }
+
+    /// Rotation of the frame after this joint relative to the previous body's frame, for joint value `q`
+    /// (revolute and continuous joints).
+    #[inline]
+    pub(crate) fn rotated_origin(&self, q: f64) -> Matrix3<f64> {
+        let (s, c) = q.sin_cos();
+        if self.axis_is_z {
+            let r = &self.origin_rotation;
+            let (x, y) = (r.column(0), r.column(1));
+            Matrix3::from_columns(&[x * c + y * s, y * c - x * s, r.column(2).into_owned()])
+        } else {
+            self.origin_rotation + self.rodrigues[0] * s + self.rodrigues[1] * (1.0 - c)
+        }
+    }
 }
 
 /// Where a URDF link of the chain sits: on which moving body (`None`: the fixed base) and at which placement in
@@ -174,5 +203,41 @@ impl RobotModel {
             .iter()
             .map(|j| if j.lower <= 0.0 && j.upper >= 0.0 { 0.0 } else { 0.5 * (j.lower + j.upper) })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn z_axis_fast_path_equals_rodrigues() {
+        let origin_rotation = *nalgebra::Rotation3::from_euler_angles(0.3, -0.7, 1.9).matrix();
+        let joint = Joint {
+            name: "j".into(),
+            kind: JointKind::Revolute,
+            axis: Vector3::z(),
+            origin_rotation,
+            origin_translation: Vector3::zeros(),
+            lower: -1.0,
+            upper: 1.0,
+            max_velocity: 1.0,
+            max_effort: 1.0,
+            rodrigues: [Matrix3::zeros(); 2],
+            axis_is_z: false,
+        }
+        .with_cache();
+        assert!(joint.axis_is_z);
+        for q in [-2.0, 0.0, 0.4, 3.0] {
+            let (s, c) = f64::sin_cos(q);
+            let generic = joint.origin_rotation + joint.rodrigues[0] * s + joint.rodrigues[1] * (1.0 - c);
+            let reference = origin_rotation * crate::spatial::rotation_about(&Vector3::z(), q);
+            assert!((joint.rotated_origin(q) - generic).norm() < 1e-15);
+            assert!((generic - reference).norm() < 1e-15);
+        }
+        let tilted = Joint { axis: Vector3::new(0.0, 0.6, 0.8), ..joint }.with_cache();
+        assert!(!tilted.axis_is_z);
+        let reference = origin_rotation * crate::spatial::rotation_about(&tilted.axis, 0.9);
+        assert!((tilted.rotated_origin(0.9) - reference).norm() < 1e-15);
     }
 }

@@ -214,17 +214,22 @@ fn build(robot: &urdf_rs::Robot, spec: &ChainSpec) -> Result<RobotModel> {
                 if lower.is_nan() || upper.is_nan() || lower > upper {
                     return Err(Error::UrdfMalformed(format!("joint '{}' has limits lower > upper", joint.name)));
                 }
-                joints.push(Joint {
-                    name: joint.name.clone(),
-                    kind,
-                    axis: axis.normalize(),
-                    origin_rotation: origin.r,
-                    origin_translation: origin.t,
-                    lower,
-                    upper,
-                    max_velocity: if joint.limit.velocity.is_finite() { joint.limit.velocity } else { 0.0 },
-                    max_effort: if joint.limit.effort.is_finite() { joint.limit.effort } else { 0.0 },
-                });
+                joints.push(
+                    Joint {
+                        name: joint.name.clone(),
+                        kind,
+                        axis: axis.normalize(),
+                        origin_rotation: origin.r,
+                        origin_translation: origin.t,
+                        lower,
+                        upper,
+                        max_velocity: if joint.limit.velocity.is_finite() { joint.limit.velocity } else { 0.0 },
+                        max_effort: if joint.limit.effort.is_finite() { joint.limit.effort } else { 0.0 },
+                        rodrigues: [Matrix3::zeros(); 2],
+                        axis_is_z: false,
+                    }
+                    .with_cache(),
+                );
                 body = Some(joints.len() - 1);
                 in_body = Placement::IDENTITY;
             }

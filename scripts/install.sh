@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Install what rmplan needs on Debian 12 (as root): the C/C++ toolchain, OMPL 1.5 and FCL from Debian.
+# Rust (>= 1.95, with cargo) must already be on PATH: Debian's rustc is too old and rustup's servers may not be
+# reachable, so this script checks for it rather than installing it.
+set -euo pipefail
+
+packages=(build-essential pkg-config libompl-dev libfcl-dev libeigen3-dev python3 python3-pip)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+if ! command -v cargo >/dev/null 2>&1; then
+  echo "install.sh: cargo not found: install Rust >= 1.95 (rustup) and re-run" >&2
+  exit 1
+fi
+cargo build --release --locked --quiet

@@ -1,0 +1,60 @@
+//! Arguments shared by subcommands, and number-list parsing that accepts leading minus signs.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use rmplan::{ChainSpec, Result, RobotModel};
+
+/// `--robot URDF [--base LINK] [--tip LINK]`.
+#[derive(Args, Clone, Debug)]
+pub struct RobotArgs {
+    /// URDF file of the robot.
+    #[arg(long, value_name = "URDF")]
+    pub robot: PathBuf,
+    /// Base link of the chain (default: the URDF root).
+    #[arg(long, value_name = "LINK")]
+    pub base: Option<String>,
+    /// Tip link of the chain (default: `tool0`, else the single deepest link).
+    #[arg(long, value_name = "LINK")]
+    pub tip: Option<String>,
+}
+
+impl RobotArgs {
+    pub fn load(&self) -> Result<RobotModel> {
+        RobotModel::from_urdf_file(&self.robot, &ChainSpec::new(self.base.as_deref(), self.tip.as_deref()))
+    }
+}
+
+/// A comma-separated list of numbers, e.g. `-0.5,1.2,3`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Numbers(pub Vec<f64>);
+
+pub fn parse_numbers(text: &str) -> std::result::Result<Numbers, String> {
+    text.split(',')
+        .map(|part| {
+            let part = part.trim();
+            part.parse::<f64>().map_err(|_| format!("'{part}' is not a number (expected a comma-separated list)"))
+        })
+        .collect::<std::result::Result<Vec<_>, _>>()
+        .map(Numbers)
+}
+
+/// A comma-separated 3-vector.
+pub fn parse_vector3(text: &str) -> std::result::Result<[f64; 3], String> {
+    let Numbers(v) = parse_numbers(text)?;
+    <[f64; 3]>::try_from(v.as_slice()).map_err(|_| format!("expected 3 comma-separated numbers, got {}", v.len()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_parse_with_leading_minus_and_spaces() {
+        assert_eq!(parse_numbers("-0.5, 1.2,3").unwrap(), Numbers(vec![-0.5, 1.2, 3.0]));
+        assert!(parse_numbers("1,,2").is_err());
+        assert!(parse_numbers("1,a").is_err());
+        assert_eq!(parse_vector3("1,0,-1").unwrap(), [1.0, 0.0, -1.0]);
+        assert!(parse_vector3("1,0").is_err());
+    }
+}

@@ -1,0 +1,84 @@
+//! Command-line front end: argument parsing and dispatch. Each subcommand lives in its own file; all numbers
+//! come from the library.
+
+mod args;
+mod info;
+mod iso;
+mod rm;
+
+use clap::{Parser, Subcommand};
+
+/// Exit code for every user-facing error (bad input, unreadable files, infeasible requests).
+pub const EXIT_ERROR: i32 = 2;
+
+#[derive(Parser)]
+#[command(name = "rmplan", version, about = "Reflected-mass-aware motion planning for robot arms")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Reflected mass at one configuration or along a trajectory.
+    Rm(rm::RmArgs),
+    /// ISO/TS 15066 transient-contact speed limits per body region from the reflected mass.
+    Iso15066(iso::IsoArgs),
+    /// The chain that rmplan builds from a URDF: joints, limits, moving masses.
+    Info(info::InfoArgs),
+}
+
+/// Parse, run, and turn any error into one line on stderr.
+pub fn run() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+                print!("{e}");
+                return 0;
+            }
+            eprintln!("{}", one_line_clap_error(&e.to_string()));
+            return EXIT_ERROR;
+        }
+    };
+    let result = match cli.command {
+        Command::Rm(a) => rm::run(&a),
+        Command::Iso15066(a) => iso::run(&a),
+        Command::Info(a) => info::run(&a),
+    };
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("error: {e}");
+            EXIT_ERROR
+        }
+    }
+}
+
+/// clap's messages span several lines (usage, tips); keep the message itself on one line.
+fn one_line_clap_error(text: &str) -> String {
+    let mut parts = Vec::new();
+    for line in text.lines() {
+        let line = line.trim();
+        if line.starts_with("Usage:") || line.starts_with("For more information") {
+            break;
+        }
+        if !line.is_empty() && !line.starts_with("tip:") {
+            parts.push(line);
+        }
+    }
+    parts.join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn clap_errors_fold_to_one_line() {
+        let text = "error: the following required arguments were not provided:\n  --robot <URDF>\n\nUsage: rmplan rm --robot <URDF>\n\nFor more information, try '--help'.\n";
+        assert_eq!(
+            super::one_line_clap_error(text),
+            "error: the following required arguments were not provided: --robot <URDF>"
+        );
+    }
+}
