@@ -35,7 +35,7 @@ pub enum Error {
     SingularMassMatrix,
     #[error("{0}")]
     Invalid(String),
-    #[error("cannot read {path}: {reason}")]
+    #[error("{path}: {reason}")]
     Io { path: PathBuf, reason: String },
 }
 

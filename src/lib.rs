@@ -10,8 +10,10 @@
 pub mod batch;
 pub mod crba;
 pub mod error;
+pub mod ffi;
 pub mod iso15066;
 pub mod kinematics;
+pub mod planning;
 pub mod reflected_mass;
 pub mod robot;
 pub mod spatial;

@@ -4,6 +4,7 @@
 mod args;
 mod info;
 mod iso;
+mod plan;
 mod rm;
 
 use clap::{Parser, Subcommand};
@@ -26,6 +27,8 @@ enum Command {
     Iso15066(iso::IsoArgs),
     /// The chain that rmplan builds from a URDF: joints, limits, moving masses.
     Info(info::InfoArgs),
+    /// Plan a motion that minimises (or maximises) RM, with OMPL's RRT*.
+    Plan(plan::PlanArgs),
 }
 
 /// Parse, run, and turn any error into one line on stderr.
@@ -46,6 +49,7 @@ pub fn run() -> i32 {
         Command::Rm(a) => rm::run(&a),
         Command::Iso15066(a) => iso::run(&a),
         Command::Info(a) => info::run(&a),
+        Command::Plan(a) => plan::run(&a),
     };
     match result {
         Ok(()) => 0,

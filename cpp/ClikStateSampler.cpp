@@ -1,0 +1,85 @@
+#include "rmplan/ClikStateSampler.hpp"
+
+#include "internal.hpp"
+
+#include <ompl/base/spaces/RealVectorStateSpace.h>
+
+namespace rmplan
+{
+    struct ClikSolver::Impl
+    {
+        rust::Box<ffi::ClikHandle> handle;
+    };
+
+    ClikSolver::ClikSolver(RobotPtr robot, ClikOptions options) : robot_(std::move(robot)), options_(std::move(options))
+    {
+        ffi::ClikConfig config{options_.nullspace, options_.direction, options_.maximize, options_.step,
+                               options_.tolerance, options_.maxIterations, options_.orientation.has_value(),
+                               options_.orientation.value_or(std::array<double, 9>{})};
+        auto handle = callRust([&] { return ffi::new_clik(*robot_->impl().handle, config); });
+        impl_ = std::make_unique<Impl>(Impl{std::move(handle)});
+    }
+
+    ClikSolver::~ClikSolver() = default;
+
+    bool ClikSolver::solve(const std::array<double, 3> &target, const double *near, double *q) const
+    {
+        const std::size_t n = robot_->dof();
+        return impl_->handle->solve_towards(target, near ? slice(near, n) : rust::Slice<const double>(),
+                                            rust::Slice<double>(q, n));
+    }
+
+    void ClikSolver::addSeed(const double *q)
+    {
+        callRust([&] { impl_->handle->add_seed(slice(q, robot_->dof())); });
+    }
+
+    std::array<std::uint64_t, 2> ClikSolver::statistics() const
+    {
+        return impl_->handle->statistics();
+    }
+
+    ClikStateSampler::ClikStateSampler(const ompl::base::StateSpace *space, ClikSolverPtr solver, WorkspaceBox box,
+                                       unsigned attempts)
+      : StateSampler(space)
+      , solver_(std::move(solver))
+      , box_(box)
+      , attempts_(attempts)
+      , joint_(space->allocDefaultStateSampler())
+    {
+        if (space->getDimension() != solver_->robot()->dof())
+            throw std::runtime_error("ClikStateSampler: state space dimension differs from the robot's dof");
+    }
+
+    void ClikStateSampler::sampleUniform(ompl::base::State *state)
+    {
+        double *q = state->as<ompl::base::RealVectorStateSpace::StateType>()->values;
+        for (unsigned i = 0; i < attempts_; ++i)
+        {
+            std::array<double, 3> target;
+            for (int a = 0; a < 3; ++a)
+                target[a] = rng_.uniformReal(box_.min[a], box_.max[a]);
+            if (solver_->solve(target, nullptr, q))
+                return;
+        }
+        ++fallbacks_;
+        joint_->sampleUniform(state);
+    }
+
+    void ClikStateSampler::sampleUniformNear(ompl::base::State *state, const ompl::base::State *near, double distance)
+    {
+        joint_->sampleUniformNear(state, near, distance);
+    }
+
+    void ClikStateSampler::sampleGaussian(ompl::base::State *state, const ompl::base::State *mean, double stdDev)
+    {
+        joint_->sampleGaussian(state, mean, stdDev);
+    }
+
+    ompl::base::StateSamplerAllocator clikStateSamplerAllocator(ClikSolverPtr solver, WorkspaceBox box)
+    {
+        return [solver, box](const ompl::base::StateSpace *space) {
+            return std::make_shared<ClikStateSampler>(space, solver, box);
+        };
+    }
+}  // namespace rmplan

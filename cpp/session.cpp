@@ -1,0 +1,183 @@
+#include "rmplan/cpp/session.h"
+
+#include "internal.hpp"
+#include "rmplan/ClikStateSampler.hpp"
+#include "rmplan/JointStateSpace.hpp"
+#include "rmplan/RRTstarRM.hpp"
+#include "rmplan/ReflectedMassObjective.hpp"
+#include "rmplan/Scene.hpp"
+#include "rmplan/TipPositionGoal.hpp"
+
+#include <ompl/base/PlannerData.h>
+#include <ompl/base/ProblemDefinition.h>
+#include <ompl/base/ScopedState.h>
+#include <ompl/geometric/PathGeometric.h>
+#include <ompl/util/Console.h>
+#include <ompl/util/RandomNumbers.h>
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+namespace rmplan
+{
+    namespace ffi
+    {
+        namespace ob = ompl::base;
+
+        struct PlanningSession::Impl
+        {
+            RobotPtr robot;
+            ScenePtr scene;
+            std::shared_ptr<JointStateSpace> space;
+            ob::SpaceInformationPtr si;
+            ClikSolverPtr solver;
+            std::shared_ptr<TipPositionGoal> goal;
+            ob::ProblemDefinitionPtr pdef;
+            std::shared_ptr<RRTstarRM> planner;
+            double timeLimit{1.0};
+        };
+
+        namespace
+        {
+            std::string describe(const std::array<double, 3> &p)
+            {
+                std::ostringstream s;
+                s.precision(4);
+                s << "(" << p[0] << ", " << p[1] << ", " << p[2] << ")";
+                return s.str();
+            }
+        }  // namespace
+
+        PlanningSession::PlanningSession(const PlanRequest &request) : impl_(std::make_unique<Impl>())
+        {
+            ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
+            // Must precede every RNG the planner and samplers create.
+            ompl::RNG::setSeed(request.seed == 0 ? 1 : request.seed);
+            auto &s = *impl_;
+            s.timeLimit = request.time_limit;
+            s.robot = Robot::load(std::string(request.urdf), std::string(request.base), std::string(request.tip));
+            const std::size_t n = s.robot->dof();
+            if (request.start.size() != n)
+                throw std::runtime_error("start needs " + std::to_string(n) + " joint values");
+            s.scene = Scene::load(s.robot, std::string(request.scene_file), std::string(request.collision_file));
+            s.space = std::make_shared<JointStateSpace>(s.robot);
+
+            ClikOptions clik;
+            clik.nullspace = request.clik.nullspace;
+            clik.direction = request.clik.direction;
+            clik.maximize = request.clik.maximize;
+            clik.step = request.clik.step;
+            clik.tolerance = request.clik.tolerance;
+            clik.maxIterations = request.clik.max_iterations;
+            if (request.clik.has_orientation)
+                clik.orientation = request.clik.orientation;
+            s.solver = std::make_shared<ClikSolver>(s.robot, clik);
+            s.solver->addSeed(request.start.data());
+            s.space->setStateSamplerAllocator(
+                clikStateSamplerAllocator(s.solver, WorkspaceBox{request.workspace_min, request.workspace_max}));
+
+            s.si = std::make_shared<ob::SpaceInformation>(s.space);
+            s.si->setStateValidityChecker(std::make_shared<SceneValidityChecker>(s.si, s.scene));
+            // Check motions every ~0.02 rad of joint travel.
+            s.si->setStateValidityCheckingResolution(0.02 / s.space->getMaximumExtent());
+            s.si->setup();
+
+            ob::ScopedState<> start(s.space);
+            for (std::size_t k = 0; k < n; ++k)
+                start[k] = request.start[k];
+            if (!s.space->satisfiesBounds(start.get()))
+                throw std::runtime_error("start configuration is outside the joint limits");
+            const std::string contact = s.scene->firstContact(request.start.data());
+            if (!contact.empty())
+                throw std::runtime_error("start configuration collides with '" + contact + "'");
+
+            s.goal = std::make_shared<TipPositionGoal>(s.si, s.solver, request.goal_position, request.goal_tolerance);
+            // Reject an unreachable goal before spending the planning time.
+            ob::ScopedState<> probe(s.space);
+            s.goal->sampleGoal(probe.get());
+            if (!s.goal->isSatisfied(probe.get()) || !s.si->isValid(probe.get()))
+                throw std::runtime_error("goal position " + describe(request.goal_position) +
+                                         " is unreachable (no collision-free IK solution within the joint limits)");
+
+            s.pdef = std::make_shared<ob::ProblemDefinition>(s.si);
+            s.pdef->addStartState(start);
+            s.pdef->setGoal(s.goal);
+            ObjectiveOptions objective;
+            objective.direction = request.objective.direction;
+            objective.beta = request.objective.beta;
+            objective.maximize = request.objective.maximize;
+            objective.jointWeight = request.objective.joint_weight;
+            objective.rmReference = request.objective.rm_reference;
+            objective.link = std::string(request.objective.link);
+            objective.point = request.objective.point;
+            s.pdef->setOptimizationObjective(std::make_shared<ReflectedMassObjective>(s.si, s.robot, objective));
+
+            s.planner = std::make_shared<RRTstarRM>(s.si);
+            s.planner->setRange(request.range);
+            s.planner->setGoalBias(request.goal_bias);
+            if (!request.seed_path.empty())
+            {
+                if (request.seed_path.size() % n != 0)
+                    throw std::runtime_error("seed path length is not a multiple of the joint count");
+                std::vector<std::vector<double>> seed;
+                for (std::size_t i = 0; i < request.seed_path.size(); i += n)
+                    seed.emplace_back(request.seed_path.begin() + i, request.seed_path.begin() + i + n);
+                s.planner->addSeedPath(seed);
+            }
+            s.planner->setProblemDefinition(s.pdef);
+            s.planner->setup();
+        }
+
+        PlanningSession::~PlanningSession() = default;
+
+        PlanResult PlanningSession::solve()
+        {
+            auto &s = *impl_;
+            const auto t0 = std::chrono::steady_clock::now();
+            const ob::PlannerStatus status = s.planner->ob::Planner::solve(s.timeLimit);
+            const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+            PlanResult result{};
+            result.planning_time = elapsed;
+            result.iterations = s.planner->numIterations();
+            ob::PlannerData data(s.si);
+            s.planner->getPlannerData(data);
+            result.tree_size = data.numVertices();
+            result.solved = status == ob::PlannerStatus::EXACT_SOLUTION || status == ob::PlannerStatus::APPROXIMATE_SOLUTION;
+            result.exact = status == ob::PlannerStatus::EXACT_SOLUTION;
+            result.best_cost = std::numeric_limits<double>::infinity();
+            result.goal_distance = std::numeric_limits<double>::infinity();
+            if (result.solved)
+            {
+                auto path = s.pdef->getSolutionPath()->as<ompl::geometric::PathGeometric>();
+                const std::size_t n = s.robot->dof();
+                for (const ob::State *state : path->getStates())
+                {
+                    const double *q = JointStateSpace::values(state);
+                    for (std::size_t k = 0; k < n; ++k)
+                        result.path.push_back(q[k]);
+                }
+                result.best_cost = path->cost(s.pdef->getOptimizationObjective()).value();
+                result.goal_distance = s.goal->distanceGoal(path->getStates().back());
+            }
+            return result;
+        }
+
+        bool PlanningSession::is_valid(rust::Slice<const double> q) const
+        {
+            auto &s = *impl_;
+            if (q.size() != s.robot->dof())
+                return false;
+            ob::ScopedState<> state(s.space);
+            for (std::size_t k = 0; k < q.size(); ++k)
+                state[k] = q[k];
+            return s.si->isValid(state.get());
+        }
+
+        std::unique_ptr<PlanningSession> new_planning_session(const PlanRequest &request)
+        {
+            return std::make_unique<PlanningSession>(request);
+        }
+    }  // namespace ffi
+}  // namespace rmplan

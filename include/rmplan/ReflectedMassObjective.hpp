@@ -1,0 +1,59 @@
+// rmplan::ReflectedMassObjective — an OMPL optimization objective that trades path length against reflected mass
+// (paper Eq. 10) in an additive form RRT* can rewire with.
+#pragma once
+
+#include "rmplan/Robot.hpp"
+
+#include <ompl/base/OptimizationObjective.h>
+
+#include <array>
+#include <memory>
+#include <string>
+
+namespace rmplan
+{
+    struct ObjectiveOptions
+    {
+        /// Collision direction in base axes (normalised).
+        std::array<double, 3> direction{{1.0, 0.0, 0.0}};
+        /// Weight of the travelled distance; 1 - beta weights the RM term. 1 is pure path length.
+        double beta = 0.5;
+        /// Maximise RM instead (cost uses the directional mobility 1/RM: non-negative and additive).
+        bool maximize = false;
+        /// Joint-space weight of the travelled distance (m per rad), so nullspace moves are not free.
+        double jointWeight = 0.05;
+        /// Reference mass (kg) that makes the RM term dimensionless.
+        double rmReference = 1.0;
+        /// Point where RM is evaluated: `point` in the frame of `link` (empty: the tip link).
+        std::string link;
+        std::array<double, 3> point{{0.0, 0.0, 0.0}};
+    };
+
+    /// Cost of the straight joint motion a -> b:
+    ///   d(a, b) * (beta + (1 - beta) * (r(a) + r(b)) / 2),  d = |x_b - x_a| + jointWeight * |q_b - q_a|,
+    /// with r = RM / rmReference (or rmReference / RM when maximising). Per-state terms are cached in Rust,
+    /// so the many motionCost calls of RRT* cost two hash look-ups each. States the model cannot evaluate cost
+    /// infinity. The state space must be a rmplan::JointStateSpace (or any RealVectorStateSpace over the joints).
+    class ReflectedMassObjective : public ompl::base::OptimizationObjective
+    {
+    public:
+        ReflectedMassObjective(const ompl::base::SpaceInformationPtr &si, RobotPtr robot,
+                               ObjectiveOptions options = {});
+        ~ReflectedMassObjective() override;
+
+        /// Cost density beta + (1 - beta) r(q) (per metre travelled).
+        ompl::base::Cost stateCost(const ompl::base::State *s) const override;
+        ompl::base::Cost motionCost(const ompl::base::State *s1, const ompl::base::State *s2) const override;
+
+        const ObjectiveOptions &options() const
+        {
+            return options_;
+        }
+
+    private:
+        struct Impl;
+        RobotPtr robot_;
+        ObjectiveOptions options_;
+        std::unique_ptr<Impl> impl_;
+    };
+}  // namespace rmplan

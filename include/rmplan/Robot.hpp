@@ -1,0 +1,51 @@
+// rmplan::Robot — a handle to the Rust robot model (URDF chain, kinematics, reflected mass).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace rmplan
+{
+    /// A serial chain loaded from a URDF. Read-only and safe to share; all math runs in the Rust core.
+    class Robot
+    {
+    public:
+        /// Load the chain from `base` (default: the URDF root) to `tip` (default: `tool0`, else the single
+        /// deepest link). Throws std::runtime_error with a one-line message on any problem.
+        static std::shared_ptr<Robot> load(const std::string &urdf, const std::string &base = "",
+                                           const std::string &tip = "");
+        ~Robot();
+        Robot(const Robot &) = delete;
+        Robot &operator=(const Robot &) = delete;
+
+        /// Number of movable joints.
+        std::size_t dof() const;
+        const std::vector<std::string> &jointNames() const;
+        /// Position limits (±inf for continuous joints) and velocity limits of each joint.
+        const std::vector<double> &lowerLimits() const;
+        const std::vector<double> &upperLimits() const;
+        const std::vector<double> &velocityLimits() const;
+
+        /// World position of the tip link origin; `q` holds dof() values.
+        std::array<double, 3> tipPosition(const double *q) const;
+        /// Reflected mass (kg) at the tip along `direction` (normalised).
+        double reflectedMass(const double *q, const std::array<double, 3> &direction) const;
+
+        struct Impl;
+        const Impl &impl() const
+        {
+            return *impl_;
+        }
+
+    private:
+        explicit Robot(std::unique_ptr<Impl> impl);
+        std::unique_ptr<Impl> impl_;
+        std::vector<std::string> jointNames_;
+        std::vector<double> lower_, upper_, velocity_;
+    };
+
+    using RobotPtr = std::shared_ptr<Robot>;
+}  // namespace rmplan

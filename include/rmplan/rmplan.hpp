@@ -1,0 +1,10 @@
+// rmplan: reflected-mass-aware motion planning as an OMPL plugin. Everything in one include.
+#pragma once
+
+#include "rmplan/ClikStateSampler.hpp"
+#include "rmplan/JointStateSpace.hpp"
+#include "rmplan/RRTstarRM.hpp"
+#include "rmplan/ReflectedMassObjective.hpp"
+#include "rmplan/Robot.hpp"
+#include "rmplan/Scene.hpp"
+#include "rmplan/TipPositionGoal.hpp"

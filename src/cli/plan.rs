@@ -1,0 +1,146 @@
+//! `rmplan plan`: plan a reflected-mass-aware motion with OMPL's RRT* and write the timed trajectory.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use rmplan::planning::objective::RmSense;
+use rmplan::planning::plan::{plan, Plan, PlanSpec, Planner, Start};
+use rmplan::planning::plot::{plot_plan, PlotSeries};
+use rmplan::planning::task::parse_point;
+use rmplan::trajectory::JointTrajectory;
+use rmplan::{unit_direction, Error, Result};
+
+use super::args::{parse_numbers, parse_vector3, Numbers, RobotArgs};
+
+#[derive(Args, Debug)]
+pub struct PlanArgs {
+    #[command(flatten)]
+    pub robot: RobotArgs,
+    /// Start configuration Q1,...,Qn (rad, m).
+    #[arg(long, value_name = "Q1,...,Qn", allow_hyphen_values = true, value_parser = parse_numbers,
+          conflicts_with = "from", required_unless_present = "from")]
+    pub start: Option<Numbers>,
+    /// Start tip position: an ISO 9283 cube point C1..C14 or X,Y,Z.
+    #[arg(long, value_name = "POINT", allow_hyphen_values = true)]
+    pub from: Option<String>,
+    /// Goal tip position X,Y,Z (m, base frame).
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = parse_vector3,
+          conflicts_with = "to", required_unless_present = "to")]
+    pub goal_position: Option<[f64; 3]>,
+    /// Goal tip position: an ISO 9283 cube point C1..C14 or X,Y,Z.
+    #[arg(long, value_name = "POINT", allow_hyphen_values = true)]
+    pub to: Option<String>,
+    /// Goal region radius (m).
+    #[arg(long, value_name = "M", default_value_t = PlanSpec::DEFAULT_GOAL_TOLERANCE, allow_hyphen_values = true)]
+    pub goal_tolerance: f64,
+    /// RM direction X,Y,Z in base axes.
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = parse_vector3)]
+    pub direction: [f64; 3],
+    /// rrtstar (paper baseline: beta = 1, plain CLIK) or rrtstar-rm (beta = 0.5, nullspace RM descent).
+    #[arg(long, value_name = "PLANNER", default_value = "rrtstar-rm")]
+    pub planner: String,
+    /// Maximise RM instead of minimising it.
+    #[arg(long)]
+    pub maximize: bool,
+    /// Weight of the travelled distance against RM (default: 0.5 for rrtstar-rm, 1 for rrtstar).
+    #[arg(long, value_name = "B", allow_hyphen_values = true)]
+    pub beta: Option<f64>,
+    /// Planning time (s).
+    #[arg(long, value_name = "S", default_value_t = PlanSpec::DEFAULT_TIME, allow_hyphen_values = true)]
+    pub time: f64,
+    /// Waypoints of the output trajectory.
+    #[arg(long, value_name = "N", default_value_t = PlanSpec::DEFAULT_WAYPOINTS)]
+    pub waypoints: usize,
+    /// Scene JSON (obstacles).
+    #[arg(long, value_name = "FILE")]
+    pub scene: Option<PathBuf>,
+    /// Robot collision capsules JSON (default: NAME.collision.json beside the URDF, if present).
+    #[arg(long, value_name = "FILE")]
+    pub collision: Option<PathBuf>,
+    /// Random seed: the same seed gives the same plan.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub seed: u64,
+    /// RRT* steering range (rad, joint space).
+    #[arg(long, value_name = "RAD", default_value_t = PlanSpec::DEFAULT_RANGE, allow_hyphen_values = true)]
+    pub range: f64,
+    /// A trajectory file whose positions seed the RRT* tree.
+    #[arg(long, value_name = "FILE")]
+    pub seed_path: Option<PathBuf>,
+    /// Output trajectory JSON.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Also draw the Cartesian path and RM over the waypoints (PNG).
+    #[arg(long, value_name = "FILE.png")]
+    pub plot: Option<PathBuf>,
+}
+
+pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
+    let start = match (&args.start, &args.from) {
+        (Some(Numbers(q)), _) => Start::Configuration(q.clone()),
+        (None, Some(point)) => Start::TipPosition(parse_point(point)?),
+        (None, None) => return Err(Error::Invalid("give --start or --from".into())),
+    };
+    let goal = match (&args.goal_position, &args.to) {
+        (Some(p), _) => nalgebra::Vector3::from(*p),
+        (None, Some(point)) => parse_point(point)?,
+        (None, None) => return Err(Error::Invalid("give --goal-position or --to".into())),
+    };
+    let mut spec = PlanSpec::new(&args.robot.robot, start, goal, unit_direction(args.direction)?);
+    spec.base = args.robot.base.clone();
+    spec.tip = args.robot.tip.clone();
+    spec.goal_tolerance = args.goal_tolerance;
+    spec.planner = Planner::parse(&args.planner)?;
+    spec.sense = if args.maximize { RmSense::Maximize } else { RmSense::Minimize };
+    if let Some(beta) = args.beta {
+        if !(0.0..=1.0).contains(&beta) {
+            return Err(Error::Invalid(format!("--beta must be in [0, 1], got {beta}")));
+        }
+        spec.beta = Some(beta);
+    }
+    spec.time_limit = args.time;
+    spec.waypoints = args.waypoints;
+    spec.scene = args.scene.clone();
+    spec.collision = args.collision.clone();
+    spec.seed = args.seed;
+    spec.range = args.range;
+    if let Some(path) = &args.seed_path {
+        spec.seed_paths.push(JointTrajectory::read(path)?.positions);
+    }
+    Ok(spec)
+}
+
+pub fn write_plan(path: &std::path::Path, plan: &Plan) -> Result<()> {
+    let text = serde_json::to_string_pretty(plan).map_err(|e| Error::Invalid(e.to_string()))?;
+    std::fs::write(path, text + "\n").map_err(|e| Error::Io { path: path.to_path_buf(), reason: e.to_string() })
+}
+
+pub fn run(args: &PlanArgs) -> Result<()> {
+    let spec = spec_from_args(args)?;
+    let plan = plan(&spec)?;
+    write_plan(&args.out, &plan)?;
+    if let Some(png) = &args.plot {
+        let series = [PlotSeries { label: plan.planner, tip_positions: &plan.tip_positions, rm: &plan.rm }];
+        let title = format!(
+            "{} — RM along [{:.2}, {:.2}, {:.2}]",
+            plan.planner, plan.direction[0], plan.direction[1], plan.direction[2]
+        );
+        plot_plan(png, &title, &series, Some([spec.goal_position.x, spec.goal_position.y, spec.goal_position.z]))?;
+    }
+    println!(
+        "{}: {} waypoints over {:.2} s, cumulative RM {:.4} kg (mean {:.4}, max {:.4}), goal error {:.2} mm, \
+         planned in {:.2} s ({} iterations, {} tree states, {}) -> {}",
+        plan.planner,
+        plan.positions.len(),
+        plan.times.last().copied().unwrap_or(0.0),
+        plan.cumulative_rm,
+        plan.mean_rm,
+        plan.max_rm,
+        plan.goal_error_m * 1000.0,
+        plan.planning_time_s,
+        plan.iterations,
+        plan.tree_size,
+        plan.shape,
+        args.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,399 @@
+//! The cxx bridge: the only door between the Rust core and the C++ OMPL shim.
+//!
+//! C++ calls the Rust robot model, RM objective and CLIK solver through opaque handles; Rust calls the C++
+//! planning session (OMPL + FCL) for the command line. No Rust panic may cross into C++ (it would abort the
+//! process inside an OMPL callback), so every entry point runs under [`no_panic`]; C++ exceptions reach Rust
+//! only as `Err` through the `Result`s below.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::{Arc, Mutex};
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::error::{Error, Result};
+use crate::kinematics::{forward_kinematics, tip_pose};
+use crate::planning::clik::{ClikSampler, ClikSettings, NullspaceSettings};
+use crate::planning::objective::{ObjectiveSettings, RmObjective, RmSense};
+use crate::planning::scene::{CollisionFile, SceneFile, Shape};
+use crate::reflected_mass::{reflected_mass, unit_direction, RmOptions};
+use crate::robot::{BodyPoint, ChainSpec, RobotModel};
+use crate::workspace::Workspace;
+
+#[cxx::bridge(namespace = "rmplan::ffi")]
+pub mod bridge {
+    /// RM objective settings (see `planning::objective`). An empty `link` means the tip.
+    struct ObjectiveConfig {
+        direction: [f64; 3],
+        beta: f64,
+        maximize: bool,
+        joint_weight: f64,
+        rm_reference: f64,
+        link: String,
+        point: [f64; 3],
+    }
+
+    /// CLIK settings (see `planning::clik`). `orientation` is a row-major rotation, used when `has_orientation`.
+    struct ClikConfig {
+        nullspace: bool,
+        direction: [f64; 3],
+        maximize: bool,
+        step: f64,
+        tolerance: f64,
+        max_iterations: u32,
+        has_orientation: bool,
+        orientation: [f64; 9],
+    }
+
+    /// A scene primitive. `shape`: 0 box (dims = edge lengths), 1 sphere (radius), 2 cylinder, 3 capsule
+    /// (radius, length).
+    struct SceneObjectSpec {
+        name: String,
+        shape: u8,
+        dims: [f64; 3],
+        position: [f64; 3],
+        rpy: [f64; 3],
+    }
+
+    /// A collision capsule on moving body `body`, segment ends in that body's frame.
+    struct CapsuleSpec {
+        body: usize,
+        radius: f64,
+        from: [f64; 3],
+        to: [f64; 3],
+    }
+
+    struct SceneSpec {
+        objects: Vec<SceneObjectSpec>,
+        capsules: Vec<CapsuleSpec>,
+    }
+
+    /// One planning problem for the command line. Empty file names mean "none"; `seed_path` is flattened,
+    /// `dof` values per state.
+    struct PlanRequest {
+        urdf: String,
+        base: String,
+        tip: String,
+        start: Vec<f64>,
+        goal_position: [f64; 3],
+        goal_tolerance: f64,
+        objective: ObjectiveConfig,
+        clik: ClikConfig,
+        time_limit: f64,
+        seed: u64,
+        range: f64,
+        goal_bias: f64,
+        workspace_min: [f64; 3],
+        workspace_max: [f64; 3],
+        scene_file: String,
+        collision_file: String,
+        seed_path: Vec<f64>,
+    }
+
+    /// The raw OMPL solution (flattened states) and planner statistics.
+    struct PlanResult {
+        solved: bool,
+        exact: bool,
+        path: Vec<f64>,
+        iterations: u64,
+        tree_size: u64,
+        best_cost: f64,
+        planning_time: f64,
+        goal_distance: f64,
+    }
+
+    extern "Rust" {
+        type RobotHandle;
+        fn load_robot(urdf: &str, base: &str, tip: &str) -> Result<Box<RobotHandle>>;
+        fn dof(self: &RobotHandle) -> usize;
+        fn joint_names(self: &RobotHandle) -> Vec<String>;
+        fn lower_limits(self: &RobotHandle) -> Vec<f64>;
+        fn upper_limits(self: &RobotHandle) -> Vec<f64>;
+        fn velocity_limits(self: &RobotHandle) -> Vec<f64>;
+        fn body_count(self: &RobotHandle) -> usize;
+        fn tip_position(self: &RobotHandle, q: &[f64]) -> Result<[f64; 3]>;
+        /// Tip frame in the world: row-major rotation, then position.
+        fn tip_pose(self: &RobotHandle, q: &[f64]) -> Result<[f64; 12]>;
+        /// 12 values per moving body: row-major rotation, then translation (world frame).
+        fn body_poses(self: &RobotHandle, q: &[f64], out: &mut [f64]) -> Result<()>;
+        fn reflected_mass(self: &RobotHandle, q: &[f64], direction: [f64; 3]) -> Result<f64>;
+        fn load_scene(self: &RobotHandle, scene_file: &str, collision_file: &str) -> Result<SceneSpec>;
+
+        type ObjectiveHandle;
+        fn new_objective(robot: &RobotHandle, config: &ObjectiveConfig) -> Result<Box<ObjectiveHandle>>;
+        /// Cost density at a state; +inf for a state the model cannot evaluate.
+        fn state_cost(self: &ObjectiveHandle, q: &[f64]) -> f64;
+        /// Additive cost of the straight motion; +inf for states the model cannot evaluate.
+        fn motion_cost(self: &ObjectiveHandle, a: &[f64], b: &[f64]) -> f64;
+
+        type ClikHandle;
+        fn new_clik(robot: &RobotHandle, config: &ClikConfig) -> Result<Box<ClikHandle>>;
+        fn add_seed(self: &ClikHandle, q: &[f64]) -> Result<()>;
+        /// CLIK to `target` from `near` (or, when `near` is empty, from the nearest known configuration).
+        fn solve_towards(self: &ClikHandle, target: [f64; 3], near: &[f64], out: &mut [f64]) -> bool;
+        /// `[attempts, successes]`.
+        fn statistics(self: &ClikHandle) -> [u64; 2];
+    }
+
+    unsafe extern "C++" {
+        include!("rmplan/cpp/session.h");
+
+        type PlanningSession;
+        fn new_planning_session(request: &PlanRequest) -> Result<UniquePtr<PlanningSession>>;
+        fn solve(self: Pin<&mut PlanningSession>) -> Result<PlanResult>;
+        /// Within limits and collision-free.
+        fn is_valid(self: &PlanningSession, q: &[f64]) -> bool;
+    }
+}
+
+/// Run `f`, turning a panic into `fallback` so it never unwinds into C++.
+fn no_panic<T>(fallback: impl FnOnce() -> T, f: impl FnOnce() -> T) -> T {
+    catch_unwind(AssertUnwindSafe(f)).unwrap_or_else(|_| fallback())
+}
+
+fn no_panic_result<T>(f: impl FnOnce() -> Result<T>) -> Result<T> {
+    no_panic(|| Err(Error::Invalid("internal error (panic) in rmplan".into())), f)
+}
+
+/// The robot model as C++ sees it.
+pub struct RobotHandle {
+    model: Arc<RobotModel>,
+    workspace: Mutex<Workspace>,
+}
+
+fn load_robot(urdf: &str, base: &str, tip: &str) -> Result<Box<RobotHandle>> {
+    no_panic_result(|| {
+        let spec = ChainSpec::new((!base.is_empty()).then_some(base), (!tip.is_empty()).then_some(tip));
+        let model = RobotModel::from_urdf_file(urdf, &spec)?;
+        Ok(Box::new(RobotHandle::new(Arc::new(model))))
+    })
+}
+
+impl RobotHandle {
+    pub fn new(model: Arc<RobotModel>) -> RobotHandle {
+        let workspace = Mutex::new(Workspace::new(&model));
+        RobotHandle { model, workspace }
+    }
+
+    pub fn model(&self) -> &Arc<RobotModel> {
+        &self.model
+    }
+
+    fn with_workspace<T>(&self, f: impl FnOnce(&mut Workspace) -> T) -> T {
+        let mut ws = self.workspace.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        f(&mut ws)
+    }
+
+    fn dof(&self) -> usize {
+        self.model.dof()
+    }
+
+    fn joint_names(&self) -> Vec<String> {
+        self.model.joint_names()
+    }
+
+    fn lower_limits(&self) -> Vec<f64> {
+        self.model.joints().iter().map(|j| j.lower).collect()
+    }
+
+    fn upper_limits(&self) -> Vec<f64> {
+        self.model.joints().iter().map(|j| j.upper).collect()
+    }
+
+    fn velocity_limits(&self) -> Vec<f64> {
+        self.model.joints().iter().map(|j| j.max_velocity).collect()
+    }
+
+    fn body_count(&self) -> usize {
+        self.model.dof()
+    }
+
+    fn tip_position(&self, q: &[f64]) -> Result<[f64; 3]> {
+        no_panic_result(|| {
+            self.model.check_configuration(q)?;
+            self.with_workspace(|ws| {
+                forward_kinematics(&self.model, ws, q);
+                let p = tip_pose(&self.model, ws).1;
+                Ok([p.x, p.y, p.z])
+            })
+        })
+    }
+
+    fn tip_pose(&self, q: &[f64]) -> Result<[f64; 12]> {
+        no_panic_result(|| {
+            self.model.check_configuration(q)?;
+            self.with_workspace(|ws| {
+                forward_kinematics(&self.model, ws, q);
+                let (r, p) = tip_pose(&self.model, ws);
+                let mut out = [0.0; 12];
+                for i in 0..3 {
+                    for j in 0..3 {
+                        out[3 * i + j] = r[(i, j)];
+                    }
+                    out[9 + i] = p[i];
+                }
+                Ok(out)
+            })
+        })
+    }
+
+    fn body_poses(&self, q: &[f64], out: &mut [f64]) -> Result<()> {
+        no_panic_result(|| {
+            self.model.check_configuration(q)?;
+            if out.len() != 12 * self.model.dof() {
+                return Err(Error::Invalid(format!("body_poses needs {} values", 12 * self.model.dof())));
+            }
+            self.with_workspace(|ws| {
+                forward_kinematics(&self.model, ws, q);
+                for (k, chunk) in out.chunks_exact_mut(12).enumerate() {
+                    let r = ws.body_rotation(k);
+                    let t = ws.body_position(k);
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            chunk[3 * i + j] = r[(i, j)];
+                        }
+                        chunk[9 + i] = t[i];
+                    }
+                }
+                Ok(())
+            })
+        })
+    }
+
+    fn reflected_mass(&self, q: &[f64], direction: [f64; 3]) -> Result<f64> {
+        no_panic_result(|| {
+            let u = unit_direction(direction)?;
+            let tip = self.model.tip_point();
+            self.with_workspace(|ws| Ok(reflected_mass(&self.model, ws, q, &u, &tip, &RmOptions::default())?.value))
+        })
+    }
+
+    fn load_scene(&self, scene_file: &str, collision_file: &str) -> Result<bridge::SceneSpec> {
+        no_panic_result(|| {
+            let mut spec = bridge::SceneSpec { objects: Vec::new(), capsules: Vec::new() };
+            if !scene_file.is_empty() {
+                for o in SceneFile::read(std::path::Path::new(scene_file))?.objects {
+                    let dims = o.dimensions()?;
+                    let shape = match o.shape {
+                        Shape::Box => 0,
+                        Shape::Sphere => 1,
+                        Shape::Cylinder => 2,
+                        Shape::Capsule => 3,
+                    };
+                    spec.objects.push(bridge::SceneObjectSpec {
+                        name: o.name,
+                        shape,
+                        dims,
+                        position: o.position,
+                        rpy: o.rpy,
+                    });
+                }
+            }
+            if !collision_file.is_empty() {
+                let file = CollisionFile::read(std::path::Path::new(collision_file))?;
+                for c in file.body_capsules(&self.model)? {
+                    spec.capsules.push(bridge::CapsuleSpec {
+                        body: c.body,
+                        radius: c.radius,
+                        from: [c.from.x, c.from.y, c.from.z],
+                        to: [c.to.x, c.to.y, c.to.z],
+                    });
+                }
+            }
+            Ok(spec)
+        })
+    }
+}
+
+fn point_of(model: &RobotModel, link: &str, point: [f64; 3]) -> Result<BodyPoint> {
+    if link.is_empty() {
+        let mut tip = model.tip_point();
+        tip.local += model.tip_offset().0 * Vector3::from(point);
+        Ok(tip)
+    } else {
+        model.link_point(link, Vector3::from(point))
+    }
+}
+
+/// Objective settings from their bridge form.
+pub fn objective_settings(model: &RobotModel, c: &bridge::ObjectiveConfig) -> Result<ObjectiveSettings> {
+    let mut s = ObjectiveSettings::new(model, unit_direction(c.direction)?);
+    s.beta = c.beta;
+    s.sense = if c.maximize { RmSense::Maximize } else { RmSense::Minimize };
+    s.joint_weight = c.joint_weight;
+    s.rm_reference = c.rm_reference;
+    s.point = point_of(model, &c.link, c.point)?;
+    s.validate(model)?;
+    Ok(s)
+}
+
+/// CLIK settings from their bridge form.
+pub fn clik_settings(model: &RobotModel, c: &bridge::ClikConfig) -> Result<ClikSettings> {
+    let mut s = ClikSettings::new(model);
+    s.tolerance = c.tolerance;
+    if c.max_iterations > 0 {
+        s.max_iterations = c.max_iterations as usize;
+    }
+    if c.has_orientation {
+        s.orientation = Some(Matrix3::from_row_slice(&c.orientation));
+    }
+    if c.nullspace {
+        let sense = if c.maximize { RmSense::Maximize } else { RmSense::Minimize };
+        s.nullspace =
+            Some(NullspaceSettings { direction: unit_direction(c.direction)?, sense, step: c.step, max_step: 0.1 });
+    }
+    s.validate(model)?;
+    Ok(s)
+}
+
+pub struct ObjectiveHandle {
+    objective: RmObjective,
+}
+
+fn new_objective(robot: &RobotHandle, config: &bridge::ObjectiveConfig) -> Result<Box<ObjectiveHandle>> {
+    no_panic_result(|| {
+        let settings = objective_settings(&robot.model, config)?;
+        Ok(Box::new(ObjectiveHandle { objective: RmObjective::new(robot.model.clone(), settings)? }))
+    })
+}
+
+impl ObjectiveHandle {
+    fn state_cost(&self, q: &[f64]) -> f64 {
+        no_panic(|| f64::INFINITY, || self.objective.state_cost(q).unwrap_or(f64::INFINITY))
+    }
+
+    fn motion_cost(&self, a: &[f64], b: &[f64]) -> f64 {
+        no_panic(|| f64::INFINITY, || self.objective.motion_cost(a, b).unwrap_or(f64::INFINITY))
+    }
+}
+
+pub struct ClikHandle {
+    sampler: ClikSampler,
+}
+
+fn new_clik(robot: &RobotHandle, config: &bridge::ClikConfig) -> Result<Box<ClikHandle>> {
+    no_panic_result(|| {
+        let settings = clik_settings(&robot.model, config)?;
+        Ok(Box::new(ClikHandle { sampler: ClikSampler::new(robot.model.clone(), settings)? }))
+    })
+}
+
+impl ClikHandle {
+    fn add_seed(&self, q: &[f64]) -> Result<()> {
+        no_panic_result(|| self.sampler.add_seed(q))
+    }
+
+    fn solve_towards(&self, target: [f64; 3], near: &[f64], out: &mut [f64]) -> bool {
+        no_panic(
+            || false,
+            || {
+                let near = (!near.is_empty()).then_some(near);
+                self.sampler.sample(&Vector3::from(target), near, out)
+            },
+        )
+    }
+
+    fn statistics(&self) -> [u64; 2] {
+        let (a, s) = self.sampler.statistics();
+        [a, s]
+    }
+}

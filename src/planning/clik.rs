@@ -1,0 +1,368 @@
+//! Closed-loop inverse kinematics on the 3×n linear Jacobian with reflected-mass descent in its nullspace
+//! (paper Eqs. 11–12): `θ̇ = J⁺ K e_x + N ġ₀`, `N = I − J⁺J`, `ġ₀ = −α ∂m_u/∂θ` (or `+α` to maximise), integrated
+//! by forward Euler. `J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹` is damped so steps stay bounded near singularities.
+//! With a target orientation the task is 6-D (position and orientation) and the nullspace shrinks accordingly.
+//!
+//! [`ClikSampler`] turns target tip positions into configurations, each solved from the stored configuration whose
+//! tip is nearest to the target, so samples stay on one smooth IK branch.
+
+use std::sync::{Arc, Mutex};
+
+use nalgebra::{DMatrix, Matrix3, Rotation3, Vector3};
+
+use crate::error::{Error, Result};
+use crate::kinematics::{forward_kinematics, point_jacobian, point_position};
+use crate::planning::objective::RmSense;
+use crate::reflected_mass::{reflected_mass_gradient, RmOptions};
+use crate::robot::{BodyPoint, RobotModel};
+use crate::workspace::Workspace;
+
+/// The nullspace objective: move RM along `direction` down (or up).
+#[derive(Clone, Debug)]
+pub struct NullspaceSettings {
+    pub direction: Vector3<f64>,
+    pub sense: RmSense,
+    /// Gradient step α (rad per kg/rad).
+    pub step: f64,
+    /// Largest nullspace step per iteration (rad).
+    pub max_step: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct ClikSettings {
+    /// Point that is steered to the target (default: the tip).
+    pub point: BodyPoint,
+    /// Optional target orientation of the tip frame (world axes).
+    pub orientation: Option<Matrix3<f64>>,
+    /// Position tolerance (m).
+    pub tolerance: f64,
+    /// Orientation tolerance (rad), with a target orientation.
+    pub orientation_tolerance: f64,
+    pub max_iterations: usize,
+    /// Gain K on the task error per Euler step.
+    pub gain: f64,
+    /// λ² of the damped pseudo-inverse (m²).
+    pub damping: f64,
+    /// Largest joint step per iteration (rad).
+    pub max_step: f64,
+    /// RM descent in the nullspace; `None` is plain CLIK (the paper's baseline).
+    pub nullspace: Option<NullspaceSettings>,
+}
+
+impl ClikSettings {
+    pub fn new(model: &RobotModel) -> ClikSettings {
+        ClikSettings {
+            point: model.tip_point(),
+            orientation: None,
+            tolerance: 1e-4,
+            orientation_tolerance: 1e-3,
+            max_iterations: 200,
+            gain: 1.0,
+            damping: 1e-4,
+            max_step: 0.2,
+            nullspace: None,
+        }
+    }
+
+    pub fn with_nullspace(mut self, direction: Vector3<f64>, sense: RmSense) -> ClikSettings {
+        self.nullspace = Some(NullspaceSettings { direction, sense, step: 0.5, max_step: 0.1 });
+        self
+    }
+
+    pub fn validate(&self, model: &RobotModel) -> Result<()> {
+        let positive = [self.tolerance, self.orientation_tolerance, self.gain, self.max_step];
+        if positive.iter().any(|v| !(v.is_finite() && *v > 0.0)) || !(self.damping >= 0.0) {
+            return Err(Error::Invalid("CLIK tolerances, gain and step must be positive".into()));
+        }
+        if self.max_iterations == 0 || self.point.body >= model.dof() {
+            return Err(Error::Invalid("CLIK needs iterations and a point on the chain".into()));
+        }
+        if let Some(ns) = &self.nullspace {
+            if !(ns.step.is_finite() && ns.step >= 0.0 && ns.max_step > 0.0) {
+                return Err(Error::Invalid("nullspace step must be >= 0".into()));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Outcome of a converged solve.
+#[derive(Clone, Copy, Debug)]
+pub struct ClikSolution {
+    pub iterations: usize,
+    pub position_error: f64,
+}
+
+/// Buffers reused across solves.
+pub struct ClikWorkspace {
+    ws: Workspace,
+    jacobian: DMatrix<f64>,
+    gradient: Vec<f64>,
+    step: Vec<f64>,
+}
+
+impl ClikWorkspace {
+    pub fn new(model: &RobotModel) -> ClikWorkspace {
+        let n = model.dof();
+        ClikWorkspace {
+            ws: Workspace::new(model),
+            jacobian: DMatrix::zeros(6, n),
+            gradient: vec![0.0; n],
+            step: vec![0.0; n],
+        }
+    }
+}
+
+fn clamp_to_limits(model: &RobotModel, q: &mut [f64]) {
+    for (v, j) in q.iter_mut().zip(model.joints()) {
+        *v = v.clamp(j.lower, j.upper);
+    }
+}
+
+fn scale_to_norm(v: &mut [f64], max_norm: f64) -> f64 {
+    let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if norm > max_norm {
+        v.iter_mut().for_each(|x| *x *= max_norm / norm);
+        max_norm
+    } else {
+        norm
+    }
+}
+
+/// Steer `settings.point` to `target` from `seed`, writing the configuration into `q`. `None` when it does not
+/// converge within the iteration budget (unreachable target, joint limits in the way).
+pub fn solve(
+    model: &RobotModel,
+    buffers: &mut ClikWorkspace,
+    seed: &[f64],
+    target: &Vector3<f64>,
+    settings: &ClikSettings,
+    q: &mut [f64],
+) -> Option<ClikSolution> {
+    if model.check_configuration(seed).is_err() || q.len() != model.dof() || !target.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let n = model.dof();
+    let rows = if settings.orientation.is_some() { 6 } else { 3 };
+    q.copy_from_slice(seed);
+    clamp_to_limits(model, q);
+    let rm_options = RmOptions::default();
+    // Nullspace descent for at most `max_iterations`, then plain task iterations to settle the position (the
+    // nullspace steps disturb it at second order).
+    let settle = 50;
+    for iteration in 0..settings.max_iterations + settle {
+        let nullspace = settings.nullspace.as_ref().filter(|_| iteration < settings.max_iterations);
+        forward_kinematics(model, &mut buffers.ws, q);
+        let position = point_position(&buffers.ws, &settings.point);
+        let mut error = [0.0; 6];
+        let e_x = target - position;
+        error[..3].copy_from_slice(e_x.as_slice());
+        let mut orientation_error = 0.0;
+        if let Some(goal) = &settings.orientation {
+            let last = model.dof() - 1;
+            let current = buffers.ws.body_rotation(last) * model.tip_offset().0;
+            let e_o = Rotation3::from_matrix_unchecked(goal * current.transpose()).scaled_axis();
+            orientation_error = e_o.norm();
+            error[3..].copy_from_slice(e_o.as_slice());
+        }
+        let position_error = e_x.norm();
+        point_jacobian(model, &buffers.ws, &settings.point, &mut buffers.jacobian);
+        let j = buffers.jacobian.rows(0, rows);
+        // J⁺ e = Jᵀ (J Jᵀ + λ² I)⁻¹ e
+        let jjt = &j * j.transpose() + DMatrix::identity(rows, rows) * settings.damping;
+        let chol = jjt.cholesky()?;
+        let e = nalgebra::DVector::from_column_slice(&error[..rows]) * settings.gain;
+        let task_step = j.transpose() * chol.solve(&e);
+        buffers.step.copy_from_slice(task_step.as_slice());
+        let mut nullspace_norm = 0.0;
+        if let Some(ns) = nullspace {
+            let sign = match ns.sense {
+                RmSense::Minimize => -1.0,
+                RmSense::Maximize => 1.0,
+            };
+            reflected_mass_gradient(
+                model,
+                &mut buffers.ws,
+                q,
+                &ns.direction,
+                &settings.point,
+                &rm_options,
+                &mut buffers.gradient,
+            )
+            .ok()?;
+            let g0 = nalgebra::DVector::from_iterator(n, buffers.gradient.iter().map(|g| sign * ns.step * g));
+            // N g₀ = g₀ − J⁺ (J g₀)
+            let mut projected: Vec<f64> = (&g0 - j.transpose() * chol.solve(&(&j * &g0))).iter().copied().collect();
+            nullspace_norm = scale_to_norm(&mut projected, ns.max_step);
+            buffers.step.iter_mut().zip(&projected).for_each(|(s, p)| *s += p);
+        }
+        let converged = position_error < settings.tolerance
+            && orientation_error < settings.orientation_tolerance
+            && nullspace_norm < 1e-3;
+        if converged {
+            return Some(ClikSolution { iterations: iteration, position_error });
+        }
+        scale_to_norm(&mut buffers.step, settings.max_step);
+        q.iter_mut().zip(&buffers.step).for_each(|(v, s)| *v += s);
+        clamp_to_limits(model, q);
+    }
+    None
+}
+
+struct SamplerState {
+    buffers: ClikWorkspace,
+    /// Known configurations with their point positions: seeds for the next solves.
+    pool: Vec<(Vector3<f64>, Vec<f64>)>,
+    next_replaced: usize,
+    attempts: u64,
+    successes: u64,
+}
+
+/// Target positions → configurations by CLIK from the nearest known configuration. Safe to share.
+pub struct ClikSampler {
+    model: Arc<RobotModel>,
+    settings: ClikSettings,
+    state: Mutex<SamplerState>,
+}
+
+impl ClikSampler {
+    pub const POOL_CAPACITY: usize = 4096;
+
+    pub fn new(model: Arc<RobotModel>, settings: ClikSettings) -> Result<ClikSampler> {
+        settings.validate(&model)?;
+        let buffers = ClikWorkspace::new(&model);
+        let state = SamplerState { buffers, pool: Vec::new(), next_replaced: 0, attempts: 0, successes: 0 };
+        Ok(ClikSampler { model, settings, state: Mutex::new(state) })
+    }
+
+    pub fn settings(&self) -> &ClikSettings {
+        &self.settings
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, SamplerState> {
+        self.state.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    fn remember(&self, state: &mut SamplerState, q: &[f64]) {
+        forward_kinematics(&self.model, &mut state.buffers.ws, q);
+        let p = point_position(&state.buffers.ws, &self.settings.point);
+        if state.pool.len() < Self::POOL_CAPACITY {
+            state.pool.push((p, q.to_vec()));
+        } else {
+            // Keep the first entries (start, goal seeds); cycle through the rest.
+            let i = 8 + state.next_replaced % (Self::POOL_CAPACITY - 8);
+            state.pool[i] = (p, q.to_vec());
+            state.next_replaced += 1;
+        }
+    }
+
+    /// Add a configuration to seed from (the start state, a known goal configuration).
+    pub fn add_seed(&self, q: &[f64]) -> Result<()> {
+        self.model.check_configuration(q)?;
+        let mut state = self.lock();
+        self.remember(&mut state, q);
+        Ok(())
+    }
+
+    /// Solve for `target`, from `near` when given, else from the stored configuration nearest to the target.
+    /// Successful solutions join the seed pool. Writes into `q`; false when CLIK did not converge.
+    pub fn sample(&self, target: &Vector3<f64>, near: Option<&[f64]>, q: &mut [f64]) -> bool {
+        let mut guard = self.lock();
+        let state = &mut *guard;
+        state.attempts += 1;
+        let seed: Vec<f64> = match near {
+            Some(near) => near.to_vec(),
+            None => state
+                .pool
+                .iter()
+                .min_by(|a, b| (a.0 - target).norm_squared().total_cmp(&(b.0 - target).norm_squared()))
+                .map(|(_, q)| q.clone())
+                .unwrap_or_else(|| self.model.neutral_configuration()),
+        };
+        if solve(&self.model, &mut state.buffers, &seed, target, &self.settings, q).is_none() {
+            return false;
+        }
+        state.successes += 1;
+        self.remember(state, q);
+        true
+    }
+
+    /// `(attempts, successes)` so far.
+    pub fn statistics(&self) -> (u64, u64) {
+        let s = self.lock();
+        (s.attempts, s.successes)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reflected_mass::reflected_mass;
+    use crate::robot::ChainSpec;
+
+    fn ur5() -> Arc<RobotModel> {
+        Arc::new(
+            RobotModel::from_urdf_file(concat!(env!("CARGO_MANIFEST_DIR"), "/robots/ur5.urdf"), &ChainSpec::default())
+                .unwrap(),
+        )
+    }
+
+    const START: [f64; 6] = [1.383, -0.933, -1.989, -1.790, 1.571, -0.188];
+
+    #[test]
+    fn reaches_the_paper_goal_and_the_nullspace_lowers_rm() {
+        let model = ur5();
+        let goal = Vector3::new(0.55, 0.0, 0.234);
+        let plain = ClikSettings::new(&model);
+        let descent = ClikSettings::new(&model).with_nullspace(Vector3::x(), RmSense::Minimize);
+        let raise = ClikSettings::new(&model).with_nullspace(Vector3::x(), RmSense::Maximize);
+        let mut buffers = ClikWorkspace::new(&model);
+        let mut ws = Workspace::new(&model);
+        let tip = model.tip_point();
+        let rm_of = |ws: &mut Workspace, q: &[f64]| {
+            reflected_mass(&model, ws, q, &Vector3::x(), &tip, &RmOptions::default()).unwrap().value
+        };
+        let mut results = Vec::new();
+        for settings in [&plain, &descent, &raise] {
+            let mut q = [0.0; 6];
+            let sol = solve(&model, &mut buffers, &START, &goal, settings, &mut q).expect("converges");
+            assert!(sol.position_error < 1e-4);
+            forward_kinematics(&model, &mut ws, &q);
+            assert!((point_position(&ws, &tip) - goal).norm() < 1e-4);
+            results.push(rm_of(&mut ws, &q));
+        }
+        let (plain_rm, low_rm, high_rm) = (results[0], results[1], results[2]);
+        assert!(low_rm < 0.8 * plain_rm, "nullspace descent must lower RM: {low_rm} vs plain {plain_rm}");
+        assert!(high_rm > plain_rm, "ascent raises it: {high_rm} vs {plain_rm}");
+    }
+
+    #[test]
+    fn orientation_targets_are_met() {
+        let model = ur5();
+        let mut buffers = ClikWorkspace::new(&model);
+        let mut ws = Workspace::new(&model);
+        let near = [1.2, -1.0, -1.8, -1.7, 1.5, -0.1];
+        forward_kinematics(&model, &mut ws, &near);
+        let (orientation, position) = crate::kinematics::tip_pose(&model, &ws);
+        let mut settings = ClikSettings::new(&model);
+        settings.orientation = Some(orientation);
+        let mut q = [0.0; 6];
+        solve(&model, &mut buffers, &START, &position, &settings, &mut q).expect("converges");
+        forward_kinematics(&model, &mut ws, &q);
+        let (r, p) = crate::kinematics::tip_pose(&model, &ws);
+        assert!((p - position).norm() < 1e-4);
+        assert!(Rotation3::from_matrix_unchecked(orientation * r.transpose()).angle() < 1e-3);
+    }
+
+    #[test]
+    fn unreachable_targets_fail_cleanly() {
+        let model = ur5();
+        let sampler = ClikSampler::new(model.clone(), ClikSettings::new(&model)).unwrap();
+        sampler.add_seed(&START).unwrap();
+        let mut q = [0.0; 6];
+        assert!(!sampler.sample(&Vector3::new(3.0, 0.0, 0.0), None, &mut q));
+        assert!(sampler.sample(&Vector3::new(0.4, 0.1, 0.3), None, &mut q));
+        assert_eq!(sampler.statistics(), (2, 1));
+        assert!(sampler.add_seed(&[0.0; 3]).is_err());
+    }
+}

@@ -1,0 +1,10 @@
+//! Planning on top of the RM core: the RM objective, the CLIK sampler, scenes and tasks, and the
+//! post-processing of planned paths. OMPL itself is reached through [`crate::ffi`].
+
+pub mod clik;
+pub mod objective;
+pub mod plan;
+pub mod plot;
+pub mod postprocess;
+pub mod scene;
+pub mod task;

@@ -1,0 +1,263 @@
+//! The reflected-mass motion cost (paper Eq. 10) in an additive form that RRT* can rewire with, and the
+//! per-state cache that keeps it cheap.
+//!
+//! # Cost of a motion `a → b`
+//! `c(a, b) = d(a, b) · (β + (1 − β) · ½ (r(a) + r(b)))` with
+//! * `d = |x_b − x_a| + w_q |q_b − q_a|`: the distance travelled by the point (chord of the tip path) plus a small
+//!   joint-space term (`w_q`, m/rad, default 0.05) so that pure nullspace reconfigurations are not free;
+//!   `w_q = 0` is the paper's pure Cartesian distance.
+//! * `r(q) = m_u(q) / m_ref` when minimising; `r(q) = m_ref / m_u(q) = m_ref · uᵀΛ_v⁻¹u` when maximising.
+//!
+//! This is `β · distance + (1 − β) · ∫ r dℓ` by the trapezoidal rule: the paper's "average RM so far" times the
+//! distance so far, which is additive (a sum over edges) where the average itself is not. Maximising uses the
+//! directional mobility `uᵀΛ_v⁻¹u = 1/m_u`, so the cost stays non-negative, finite (also at singularities, where the
+//! mobility tends to 0) and additive; lowering it raises the RM.
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+use nalgebra::Vector3;
+
+use crate::error::{Error, Result};
+use crate::kinematics::point_position;
+use crate::reflected_mass::{reflected_mass, RmOptions};
+use crate::robot::{BodyPoint, RobotModel};
+use crate::workspace::Workspace;
+
+/// Minimise or maximise RM.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RmSense {
+    Minimize,
+    Maximize,
+}
+
+/// Settings of the RM objective.
+#[derive(Clone, Debug)]
+pub struct ObjectiveSettings {
+    /// Unit collision direction in base axes.
+    pub direction: Vector3<f64>,
+    /// Weight of the distance term (paper: 0.5); 1 is pure path length.
+    pub beta: f64,
+    pub sense: RmSense,
+    /// Where RM is evaluated (default: the tip).
+    pub point: BodyPoint,
+    /// Joint-space weight `w_q` of the travelled distance (m/rad).
+    pub joint_weight: f64,
+    /// Reference mass `m_ref` (kg) that makes the RM term dimensionless.
+    pub rm_reference: f64,
+    pub rm_options: RmOptions,
+}
+
+impl ObjectiveSettings {
+    pub const DEFAULT_BETA: f64 = 0.5;
+    pub const DEFAULT_JOINT_WEIGHT: f64 = 0.05;
+    pub const DEFAULT_RM_REFERENCE: f64 = 1.0;
+
+    pub fn new(model: &RobotModel, direction: Vector3<f64>) -> ObjectiveSettings {
+        ObjectiveSettings {
+            direction,
+            beta: Self::DEFAULT_BETA,
+            sense: RmSense::Minimize,
+            point: model.tip_point(),
+            joint_weight: Self::DEFAULT_JOINT_WEIGHT,
+            rm_reference: Self::DEFAULT_RM_REFERENCE,
+            rm_options: RmOptions::default(),
+        }
+    }
+
+    pub fn validate(&self, model: &RobotModel) -> Result<()> {
+        if !(0.0..=1.0).contains(&self.beta) {
+            return Err(Error::Invalid(format!("beta must be in [0, 1], got {}", self.beta)));
+        }
+        if !(self.joint_weight.is_finite() && self.joint_weight >= 0.0) {
+            return Err(Error::Invalid(format!("joint weight must be >= 0, got {}", self.joint_weight)));
+        }
+        if !(self.rm_reference.is_finite() && self.rm_reference > 0.0) {
+            return Err(Error::Invalid(format!("RM reference must be > 0, got {}", self.rm_reference)));
+        }
+        if (self.direction.norm() - 1.0).abs() > 1e-9 {
+            return Err(Error::BadDirection);
+        }
+        if self.point.body >= model.dof() {
+            return Err(Error::Invalid("evaluation point is not on the chain".into()));
+        }
+        Ok(())
+    }
+}
+
+/// What the objective needs of one state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StateTerms {
+    /// World position of the evaluation point.
+    pub position: Vector3<f64>,
+    /// RM (kg) at the state along the direction.
+    pub rm: f64,
+    /// The dimensionless RM term `r(q)`.
+    pub rm_term: f64,
+}
+
+/// States already evaluated, keyed by the exact bits of their joint values. RRT* asks for the same states
+/// over and over (each new node is compared with most of its neighbourhood).
+struct StateCache {
+    entries: HashMap<u64, (Vec<f64>, StateTerms)>,
+    capacity: usize,
+}
+
+impl StateCache {
+    fn key(q: &[f64]) -> u64 {
+        // FNV-1a over the bit patterns: cheap and good enough for distinct floating-point vectors.
+        q.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, v| (h ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3))
+    }
+
+    fn get(&self, key: u64, q: &[f64]) -> Option<StateTerms> {
+        self.entries.get(&key).filter(|(stored, _)| stored.as_slice() == q).map(|(_, t)| *t)
+    }
+
+    fn insert(&mut self, key: u64, q: &[f64], terms: StateTerms) {
+        if self.entries.len() >= self.capacity {
+            // Planning trees rarely exceed the capacity; starting over is simpler than LRU and stays correct.
+            self.entries.clear();
+        }
+        self.entries.insert(key, (q.to_vec(), terms));
+    }
+}
+
+struct Evaluator {
+    workspace: Workspace,
+    cache: StateCache,
+    hits: u64,
+    misses: u64,
+}
+
+/// The RM objective: per-state terms (cached) and additive motion costs. Safe to share between threads.
+pub struct RmObjective {
+    model: Arc<RobotModel>,
+    settings: ObjectiveSettings,
+    evaluator: Mutex<Evaluator>,
+}
+
+impl RmObjective {
+    pub const DEFAULT_CACHE_CAPACITY: usize = 1 << 18;
+
+    pub fn new(model: Arc<RobotModel>, settings: ObjectiveSettings) -> Result<RmObjective> {
+        settings.validate(&model)?;
+        let workspace = Workspace::new(&model);
+        let cache = StateCache { entries: HashMap::new(), capacity: Self::DEFAULT_CACHE_CAPACITY };
+        Ok(RmObjective { model, settings, evaluator: Mutex::new(Evaluator { workspace, cache, hits: 0, misses: 0 }) })
+    }
+
+    pub fn settings(&self) -> &ObjectiveSettings {
+        &self.settings
+    }
+
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// Point position and RM at `q`, from the cache when possible.
+    pub fn state_terms(&self, q: &[f64]) -> Result<StateTerms> {
+        let mut guard = self.evaluator.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        let ev = &mut *guard;
+        let key = StateCache::key(q);
+        if let Some(terms) = ev.cache.get(key, q) {
+            ev.hits += 1;
+            return Ok(terms);
+        }
+        ev.misses += 1;
+        let s = &self.settings;
+        let rm = reflected_mass(&self.model, &mut ev.workspace, q, &s.direction, &s.point, &s.rm_options)?.value;
+        let position = point_position(&ev.workspace, &s.point);
+        let rm_term = match s.sense {
+            RmSense::Minimize => rm / s.rm_reference,
+            RmSense::Maximize => s.rm_reference / rm,
+        };
+        let terms = StateTerms { position, rm, rm_term };
+        ev.cache.insert(key, q, terms);
+        Ok(terms)
+    }
+
+    /// Cost density at a state: `β + (1 − β) r(q)`.
+    pub fn state_cost(&self, q: &[f64]) -> Result<f64> {
+        let t = self.state_terms(q)?;
+        Ok(self.settings.beta + (1.0 - self.settings.beta) * t.rm_term)
+    }
+
+    /// Additive cost of the straight joint-space motion `a → b` (see the module notes).
+    pub fn motion_cost(&self, a: &[f64], b: &[f64]) -> Result<f64> {
+        let ta = self.state_terms(a)?;
+        let tb = self.state_terms(b)?;
+        let joint_distance = a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt();
+        let distance = (tb.position - ta.position).norm() + self.settings.joint_weight * joint_distance;
+        let beta = self.settings.beta;
+        Ok(distance * (beta + (1.0 - beta) * 0.5 * (ta.rm_term + tb.rm_term)))
+    }
+
+    /// `(hits, misses)` of the state cache.
+    pub fn cache_statistics(&self) -> (u64, u64) {
+        let ev = self.evaluator.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        (ev.hits, ev.misses)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::ChainSpec;
+
+    fn objective(sense: RmSense, beta: f64) -> RmObjective {
+        let model = Arc::new(
+            RobotModel::from_urdf_file(concat!(env!("CARGO_MANIFEST_DIR"), "/robots/ur5.urdf"), &ChainSpec::default())
+                .unwrap(),
+        );
+        let mut s = ObjectiveSettings::new(&model, Vector3::x());
+        s.sense = sense;
+        s.beta = beta;
+        RmObjective::new(model, s).unwrap()
+    }
+
+    const A: [f64; 6] = [1.383, -0.933, -1.989, -1.790, 1.571, -0.188];
+    const B: [f64; 6] = [0.9, -1.1, -1.7, -1.6, 1.5, 0.0];
+    const C: [f64; 6] = [0.5, -1.3, -1.4, -1.5, 1.4, 0.1];
+
+    #[test]
+    fn motion_cost_is_additive_symmetric_and_non_negative() {
+        for sense in [RmSense::Minimize, RmSense::Maximize] {
+            let o = objective(sense, 0.5);
+            let ab = o.motion_cost(&A, &B).unwrap();
+            assert!(ab > 0.0);
+            assert_eq!(ab, o.motion_cost(&B, &A).unwrap());
+            assert_eq!(o.motion_cost(&A, &A).unwrap(), 0.0);
+            // The triangle inequality need not hold, but the path cost is the plain sum of edges.
+            let path = o.motion_cost(&A, &B).unwrap() + o.motion_cost(&B, &C).unwrap();
+            assert!(path.is_finite());
+        }
+    }
+
+    #[test]
+    fn beta_one_is_path_length_and_sense_flips_preference() {
+        let length = objective(RmSense::Minimize, 1.0);
+        let ta = length.state_terms(&A).unwrap();
+        let tb = length.state_terms(&B).unwrap();
+        let joint = A.iter().zip(&B).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt();
+        let expected = (tb.position - ta.position).norm() + ObjectiveSettings::DEFAULT_JOINT_WEIGHT * joint;
+        assert!((length.motion_cost(&A, &B).unwrap() - expected).abs() < 1e-15);
+
+        let min = objective(RmSense::Minimize, 0.0);
+        let max = objective(RmSense::Maximize, 0.0);
+        let (ra, rb) = (min.state_terms(&A).unwrap().rm, min.state_terms(&B).unwrap().rm);
+        // The state with the larger RM costs more when minimising and less when maximising.
+        let (hi, lo) = if ra > rb { (A, B) } else { (B, A) };
+        assert!(min.state_cost(&hi).unwrap() > min.state_cost(&lo).unwrap());
+        assert!(max.state_cost(&hi).unwrap() < max.state_cost(&lo).unwrap());
+    }
+
+    #[test]
+    fn repeated_states_hit_the_cache() {
+        let o = objective(RmSense::Minimize, 0.5);
+        for _ in 0..10 {
+            o.motion_cost(&A, &B).unwrap();
+        }
+        assert_eq!(o.cache_statistics(), (18, 2));
+        assert!(o.motion_cost(&A, &[0.0; 5]).is_err());
+    }
+}

@@ -1,0 +1,346 @@
+//! The Rust planning API: one call from a task description to a timed, RM-evaluated trajectory.
+//!
+//! It builds the OMPL problem in the C++ shim (through [`crate::ffi`]): joint state space, FCL scene, the RM
+//! objective, the CLIK sampler and goal, and [`RRTstarRM`](../../include/rmplan/RRTstarRM.hpp); then smooths and
+//! times the solution here and evaluates RM along it.
+//!
+//! Planners: `rrtstar-rm` (the paper's RRT*-RM: β = 0.5, CLIK with nullspace RM descent) and `rrtstar` (the
+//! paper's baseline: the same planner and post-processing with β = 1 and plain CLIK).
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use nalgebra::Vector3;
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::ffi::bridge;
+use crate::kinematics::{forward_kinematics, point_position};
+use crate::planning::clik::{self, ClikSettings, ClikWorkspace};
+use crate::planning::objective::{ObjectiveSettings, RmSense};
+use crate::planning::postprocess::{smooth_and_time, Shape, TimingLimits};
+use crate::planning::scene::default_collision_file;
+use crate::reflected_mass::{reflected_mass, RmOptions};
+use crate::robot::{ChainSpec, RobotModel};
+use crate::workspace::Workspace;
+
+/// Which planner.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Planner {
+    #[serde(rename = "rrtstar")]
+    RrtStar,
+    #[serde(rename = "rrtstar-rm")]
+    RrtStarRm,
+}
+
+impl Planner {
+    pub fn name(self) -> &'static str {
+        match self {
+            Planner::RrtStar => "rrtstar",
+            Planner::RrtStarRm => "rrtstar-rm",
+        }
+    }
+
+    pub fn parse(text: &str) -> Result<Planner> {
+        match text {
+            "rrtstar" => Ok(Planner::RrtStar),
+            "rrtstar-rm" => Ok(Planner::RrtStarRm),
+            other => Err(Error::Invalid(format!("unknown planner '{other}' (choose rrtstar or rrtstar-rm)"))),
+        }
+    }
+}
+
+/// Where the motion starts.
+#[derive(Clone, Debug)]
+pub enum Start {
+    Configuration(Vec<f64>),
+    /// A tip position, turned into a configuration by plain CLIK.
+    TipPosition(Vector3<f64>),
+}
+
+/// A planning task and its settings.
+#[derive(Clone, Debug)]
+pub struct PlanSpec {
+    pub urdf: PathBuf,
+    pub base: Option<String>,
+    pub tip: Option<String>,
+    pub start: Start,
+    pub goal_position: Vector3<f64>,
+    /// Goal region radius (m).
+    pub goal_tolerance: f64,
+    /// Unit RM direction in base axes.
+    pub direction: Vector3<f64>,
+    pub planner: Planner,
+    pub sense: RmSense,
+    /// Distance weight; `None`: 0.5 for rrtstar-rm, 1 for rrtstar.
+    pub beta: Option<f64>,
+    /// Planning time (s).
+    pub time_limit: f64,
+    /// Waypoints of the output trajectory.
+    pub waypoints: usize,
+    pub scene: Option<PathBuf>,
+    /// Robot collision capsules; `None`: `NAME.collision.json` beside the URDF when it exists.
+    pub collision: Option<PathBuf>,
+    /// Random seed (repeatable runs).
+    pub seed: u64,
+    /// RRT* steering range (rad, joint space).
+    pub range: f64,
+    pub goal_bias: f64,
+    /// Tip-sampling box; `None`: the box around start and goal tips, grown by 0.15 m.
+    pub workspace: Option<(Vector3<f64>, Vector3<f64>)>,
+    /// Joint-space paths inserted into the RRT* tree before planning.
+    pub seed_paths: Vec<Vec<Vec<f64>>>,
+}
+
+impl PlanSpec {
+    pub const DEFAULT_GOAL_TOLERANCE: f64 = 0.005;
+    pub const DEFAULT_TIME: f64 = 1.0;
+    pub const DEFAULT_WAYPOINTS: usize = 48;
+    pub const DEFAULT_RANGE: f64 = 0.5;
+    pub const DEFAULT_GOAL_BIAS: f64 = 0.05;
+
+    pub fn new(urdf: impl Into<PathBuf>, start: Start, goal_position: Vector3<f64>, direction: Vector3<f64>) -> Self {
+        PlanSpec {
+            urdf: urdf.into(),
+            base: None,
+            tip: None,
+            start,
+            goal_position,
+            goal_tolerance: Self::DEFAULT_GOAL_TOLERANCE,
+            direction,
+            planner: Planner::RrtStarRm,
+            sense: RmSense::Minimize,
+            beta: None,
+            time_limit: Self::DEFAULT_TIME,
+            waypoints: Self::DEFAULT_WAYPOINTS,
+            scene: None,
+            collision: None,
+            seed: 1,
+            range: Self::DEFAULT_RANGE,
+            goal_bias: Self::DEFAULT_GOAL_BIAS,
+            workspace: None,
+            seed_paths: Vec::new(),
+        }
+    }
+}
+
+/// A planned, timed trajectory with its RM profile.
+#[derive(Clone, Debug, Serialize)]
+pub struct Plan {
+    pub joint_names: Vec<String>,
+    pub positions: Vec<Vec<f64>>,
+    pub times: Vec<f64>,
+    /// RM (kg) at each waypoint along the planning direction.
+    pub rm: Vec<f64>,
+    pub cumulative_rm: f64,
+    pub mean_rm: f64,
+    pub max_rm: f64,
+    pub goal_error_m: f64,
+    pub planning_time_s: f64,
+    pub planner: &'static str,
+    pub tip_positions: Vec<[f64; 3]>,
+    pub direction: [f64; 3],
+    pub maximize: bool,
+    pub beta: f64,
+    pub seed: u64,
+    /// "cubic-spline", or "linear" when the spline failed a check.
+    pub shape: &'static str,
+    /// The planner's own path (joint space) before smoothing.
+    pub path_nodes: Vec<Vec<f64>>,
+    pub iterations: u64,
+    pub tree_size: u64,
+    pub path_cost: f64,
+}
+
+fn lcg(state: &mut u64) -> f64 {
+    *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    (*state >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// A configuration whose tip is at `target`: plain CLIK from the neutral configuration, then from deterministic
+/// pseudo-random ones within the limits.
+pub fn configuration_for_tip(model: &RobotModel, target: &Vector3<f64>, seed: u64) -> Result<Vec<f64>> {
+    let settings = ClikSettings::new(model);
+    let mut buffers = ClikWorkspace::new(model);
+    let mut q = vec![0.0; model.dof()];
+    let mut state = seed ^ 0x9e37_79b9_7f4a_7c15;
+    let mut start = model.neutral_configuration();
+    for _ in 0..32 {
+        if clik::solve(model, &mut buffers, &start, target, &settings, &mut q).is_some() {
+            return Ok(q);
+        }
+        for (v, j) in start.iter_mut().zip(model.joints()) {
+            let (lo, hi) = (j.lower.max(-std::f64::consts::PI), j.upper.min(std::f64::consts::PI));
+            *v = lo + (hi - lo) * lcg(&mut state);
+        }
+    }
+    Err(Error::Invalid(format!("start position ({:.4}, {:.4}, {:.4}) is unreachable", target.x, target.y, target.z)))
+}
+
+fn bridge_direction(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// Plan, smooth, time and evaluate.
+pub fn plan(spec: &PlanSpec) -> Result<Plan> {
+    let model =
+        Arc::new(RobotModel::from_urdf_file(&spec.urdf, &ChainSpec::new(spec.base.as_deref(), spec.tip.as_deref()))?);
+    let n = model.dof();
+    let check_positive = |v: f64, what: &str| {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(Error::Invalid(format!("{what} must be a positive number, got {v}")))
+        }
+    };
+    check_positive(spec.goal_tolerance, "goal tolerance")?;
+    check_positive(spec.time_limit, "planning time")?;
+    check_positive(spec.range, "range")?;
+    if spec.waypoints < 2 {
+        return Err(Error::Invalid("at least 2 waypoints are needed".into()));
+    }
+    if !(0.0..=1.0).contains(&spec.goal_bias) {
+        return Err(Error::Invalid("goal bias must be in [0, 1]".into()));
+    }
+    if !spec.goal_position.iter().all(|v| v.is_finite()) {
+        return Err(Error::Invalid("goal position must be finite".into()));
+    }
+    let start = match &spec.start {
+        Start::Configuration(q) => {
+            model.check_configuration(q)?;
+            q.clone()
+        }
+        Start::TipPosition(p) => configuration_for_tip(&model, p, spec.seed)?,
+    };
+    if !model.within_limits(&start) {
+        return Err(Error::Invalid("start configuration is outside the joint limits".into()));
+    }
+    let mut ws = Workspace::new(&model);
+    forward_kinematics(&model, &mut ws, &start);
+    let tip = model.tip_point();
+    let start_tip = point_position(&ws, &tip);
+
+    let (rm_planner, default_beta) = match spec.planner {
+        Planner::RrtStarRm => (true, ObjectiveSettings::DEFAULT_BETA),
+        Planner::RrtStar => (false, 1.0),
+    };
+    let beta = spec.beta.unwrap_or(default_beta);
+    let collision = match &spec.collision {
+        Some(p) => p.clone(),
+        None => default_collision_file(&spec.urdf),
+    };
+    let collision =
+        if spec.collision.is_some() || collision.exists() { collision.display().to_string() } else { String::new() };
+    let (lo, hi) = spec.workspace.unwrap_or_else(|| {
+        let margin = Vector3::repeat(0.15);
+        (start_tip.inf(&spec.goal_position) - margin, start_tip.sup(&spec.goal_position) + margin)
+    });
+    if spec.seed_paths.len() > 1 {
+        return Err(Error::Invalid("one seed path at most".into()));
+    }
+    for seed_path in &spec.seed_paths {
+        for q in seed_path {
+            model.check_configuration(q)?;
+        }
+    }
+    let maximize = spec.sense == RmSense::Maximize;
+    let request = bridge::PlanRequest {
+        urdf: spec.urdf.display().to_string(),
+        base: spec.base.clone().unwrap_or_default(),
+        tip: spec.tip.clone().unwrap_or_default(),
+        start: start.clone(),
+        goal_position: bridge_direction(&spec.goal_position),
+        goal_tolerance: spec.goal_tolerance,
+        objective: bridge::ObjectiveConfig {
+            direction: bridge_direction(&spec.direction),
+            beta,
+            maximize,
+            joint_weight: ObjectiveSettings::DEFAULT_JOINT_WEIGHT,
+            rm_reference: ObjectiveSettings::DEFAULT_RM_REFERENCE,
+            link: String::new(),
+            point: [0.0; 3],
+        },
+        clik: bridge::ClikConfig {
+            nullspace: rm_planner,
+            direction: bridge_direction(&spec.direction),
+            maximize,
+            step: 0.5,
+            tolerance: 1e-4,
+            max_iterations: 200,
+            has_orientation: false,
+            orientation: [0.0; 9],
+        },
+        time_limit: spec.time_limit,
+        seed: spec.seed,
+        range: spec.range,
+        goal_bias: spec.goal_bias,
+        workspace_min: bridge_direction(&lo),
+        workspace_max: bridge_direction(&hi),
+        scene_file: spec.scene.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
+        collision_file: collision,
+        seed_path: spec.seed_paths.iter().flatten().flatten().copied().collect(),
+    };
+    let mut session = bridge::new_planning_session(&request).map_err(|e| Error::Invalid(e.what().to_string()))?;
+    let result = session.pin_mut().solve().map_err(|e| Error::Invalid(e.what().to_string()))?;
+    if !result.exact {
+        let closest = if result.goal_distance.is_finite() {
+            format!(" (closest approach {:.4} m from the goal)", result.goal_distance)
+        } else {
+            String::new()
+        };
+        return Err(Error::Invalid(format!("no solution within {} s of planning{closest}", spec.time_limit)));
+    }
+    let path_nodes: Vec<Vec<f64>> = result.path.chunks(n).map(<[f64]>::to_vec).collect();
+
+    let lower: Vec<f64> = model.joints().iter().map(|j| j.lower).collect();
+    let upper: Vec<f64> = model.joints().iter().map(|j| j.upper).collect();
+    let timing = timing_limits(&model);
+    let mut is_valid = |q: &[f64]| session.is_valid(q);
+    let (trajectory, shape) =
+        smooth_and_time(&path_nodes, &lower, &upper, &timing, spec.waypoints, 0.02, &mut is_valid)?;
+
+    let options = RmOptions::default();
+    let mut rm = Vec::with_capacity(trajectory.positions.len());
+    let mut tip_positions = Vec::with_capacity(trajectory.positions.len());
+    for q in &trajectory.positions {
+        rm.push(reflected_mass(&model, &mut ws, q, &spec.direction, &tip, &options)?.value);
+        let p = point_position(&ws, &tip);
+        tip_positions.push([p.x, p.y, p.z]);
+    }
+    let cumulative_rm: f64 = rm.iter().sum();
+    let last = tip_positions.last().copied().unwrap_or([f64::NAN; 3]);
+    let goal_error_m = (Vector3::from(last) - spec.goal_position).norm();
+    Ok(Plan {
+        joint_names: model.joint_names(),
+        mean_rm: cumulative_rm / rm.len() as f64,
+        max_rm: rm.iter().copied().fold(f64::MIN, f64::max),
+        positions: trajectory.positions,
+        times: trajectory.times,
+        rm,
+        cumulative_rm,
+        goal_error_m,
+        planning_time_s: result.planning_time,
+        planner: spec.planner.name(),
+        tip_positions,
+        direction: bridge_direction(&spec.direction),
+        maximize,
+        beta,
+        seed: spec.seed,
+        shape: match shape {
+            Shape::CubicSpline => "cubic-spline",
+            Shape::Linear => "linear",
+        },
+        path_nodes,
+        iterations: result.iterations,
+        tree_size: result.tree_size,
+        path_cost: result.best_cost,
+    })
+}
+
+/// Joint speed limits from the URDF (1 rad/s where it gives none) and accelerations of twice that per second.
+pub fn timing_limits(model: &RobotModel) -> TimingLimits {
+    let max_velocity: Vec<f64> =
+        model.joints().iter().map(|j| if j.max_velocity > 0.0 { j.max_velocity } else { 1.0 }).collect();
+    let max_acceleration = max_velocity.iter().map(|v| 2.0 * v).collect();
+    TimingLimits { max_velocity, max_acceleration }
+}
