@@ -4,6 +4,8 @@
 
 #include <ompl/base/spaces/RealVectorStateSpace.h>
 
+#include <algorithm>
+
 namespace rmplan
 {
     struct ClikSolver::Impl
@@ -39,16 +41,24 @@ namespace rmplan
         return impl_->handle->statistics();
     }
 
+    namespace
+    {
+        using Values = ompl::base::RealVectorStateSpace::StateType;
+
+        const ompl::base::RealVectorBounds &boundsOf(const ompl::base::StateSpace *space)
+        {
+            return space->as<ompl::base::RealVectorStateSpace>()->getBounds();
+        }
+    }  // namespace
+
     ClikStateSampler::ClikStateSampler(const ompl::base::StateSpace *space, ClikSolverPtr solver, WorkspaceBox box,
-                                       unsigned attempts)
-      : StateSampler(space)
-      , solver_(std::move(solver))
-      , box_(box)
-      , attempts_(attempts)
-      , joint_(space->allocDefaultStateSampler())
+                                       unsigned attempts, std::optional<std::uint32_t> seed)
+      : StateSampler(space), solver_(std::move(solver)), box_(box), attempts_(attempts)
     {
         if (space->getDimension() != solver_->robot()->dof())
             throw std::runtime_error("ClikStateSampler: state space dimension differs from the robot's dof");
+        if (seed)
+            rng_.setLocalSeed(*seed);
     }
 
     void ClikStateSampler::sampleUniform(ompl::base::State *state)
@@ -63,23 +73,32 @@ namespace rmplan
                 return;
         }
         ++fallbacks_;
-        joint_->sampleUniform(state);
+        uniformJoints(boundsOf(space_), rng_, q);
     }
 
     void ClikStateSampler::sampleUniformNear(ompl::base::State *state, const ompl::base::State *near, double distance)
     {
-        joint_->sampleUniformNear(state, near, distance);
+        const auto &bounds = boundsOf(space_);
+        double *q = state->as<Values>()->values;
+        const double *c = near->as<Values>()->values;
+        for (std::size_t k = 0; k < bounds.low.size(); ++k)
+            q[k] = rng_.uniformReal(std::max(bounds.low[k], c[k] - distance), std::min(bounds.high[k], c[k] + distance));
     }
 
     void ClikStateSampler::sampleGaussian(ompl::base::State *state, const ompl::base::State *mean, double stdDev)
     {
-        joint_->sampleGaussian(state, mean, stdDev);
+        const auto &bounds = boundsOf(space_);
+        double *q = state->as<Values>()->values;
+        const double *c = mean->as<Values>()->values;
+        for (std::size_t k = 0; k < bounds.low.size(); ++k)
+            q[k] = std::clamp(rng_.gaussian(c[k], stdDev), bounds.low[k], bounds.high[k]);
     }
 
-    ompl::base::StateSamplerAllocator clikStateSamplerAllocator(ClikSolverPtr solver, WorkspaceBox box)
+    ompl::base::StateSamplerAllocator clikStateSamplerAllocator(ClikSolverPtr solver, WorkspaceBox box,
+                                                                std::optional<std::uint32_t> seed)
     {
-        return [solver, box](const ompl::base::StateSpace *space) {
-            return std::make_shared<ClikStateSampler>(space, solver, box);
+        return [solver, box, seed](const ompl::base::StateSpace *space) {
+            return std::make_shared<ClikStateSampler>(space, solver, box, 10, seed);
         };
     }
 }  // namespace rmplan

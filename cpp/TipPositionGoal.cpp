@@ -17,7 +17,6 @@ namespace rmplan
       , solver_(std::move(solver))
       , position_(position)
       , orientation_(orientation)
-      , joint_(si->allocStateSampler())
     {
         if (!(tolerance > 0.0) || !std::isfinite(tolerance))
             throw std::runtime_error("TipPositionGoal: tolerance must be positive");
@@ -55,8 +54,10 @@ namespace rmplan
             const double *from = nullptr;
             if (i > 0)
             {
-                joint_->sampleUniform(near);
-                from = near->as<ompl::base::RealVectorStateSpace::StateType>()->values;
+                // Restart from a random configuration.
+                double *r = near->as<ompl::base::RealVectorStateSpace::StateType>()->values;
+                uniformJoints(si_->getStateSpace()->as<ompl::base::RealVectorStateSpace>()->getBounds(), rng_, r);
+                from = r;
             }
             if (solver_->solve(position_, from, q) && si_->isValid(state))
                 break;

@@ -4,6 +4,9 @@
 #include "rmplan/Robot.hpp"
 #include "rmplan/src/ffi.rs.h"
 
+#include <ompl/base/spaces/RealVectorBounds.h>
+#include <ompl/util/RandomNumbers.h>
+
 #include <stdexcept>
 
 namespace rmplan
@@ -25,6 +28,13 @@ namespace rmplan
         {
             throw std::runtime_error(e.what());
         }
+    }
+
+    /// A configuration drawn uniformly within the space bounds.
+    inline void uniformJoints(const ompl::base::RealVectorBounds &bounds, ompl::RNG &rng, double *q)
+    {
+        for (std::size_t k = 0; k < bounds.low.size(); ++k)
+            q[k] = rng.uniformReal(bounds.low[k], bounds.high[k]);
     }
 
     inline rust::Slice<const double> slice(const double *values, std::size_t n)

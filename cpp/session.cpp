@@ -11,11 +11,13 @@
 #include <ompl/base/PlannerData.h>
 #include <ompl/base/ProblemDefinition.h>
 #include <ompl/base/ScopedState.h>
+#include <ompl/base/objectives/PathLengthOptimizationObjective.h>
 #include <ompl/geometric/PathGeometric.h>
 #include <ompl/util/Console.h>
 #include <ompl/util/RandomNumbers.h>
 
 #include <chrono>
+#include <cstdint>
 #include <cmath>
 #include <sstream>
 
@@ -36,6 +38,7 @@ namespace rmplan
             ob::ProblemDefinitionPtr pdef;
             std::shared_ptr<RRTstarRM> planner;
             double timeLimit{1.0};
+            std::uint64_t maxIterations{0};
         };
 
         namespace
@@ -52,10 +55,12 @@ namespace rmplan
         PlanningSession::PlanningSession(const PlanRequest &request) : impl_(std::make_unique<Impl>())
         {
             ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
-            // Must precede every RNG the planner and samplers create.
-            ompl::RNG::setSeed(request.seed == 0 ? 1 : request.seed);
+            // Local seeds for every random stream of the session (OMPL's global seed can be set only once per
+            // process): the planner's goal bias, the sampler, the goal's restarts.
+            const auto seed = static_cast<std::uint32_t>(request.seed ^ (request.seed >> 32));
             auto &s = *impl_;
             s.timeLimit = request.time_limit;
+            s.maxIterations = request.max_iterations;
             s.robot = Robot::load(std::string(request.urdf), std::string(request.base), std::string(request.tip));
             const std::size_t n = s.robot->dof();
             if (request.start.size() != n)
@@ -75,7 +80,7 @@ namespace rmplan
             s.solver = std::make_shared<ClikSolver>(s.robot, clik);
             s.solver->addSeed(request.start.data());
             s.space->setStateSamplerAllocator(
-                clikStateSamplerAllocator(s.solver, WorkspaceBox{request.workspace_min, request.workspace_max}));
+                clikStateSamplerAllocator(s.solver, WorkspaceBox{request.workspace_min, request.workspace_max}, seed + 1));
 
             s.si = std::make_shared<ob::SpaceInformation>(s.space);
             s.si->setStateValidityChecker(std::make_shared<SceneValidityChecker>(s.si, s.scene));
@@ -93,6 +98,7 @@ namespace rmplan
                 throw std::runtime_error("start configuration collides with '" + contact + "'");
 
             s.goal = std::make_shared<TipPositionGoal>(s.si, s.solver, request.goal_position, request.goal_tolerance);
+            s.goal->setLocalSeed(seed + 2);
             // Reject an unreachable goal before spending the planning time.
             ob::ScopedState<> probe(s.space);
             s.goal->sampleGoal(probe.get());
@@ -111,9 +117,13 @@ namespace rmplan
             objective.rmReference = request.objective.rm_reference;
             objective.link = std::string(request.objective.link);
             objective.point = request.objective.point;
-            s.pdef->setOptimizationObjective(std::make_shared<ReflectedMassObjective>(s.si, s.robot, objective));
+            if (request.path_length_objective)
+                s.pdef->setOptimizationObjective(std::make_shared<ob::PathLengthOptimizationObjective>(s.si));
+            else
+                s.pdef->setOptimizationObjective(std::make_shared<ReflectedMassObjective>(s.si, s.robot, objective));
 
             s.planner = std::make_shared<RRTstarRM>(s.si);
+            s.planner->setLocalSeed(seed);
             s.planner->setRange(request.range);
             s.planner->setGoalBias(request.goal_bias);
             if (!request.seed_path.empty())
@@ -135,11 +145,27 @@ namespace rmplan
         {
             auto &s = *impl_;
             const auto t0 = std::chrono::steady_clock::now();
-            const ob::PlannerStatus status = s.planner->ob::Planner::solve(s.timeLimit);
+            double firstSolution = -1.0;
+            s.pdef->setIntermediateSolutionCallback(
+                [&](const ob::Planner *, const std::vector<const ob::State *> &, const ob::Cost &) {
+                    if (firstSolution < 0.0)
+                        firstSolution =
+                            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+                });
+            ob::PlannerTerminationCondition ptc = ob::timedPlannerTerminationCondition(s.timeLimit);
+            if (s.maxIterations > 0)
+            {
+                auto *planner = s.planner.get();
+                const std::uint64_t limit = s.maxIterations;
+                ptc = ob::plannerOrTerminationCondition(
+                    ptc, ob::PlannerTerminationCondition([planner, limit] { return planner->numIterations() >= limit; }));
+            }
+            const ob::PlannerStatus status = s.planner->solve(ptc);
             const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
             PlanResult result{};
             result.planning_time = elapsed;
+            result.first_solution_time = firstSolution;
             result.iterations = s.planner->numIterations();
             ob::PlannerData data(s.si);
             s.planner->getPlannerData(data);

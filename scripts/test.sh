@@ -1,5 +1,8 @@
 #!/usr/bin/env bash
-# The whole test suite: Rust unit and integration tests (fixtures are committed, so no Python is needed).
+# The whole test suite: Rust unit and integration tests (fixtures are committed, so no Python is needed), then
+# the C++ integration tests against the built static library.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
+cargo build --release --locked
 cargo test --release --locked
+bash scripts/cpp_tests.sh

@@ -79,6 +79,8 @@ pub mod bridge {
         objective: ObjectiveConfig,
         clik: ClikConfig,
         time_limit: f64,
+        /// Stop after this many RRT* iterations (0: run for `time_limit`); with `seed`, makes runs repeatable.
+        max_iterations: u64,
         seed: u64,
         range: f64,
         goal_bias: f64,
@@ -87,6 +89,8 @@ pub mod bridge {
         scene_file: String,
         collision_file: String,
         seed_path: Vec<f64>,
+        /// Plan with OMPL's joint-space PathLengthOptimizationObjective instead (for benchmarks).
+        path_length_objective: bool,
     }
 
     /// The raw OMPL solution (flattened states) and planner statistics.
@@ -98,6 +102,8 @@ pub mod bridge {
         tree_size: u64,
         best_cost: f64,
         planning_time: f64,
+        /// Seconds until the first solution; negative when none was found.
+        first_solution_time: f64,
         goal_distance: f64,
     }
 

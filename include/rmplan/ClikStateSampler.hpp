@@ -74,12 +74,14 @@ namespace rmplan
 
     /// OMPL state sampler: sampleUniform draws a tip position uniformly in the workspace box and solves for it
     /// with the CLIK solver. After `attempts` failed solves it falls back to a uniform joint sample.
-    /// sampleUniformNear and sampleGaussian are the joint-space ones of the underlying space.
+    /// sampleUniformNear and sampleGaussian perturb the joints (uniformly / normally), clamped to the bounds.
+    /// The space must be a RealVectorStateSpace over the robot's joints (e.g. rmplan::JointStateSpace).
     class ClikStateSampler : public ompl::base::StateSampler
     {
     public:
+        /// `seed`: a local seed for this sampler's random numbers (repeatable runs); default: OMPL's global one.
         ClikStateSampler(const ompl::base::StateSpace *space, ClikSolverPtr solver, WorkspaceBox box,
-                         unsigned attempts = 10);
+                         unsigned attempts = 10, std::optional<std::uint32_t> seed = std::nullopt);
 
         void sampleUniform(ompl::base::State *state) override;
         void sampleUniformNear(ompl::base::State *state, const ompl::base::State *near, double distance) override;
@@ -95,10 +97,10 @@ namespace rmplan
         ClikSolverPtr solver_;
         WorkspaceBox box_;
         unsigned attempts_;
-        ompl::base::StateSamplerPtr joint_;
         std::uint64_t fallbacks_{0};
     };
 
-    /// For StateSpace::setStateSamplerAllocator.
-    ompl::base::StateSamplerAllocator clikStateSamplerAllocator(ClikSolverPtr solver, WorkspaceBox box);
+    /// For StateSpace::setStateSamplerAllocator. With `seed`, every sampler it makes draws the same numbers.
+    ompl::base::StateSamplerAllocator clikStateSamplerAllocator(ClikSolverPtr solver, WorkspaceBox box,
+                                                                std::optional<std::uint32_t> seed = std::nullopt);
 }  // namespace rmplan

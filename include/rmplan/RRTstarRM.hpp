@@ -3,6 +3,7 @@
 
 #include <ompl/geometric/planners/rrt/RRTstar.h>
 
+#include <cstdint>
 #include <vector>
 
 namespace rmplan
@@ -34,6 +35,13 @@ namespace rmplan
         }
 
         void clear() override;
+
+        /// A local seed for the planner's own random numbers (goal biasing): with seeded samplers and goals,
+        /// runs repeat exactly.
+        void setLocalSeed(std::uint32_t seed)
+        {
+            rng_.setLocalSeed(seed);
+        }
 
     private:
         void insertSeedPaths();

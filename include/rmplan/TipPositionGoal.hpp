@@ -6,8 +6,10 @@
 
 #include <ompl/base/SpaceInformation.h>
 #include <ompl/base/goals/GoalSampleableRegion.h>
+#include <ompl/util/RandomNumbers.h>
 
 #include <array>
+#include <cstdint>
 #include <optional>
 
 namespace rmplan
@@ -31,6 +33,12 @@ namespace rmplan
         void sampleGoal(ompl::base::State *state) const override;
         unsigned int maxSampleCount() const override;
 
+        /// A local seed for the random restarts of sampleGoal (repeatable runs).
+        void setLocalSeed(std::uint32_t seed)
+        {
+            rng_.setLocalSeed(seed);
+        }
+
         const std::array<double, 3> &position() const
         {
             return position_;
@@ -40,7 +48,7 @@ namespace rmplan
         ClikSolverPtr solver_;
         std::array<double, 3> position_;
         std::optional<std::array<double, 9>> orientation_;
-        ompl::base::StateSamplerPtr joint_;
+        mutable ompl::RNG rng_;
         unsigned attempts_{10};
     };
 }  // namespace rmplan

@@ -2,6 +2,7 @@
 //! come from the library.
 
 mod args;
+mod bench;
 mod info;
 mod iso;
 mod plan;
@@ -29,6 +30,8 @@ enum Command {
     Info(info::InfoArgs),
     /// Plan a motion that minimises (or maximises) RM, with OMPL's RRT*.
     Plan(plan::PlanArgs),
+    /// Benchmark the paper task: rrtstar against rrtstar-rm over many seeds, and the objective's cost.
+    Bench(bench::BenchArgs),
 }
 
 /// Parse, run, and turn any error into one line on stderr.
@@ -50,6 +53,7 @@ pub fn run() -> i32 {
         Command::Iso15066(a) => iso::run(&a),
         Command::Info(a) => info::run(&a),
         Command::Plan(a) => plan::run(&a),
+        Command::Bench(a) => bench::run(&a),
     };
     match result {
         Ok(()) => 0,

@@ -48,6 +48,9 @@ pub struct PlanArgs {
     /// Planning time (s).
     #[arg(long, value_name = "S", default_value_t = PlanSpec::DEFAULT_TIME, allow_hyphen_values = true)]
     pub time: f64,
+    /// Stop after N RRT* iterations (still capped by --time): with --seed, the same plan on every machine.
+    #[arg(long, value_name = "N")]
+    pub iterations: Option<u64>,
     /// Waypoints of the output trajectory.
     #[arg(long, value_name = "N", default_value_t = PlanSpec::DEFAULT_WAYPOINTS)]
     pub waypoints: usize,
@@ -98,6 +101,10 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
         spec.beta = Some(beta);
     }
     spec.time_limit = args.time;
+    if args.iterations == Some(0) {
+        return Err(Error::Invalid("--iterations must be at least 1".into()));
+    }
+    spec.max_iterations = args.iterations;
     spec.waypoints = args.waypoints;
     spec.scene = args.scene.clone();
     spec.collision = args.collision.clone();

@@ -50,6 +50,15 @@ impl Planner {
     }
 }
 
+/// What RRT* optimises.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ObjectiveKind {
+    /// rmplan's ReflectedMassObjective (distance and RM, weighted by beta).
+    ReflectedMass,
+    /// OMPL's PathLengthOptimizationObjective in joint space: the reference for objective-cost benchmarks.
+    JointPathLength,
+}
+
 /// Where the motion starts.
 #[derive(Clone, Debug)]
 pub enum Start {
@@ -76,6 +85,9 @@ pub struct PlanSpec {
     pub beta: Option<f64>,
     /// Planning time (s).
     pub time_limit: f64,
+    /// Stop after this many RRT* iterations instead (still capped by `time_limit`): with `seed`, the plan is
+    /// then the same on every machine.
+    pub max_iterations: Option<u64>,
     /// Waypoints of the output trajectory.
     pub waypoints: usize,
     pub scene: Option<PathBuf>,
@@ -90,6 +102,7 @@ pub struct PlanSpec {
     pub workspace: Option<(Vector3<f64>, Vector3<f64>)>,
     /// Joint-space paths inserted into the RRT* tree before planning.
     pub seed_paths: Vec<Vec<Vec<f64>>>,
+    pub objective: ObjectiveKind,
 }
 
 impl PlanSpec {
@@ -112,6 +125,7 @@ impl PlanSpec {
             sense: RmSense::Minimize,
             beta: None,
             time_limit: Self::DEFAULT_TIME,
+            max_iterations: None,
             waypoints: Self::DEFAULT_WAYPOINTS,
             scene: None,
             collision: None,
@@ -120,6 +134,7 @@ impl PlanSpec {
             goal_bias: Self::DEFAULT_GOAL_BIAS,
             workspace: None,
             seed_paths: Vec::new(),
+            objective: ObjectiveKind::ReflectedMass,
         }
     }
 }
@@ -137,6 +152,8 @@ pub struct Plan {
     pub max_rm: f64,
     pub goal_error_m: f64,
     pub planning_time_s: f64,
+    /// Time until RRT* found its first solution (s).
+    pub first_solution_time_s: Option<f64>,
     pub planner: &'static str,
     pub tip_positions: Vec<[f64; 3]>,
     pub direction: [f64; 3],
@@ -271,6 +288,7 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
             orientation: [0.0; 9],
         },
         time_limit: spec.time_limit,
+        max_iterations: spec.max_iterations.unwrap_or(0),
         seed: spec.seed,
         range: spec.range,
         goal_bias: spec.goal_bias,
@@ -279,6 +297,7 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
         scene_file: spec.scene.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
         collision_file: collision,
         seed_path: spec.seed_paths.iter().flatten().flatten().copied().collect(),
+        path_length_objective: spec.objective == ObjectiveKind::JointPathLength,
     };
     let mut session = bridge::new_planning_session(&request).map_err(|e| Error::Invalid(e.what().to_string()))?;
     let result = session.pin_mut().solve().map_err(|e| Error::Invalid(e.what().to_string()))?;
@@ -288,7 +307,11 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
         } else {
             String::new()
         };
-        return Err(Error::Invalid(format!("no solution within {} s of planning{closest}", spec.time_limit)));
+        let budget = match spec.max_iterations {
+            Some(i) => format!("{i} iterations"),
+            None => format!("{} s of planning", spec.time_limit),
+        };
+        return Err(Error::Invalid(format!("no solution within {budget}{closest}")));
     }
     let path_nodes: Vec<Vec<f64>> = result.path.chunks(n).map(<[f64]>::to_vec).collect();
 
@@ -320,6 +343,7 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
         cumulative_rm,
         goal_error_m,
         planning_time_s: result.planning_time,
+        first_solution_time_s: (result.first_solution_time >= 0.0).then_some(result.first_solution_time),
         planner: spec.planner.name(),
         tip_positions,
         direction: bridge_direction(&spec.direction),

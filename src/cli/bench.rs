@@ -1,0 +1,139 @@
+//! `rmplan bench`: the paper task over many seeds for `rrtstar` and `rrtstar-rm` (the paper's Table I measures),
+//! and the per-iteration cost of the RM objective against OMPL's path-length objective.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use nalgebra::Vector3;
+use rmplan::planning::plan::{plan, ObjectiveKind, PlanSpec, Planner, Start};
+use rmplan::planning::task::{PAPER_DIRECTION, PAPER_GOAL, PAPER_START};
+use rmplan::{Error, Result};
+use serde_json::json;
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// URDF of the robot (the paper task is defined for the shipped UR5).
+    #[arg(long, value_name = "URDF", default_value = "robots/ur5.urdf")]
+    pub robot: PathBuf,
+    /// Scene JSON.
+    #[arg(long, value_name = "FILE", default_value = "robots/ur5_paper_scene.json")]
+    pub scene: PathBuf,
+    /// Seeds 1..=N per planner.
+    #[arg(long, value_name = "N", default_value_t = 20)]
+    pub seeds: u64,
+    /// Planning time per run (s).
+    #[arg(long, value_name = "S", default_value_t = PlanSpec::DEFAULT_TIME)]
+    pub time: f64,
+    /// RRT* iterations per run of the objective-cost comparison.
+    #[arg(long, value_name = "N", default_value_t = 1500)]
+    pub objective_iterations: u64,
+    /// Also write all figures as JSON.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+}
+
+struct Stats {
+    mean: f64,
+    std: f64,
+    min: f64,
+    max: f64,
+}
+
+fn stats(values: &[f64]) -> Stats {
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let var = values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1.0).max(1.0);
+    Stats {
+        mean,
+        std: var.sqrt(),
+        min: values.iter().copied().fold(f64::INFINITY, f64::min),
+        max: values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+    }
+}
+
+fn paper_spec(args: &BenchArgs, planner: Planner, seed: u64) -> PlanSpec {
+    let mut spec = PlanSpec::new(
+        &args.robot,
+        Start::Configuration(PAPER_START.to_vec()),
+        Vector3::from(PAPER_GOAL),
+        Vector3::from(PAPER_DIRECTION),
+    );
+    spec.planner = planner;
+    spec.scene = Some(args.scene.clone());
+    spec.seed = seed;
+    spec.time_limit = args.time;
+    spec
+}
+
+pub fn run(args: &BenchArgs) -> Result<()> {
+    if args.seeds == 0 {
+        return Err(Error::Invalid("--seeds must be at least 1".into()));
+    }
+    let mut report = serde_json::Map::new();
+    let mut cumulative_means = Vec::new();
+    println!("paper task, {} seeds, {} s each (RM along x, kg)", args.seeds, args.time);
+    println!("| planner | RM per waypoint mean ± std (min, max) | cumulative RM mean ± std (min, max) | max goal error | planning time mean (max) | first solution mean (max) | iterations mean |");
+    println!("|---|---|---|---|---|---|---|");
+    for planner in [Planner::RrtStar, Planner::RrtStarRm] {
+        let (mut cumulative, mut waypoint_rm, mut goal, mut time, mut first, mut iterations) =
+            (vec![], vec![], vec![], vec![], vec![], vec![]);
+        for seed in 1..=args.seeds {
+            let p = plan(&paper_spec(args, planner, seed))?;
+            cumulative.push(p.cumulative_rm);
+            waypoint_rm.extend(&p.rm);
+            goal.push(p.goal_error_m);
+            time.push(p.planning_time_s);
+            first.push(p.first_solution_time_s.unwrap_or(f64::NAN));
+            iterations.push(p.iterations as f64);
+        }
+        let (c, w, t, f, it) =
+            (stats(&cumulative), stats(&waypoint_rm), stats(&time), stats(&first), stats(&iterations));
+        let max_goal = goal.iter().copied().fold(0.0, f64::max);
+        println!(
+            "| {} | {:.3} ± {:.3} ({:.3}, {:.3}) | {:.2} ± {:.2} ({:.2}, {:.2}) | {:.2} mm | {:.3} s ({:.3}) | {:.3} s ({:.3}) | {:.0} |",
+            planner.name(), w.mean, w.std, w.min, w.max, c.mean, c.std, c.min, c.max, max_goal * 1000.0,
+            t.mean, t.max, f.mean, f.max, it.mean
+        );
+        cumulative_means.push(c.mean);
+        report.insert(
+            planner.name().into(),
+            json!({"cumulative_rm": cumulative, "goal_error_m": goal, "planning_time_s": time,
+                   "first_solution_time_s": first, "iterations": iterations,
+                   "waypoint_rm_mean": w.mean, "waypoint_rm_std": w.std}),
+        );
+    }
+    let reduction = 1.0 - cumulative_means[1] / cumulative_means[0];
+    println!("rrtstar-rm reduces the mean cumulative RM by {:.1}% against rrtstar", 100.0 * reduction);
+    report.insert("cumulative_rm_reduction".into(), json!(reduction));
+
+    // Per-iteration cost: the same RRT* (plain CLIK sampler) for a fixed number of iterations.
+    println!(
+        "\nper-iteration cost over {} RRT* iterations (rrtstar sampler, paper task, seeds 1..=5)",
+        args.objective_iterations
+    );
+    println!("| objective | µs per iteration mean (min, max) |");
+    println!("|---|---|");
+    for (name, kind) in [
+        ("ReflectedMassObjective", ObjectiveKind::ReflectedMass),
+        ("PathLengthOptimizationObjective", ObjectiveKind::JointPathLength),
+    ] {
+        let mut per_iteration = Vec::new();
+        for seed in 1..=5 {
+            let mut spec = paper_spec(args, Planner::RrtStar, seed);
+            spec.objective = kind;
+            spec.max_iterations = Some(args.objective_iterations);
+            spec.time_limit = 60.0;
+            let p = plan(&spec)?;
+            per_iteration.push(1e6 * p.planning_time_s / p.iterations as f64);
+        }
+        let s = stats(&per_iteration);
+        println!("| {name} | {:.1} ({:.1}, {:.1}) |", s.mean, s.min, s.max);
+        report.insert(format!("us_per_iteration_{name}"), json!(per_iteration));
+    }
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&serde_json::Value::Object(report))
+            .map_err(|e| Error::Invalid(e.to_string()))?;
+        std::fs::write(path, text).map_err(|e| Error::Io { path: path.clone(), reason: e.to_string() })?;
+    }
+    Ok(())
+}

@@ -1,0 +1,193 @@
+//! End-to-end tests of `rmplan plan`: the paper task through OMPL, the output format, repeatability, and the
+//! one-line errors. Runs use an iteration budget so they are quick and repeatable on any machine.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+const PAPER_START: &str = "1.383,-0.933,-1.989,-1.790,1.571,-0.188";
+
+fn repo(path: &str) -> String {
+    format!("{}/{path}", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn out_file(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("rmplan-plan-{}-{name}", std::process::id()))
+}
+
+fn rmplan(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rmplan")).args(args).output().expect("run rmplan")
+}
+
+fn plan_args<'a>(ur5: &'a str, scene: &'a str, out: &'a str, planner: &'a str, seed: &'a str) -> Vec<&'a str> {
+    vec![
+        "plan",
+        "--robot",
+        ur5,
+        "--start",
+        PAPER_START,
+        "--goal-position",
+        "0.55,0.0,0.234",
+        "--direction",
+        "1,0,0",
+        "--planner",
+        planner,
+        "--scene",
+        scene,
+        "--seed",
+        seed,
+        "--iterations",
+        "400",
+        "--time",
+        "30",
+        "--out",
+        out,
+    ]
+}
+
+fn run_plan(args: &[&str], out: &PathBuf) -> Value {
+    let o = rmplan(args);
+    assert!(o.status.success(), "rmplan plan failed: {}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_str(&std::fs::read_to_string(out).unwrap()).unwrap()
+}
+
+fn numbers(v: &Value) -> Vec<f64> {
+    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+}
+
+fn assert_error(args: &[&str], needle: &str) {
+    let o = rmplan(args);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "rmplan {args:?}: {stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one line expected: {stderr}");
+    assert!(stderr.contains(needle), "expected '{needle}' in: {stderr}");
+}
+
+#[test]
+fn paper_task_output_is_complete_and_repeatable() {
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let out = out_file("paper.json");
+    let png = out_file("paper.png");
+    let o = out.to_str().unwrap();
+    let mut args = plan_args(&ur5, &scene, o, "rrtstar-rm", "3");
+    args.extend(["--plot", png.to_str().unwrap()]);
+    let v = run_plan(&args, &out);
+    assert_eq!(v["planner"], "rrtstar-rm");
+    assert_eq!(v["joint_names"].as_array().unwrap().len(), 6);
+    let positions = v["positions"].as_array().unwrap();
+    assert_eq!(positions.len(), 48);
+    let times = numbers(&v["times"]);
+    assert_eq!(times[0], 0.0);
+    assert!(times.windows(2).all(|w| w[1] > w[0]));
+    let rm = numbers(&v["rm"]);
+    assert_eq!(rm.len(), 48);
+    assert!((rm.iter().sum::<f64>() - v["cumulative_rm"].as_f64().unwrap()).abs() < 1e-9);
+    assert!(v["goal_error_m"].as_f64().unwrap() <= 0.005);
+    assert!(v["planning_time_s"].as_f64().unwrap() > 0.0);
+    // The trajectory starts exactly at the start configuration.
+    let first = numbers(&positions[0]);
+    let start: Vec<f64> = PAPER_START.split(',').map(|x| x.parse().unwrap()).collect();
+    assert_eq!(first, start);
+    assert!(std::fs::metadata(&png).unwrap().len() > 10_000, "plot written");
+
+    // Same seed, same iterations: the same trajectory.
+    let again = run_plan(&args, &out);
+    assert_eq!(again["positions"], v["positions"]);
+    assert_eq!(again["rm"], v["rm"]);
+}
+
+#[test]
+fn rrtstar_rm_lowers_rm_against_the_baseline() {
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let mut totals = [0.0; 2];
+    for (i, planner) in ["rrtstar", "rrtstar-rm"].iter().enumerate() {
+        for seed in ["1", "2", "3"] {
+            let out = out_file(&format!("cmp-{planner}-{seed}.json"));
+            let v = run_plan(&plan_args(&ur5, &scene, out.to_str().unwrap(), planner, seed), &out);
+            assert_eq!(v["beta"].as_f64().unwrap(), if i == 0 { 1.0 } else { 0.5 });
+            totals[i] += v["cumulative_rm"].as_f64().unwrap();
+        }
+    }
+    assert!(totals[1] < 0.8 * totals[0], "rrtstar-rm {} vs rrtstar {}", totals[1], totals[0]);
+}
+
+#[test]
+fn maximize_raises_rm_and_cube_points_work() {
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let base = |extra: &[&'static str], name: &str| {
+        let out = out_file(name);
+        let mut args = vec![
+            "plan",
+            "--robot",
+            &ur5,
+            "--from",
+            "C10",
+            "--to",
+            "C14",
+            "--direction",
+            "1,0,0",
+            "--scene",
+            &scene,
+            "--iterations",
+            "300",
+            "--time",
+            "30",
+            "--out",
+        ];
+        let o = out.to_str().unwrap().to_string();
+        args.push(&o);
+        args.extend(extra);
+        run_plan(&args, &out)
+    };
+    let low = base(&[], "cube-min.json");
+    let high = base(&["--maximize"], "cube-max.json");
+    assert_eq!(high["maximize"], true);
+    assert!(high["mean_rm"].as_f64().unwrap() > low["mean_rm"].as_f64().unwrap());
+    let tip = numbers(&low["tip_positions"][47]);
+    // C14 = centre (0.40, 0.10, 0.30) + (0.15, 0, 0)
+    assert!(((tip[0] - 0.55).powi(2) + (tip[1] - 0.10).powi(2) + (tip[2] - 0.30).powi(2)).sqrt() <= 0.005);
+}
+
+#[test]
+fn plan_errors_are_one_line() {
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let out = out_file("err.json");
+    let o = out.to_str().unwrap();
+    let with = |start: &str, goal: &str, extra: &[&str]| {
+        let mut a = vec![
+            "plan".to_string(),
+            "--robot".into(),
+            ur5.clone(),
+            "--start".into(),
+            start.into(),
+            "--goal-position".into(),
+            goal.into(),
+            "--direction".into(),
+            "1,0,0".into(),
+            "--scene".into(),
+            scene.clone(),
+            "--out".into(),
+            o.into(),
+        ];
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let check = |a: Vec<String>, needle: &str| assert_error(&a.iter().map(String::as_str).collect::<Vec<_>>(), needle);
+    check(with(PAPER_START, "3.0,0,0.2", &[]), "unreachable");
+    check(with("0,0.6,0,0,0,0", "0.55,0,0.234", &[]), "collides with 'table'");
+    check(with("0,-1,4.0,0,0,0", "0.55,0,0.234", &[]), "outside the joint limits");
+    check(with("0,-1,0", "0.55,0,0.234", &[]), "expected 6 joint values");
+    check(with(PAPER_START, "0.55,0,0.234", &["--iterations", "1"]), "no solution within 1 iterations");
+    check(with(PAPER_START, "0.55,0,0.234", &["--planner", "prm"]), "unknown planner 'prm'");
+    check(with(PAPER_START, "0.55,0,0.234", &["--beta", "1.5"]), "--beta must be in [0, 1]");
+    check(with(PAPER_START, "0.55,0,0.234", &["--time", "-1"]), "planning time must be a positive number");
+    check(with(PAPER_START, "nan,0,0", &[]), "goal position must be finite");
+    let mut missing_scene = with(PAPER_START, "0.55,0,0.234", &[]);
+    missing_scene[10] = "/nonexistent.json".into();
+    check(missing_scene, "/nonexistent.json");
+    assert_error(
+        &["plan", "--robot", &ur5, "--from", "C99", "--to", "C14", "--direction", "1,0,0", "--out", o],
+        "neither an ISO cube point",
+    );
+}

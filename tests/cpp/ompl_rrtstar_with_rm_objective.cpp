@@ -1,0 +1,105 @@
+// OMPL's own ompl::geometric::RRTstar planning the paper task with rmplan's ReflectedMassObjective, CLIK sampler
+// allocator, tip goal and FCL scene. Includes only the public headers and OMPL.
+#include <rmplan/ClikStateSampler.hpp>
+#include <rmplan/JointStateSpace.hpp>
+#include <rmplan/ReflectedMassObjective.hpp>
+#include <rmplan/Robot.hpp>
+#include <rmplan/Scene.hpp>
+#include <rmplan/TipPositionGoal.hpp>
+
+#include <ompl/base/ProblemDefinition.h>
+#include <ompl/base/ScopedState.h>
+#include <ompl/base/SpaceInformation.h>
+#include <ompl/geometric/PathGeometric.h>
+#include <ompl/geometric/planners/rrt/RRTstar.h>
+#include <ompl/util/Console.h>
+#include <ompl/util/RandomNumbers.h>
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "check.hpp"
+
+namespace ob = ompl::base;
+namespace og = ompl::geometric;
+
+int main()
+{
+    ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
+    ompl::RNG::setSeed(7);
+    const std::string root = RMPLAN_ROOT;
+
+    // Bad input reaches C++ as an exception with Rust's one-line message.
+    try
+    {
+        rmplan::Robot::load(root + "/robots/ur5.urdf", "", "no_such_link");
+        CHECK(false);
+    }
+    catch (const std::runtime_error &e)
+    {
+        CHECK(std::string(e.what()).find("unknown link 'no_such_link'") != std::string::npos);
+    }
+
+    auto robot = rmplan::Robot::load(root + "/robots/ur5.urdf");
+    CHECK(robot->dof() == 6);
+    CHECK(robot->jointNames().front() == "shoulder_pan_joint");
+    const std::vector<double> start = {1.383, -0.933, -1.989, -1.790, 1.571, -0.188};
+    const auto tip = robot->tipPosition(start.data());
+    CHECK(std::abs(tip[0] - 0.149) < 1e-3 && std::abs(tip[1] - 0.200) < 1e-3 && std::abs(tip[2] - 0.434) < 1e-3);
+    CHECK(std::abs(robot->reflectedMass(start.data(), {1.0, 0.0, 0.0}) - 0.4610134577590623) < 1e-9);
+
+    auto space = std::make_shared<rmplan::JointStateSpace>(robot);
+    rmplan::ClikOptions clik;  // nullspace RM descent along x
+    auto solver = std::make_shared<rmplan::ClikSolver>(robot, clik);
+    solver->addSeed(start.data());
+    space->setStateSamplerAllocator(
+        rmplan::clikStateSamplerAllocator(solver, rmplan::WorkspaceBox{{0.0, -0.15, 0.08}, {0.70, 0.35, 0.58}}));
+
+    auto si = std::make_shared<ob::SpaceInformation>(space);
+    auto scene = rmplan::Scene::load(robot, root + "/robots/ur5_paper_scene.json", root + "/robots/ur5.collision.json");
+    CHECK(scene->obstacleNames().size() == 3);
+    CHECK(scene->robotShapeCount() == 6);
+    si->setStateValidityChecker(std::make_shared<rmplan::SceneValidityChecker>(si, scene));
+    si->setStateValidityCheckingResolution(0.02 / space->getMaximumExtent());
+    si->setup();
+
+    // A configuration that puts the forearm through the table is invalid; the start is valid.
+    const std::vector<double> through_table = {0.0, 0.6, 0.0, 0.0, 0.0, 0.0};
+    CHECK(scene->firstContact(through_table.data()) == "table");
+    ob::ScopedState<> s(space);
+    for (std::size_t k = 0; k < 6; ++k)
+        s[k] = start[k];
+    CHECK(si->isValid(s.get()));
+
+    auto pdef = std::make_shared<ob::ProblemDefinition>(si);
+    pdef->addStartState(s);
+    auto goal = std::make_shared<rmplan::TipPositionGoal>(si, solver, std::array<double, 3>{0.55, 0.0, 0.234}, 0.005);
+    pdef->setGoal(goal);
+    auto objective = std::make_shared<rmplan::ReflectedMassObjective>(si, robot, rmplan::ObjectiveOptions{});
+    pdef->setOptimizationObjective(objective);
+    CHECK(objective->motionCost(s.get(), s.get()).value() == 0.0);
+    CHECK(std::isfinite(objective->stateCost(s.get()).value()));
+
+    auto planner = std::make_shared<og::RRTstar>(si);
+    planner->setRange(0.5);
+    planner->setProblemDefinition(pdef);
+    planner->setup();
+    const ob::PlannerStatus status = planner->ob::Planner::solve(1.0);
+    CHECK(status == ob::PlannerStatus::EXACT_SOLUTION);
+    if (status == ob::PlannerStatus::EXACT_SOLUTION)
+    {
+        auto path = pdef->getSolutionPath()->as<og::PathGeometric>();
+        CHECK(path->check());
+        CHECK(goal->distanceGoal(path->getStates().back()) < 0.005);
+        const double cost = path->cost(objective).value();
+        CHECK(std::isfinite(cost) && cost > 0.0);
+        std::printf("OMPL RRTstar + ReflectedMassObjective: %zu states, cost %.4f, %u iterations\n",
+                    path->getStateCount(), cost, planner->numIterations());
+    }
+    const auto stats = solver->statistics();
+    CHECK(stats[1] > 0 && stats[1] <= stats[0]);
+
+    std::printf("%s\n", rmplan_test::failures() == 0 ? "ok" : "FAILED");
+    return rmplan_test::failures() == 0 ? 0 : 1;
+}
