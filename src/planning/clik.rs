@@ -8,7 +8,7 @@
 
 use std::sync::{Arc, Mutex};
 
-use nalgebra::{DMatrix, Matrix3, Rotation3, Vector3};
+use nalgebra::{DMatrix, Matrix3, Matrix6, Rotation3, Vector3, Vector6};
 
 use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, point_jacobian, point_position};
@@ -167,13 +167,21 @@ pub fn solve(
         }
         let position_error = e_x.norm();
         point_jacobian(model, &buffers.ws, &settings.point, &mut buffers.jacobian);
-        let j = buffers.jacobian.rows(0, rows);
-        // J⁺ e = Jᵀ (J Jᵀ + λ² I)⁻¹ e
-        let jjt = &j * j.transpose() + DMatrix::identity(rows, rows) * settings.damping;
+        let j = &buffers.jacobian;
+        // J⁺ v = Jᵀ (J Jᵀ + λ² I)⁻¹ v, in a fixed 6×6 system: rows beyond the task are identity and zero.
+        let mut jjt = Matrix6::identity();
+        for r in 0..rows {
+            for c in 0..rows {
+                let dot: f64 = (0..n).map(|k| j[(r, k)] * j[(c, k)]).sum();
+                jjt[(r, c)] = dot + if r == c { settings.damping } else { 0.0 };
+            }
+        }
         let chol = jjt.cholesky()?;
-        let e = nalgebra::DVector::from_column_slice(&error[..rows]) * settings.gain;
-        let task_step = j.transpose() * chol.solve(&e);
-        buffers.step.copy_from_slice(task_step.as_slice());
+        let e = Vector6::from_row_slice(&error) * settings.gain;
+        let y = chol.solve(&e);
+        for k in 0..n {
+            buffers.step[k] = (0..rows).map(|r| j[(r, k)] * y[r]).sum();
+        }
         let mut nullspace_norm = 0.0;
         if let Some(ns) = nullspace {
             let sign = match ns.sense {
@@ -190,11 +198,19 @@ pub fn solve(
                 &mut buffers.gradient,
             )
             .ok()?;
-            let g0 = nalgebra::DVector::from_iterator(n, buffers.gradient.iter().map(|g| sign * ns.step * g));
-            // N g₀ = g₀ − J⁺ (J g₀)
-            let mut projected: Vec<f64> = (&g0 - j.transpose() * chol.solve(&(&j * &g0))).iter().copied().collect();
-            nullspace_norm = scale_to_norm(&mut projected, ns.max_step);
-            buffers.step.iter_mut().zip(&projected).for_each(|(s, p)| *s += p);
+            // g₀ = ∓α ∂m/∂q, then N g₀ = g₀ − J⁺ (J g₀)
+            let g0 = &mut buffers.gradient;
+            g0.iter_mut().for_each(|g| *g *= sign * ns.step);
+            let mut j_g0 = Vector6::zeros();
+            for r in 0..rows {
+                j_g0[r] = (0..n).map(|k| j[(r, k)] * g0[k]).sum();
+            }
+            let z = chol.solve(&j_g0);
+            for k in 0..n {
+                g0[k] -= (0..rows).map(|r| j[(r, k)] * z[r]).sum::<f64>();
+            }
+            nullspace_norm = scale_to_norm(g0, ns.max_step);
+            buffers.step.iter_mut().zip(g0.iter()).for_each(|(s, p)| *s += p);
         }
         let converged = position_error < settings.tolerance
             && orientation_error < settings.orientation_tolerance

@@ -96,10 +96,28 @@ pub struct StateTerms {
     pub rm_term: f64,
 }
 
+/// The cache keys are already hashes: pass them through instead of hashing them again with SipHash.
+#[derive(Default)]
+struct KeyHasher(u64);
+
+impl std::hash::Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 << 8) | b as u64;
+        }
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = v;
+    }
+}
+
 /// States already evaluated, keyed by the exact bits of their joint values. RRT* asks for the same states
 /// over and over (each new node is compared with most of its neighbourhood).
 struct StateCache {
-    entries: HashMap<u64, (Vec<f64>, StateTerms)>,
+    entries: HashMap<u64, (Vec<f64>, StateTerms), std::hash::BuildHasherDefault<KeyHasher>>,
     capacity: usize,
 }
 
@@ -142,7 +160,7 @@ impl RmObjective {
     pub fn new(model: Arc<RobotModel>, settings: ObjectiveSettings) -> Result<RmObjective> {
         settings.validate(&model)?;
         let workspace = Workspace::new(&model);
-        let cache = StateCache { entries: HashMap::new(), capacity: Self::DEFAULT_CACHE_CAPACITY };
+        let cache = StateCache { entries: HashMap::default(), capacity: Self::DEFAULT_CACHE_CAPACITY };
         Ok(RmObjective { model, settings, evaluator: Mutex::new(Evaluator { workspace, cache, hits: 0, misses: 0 }) })
     }
 

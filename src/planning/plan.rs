@@ -107,7 +107,8 @@ pub struct PlanSpec {
 
 impl PlanSpec {
     pub const DEFAULT_GOAL_TOLERANCE: f64 = 0.005;
-    pub const DEFAULT_TIME: f64 = 1.0;
+    /// Planning budget (s): the last RRT* iteration may overrun it by ~15 ms, so plans are ready within 1 s.
+    pub const DEFAULT_TIME: f64 = 0.9;
     pub const DEFAULT_WAYPOINTS: usize = 48;
     pub const DEFAULT_RANGE: f64 = 0.5;
     pub const DEFAULT_GOAL_BIAS: f64 = 0.05;
