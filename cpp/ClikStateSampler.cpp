@@ -15,10 +15,7 @@ namespace rmplan
 
     ClikSolver::ClikSolver(RobotPtr robot, ClikOptions options) : robot_(std::move(robot)), options_(std::move(options))
     {
-        ffi::ClikConfig config{options_.nullspace, options_.direction, options_.maximize, options_.step,
-                               options_.tolerance, options_.maxIterations, options_.orientation.has_value(),
-                               options_.orientation.value_or(std::array<double, 9>{})};
-        auto handle = callRust([&] { return ffi::new_clik(*robot_->impl().handle, config); });
+        auto handle = callRust([&] { return ffi::new_clik(*robot_->impl().handle, toBridge(options_)); });
         impl_ = std::make_unique<Impl>(Impl{std::move(handle)});
     }
 

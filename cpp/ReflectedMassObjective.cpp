@@ -13,11 +13,6 @@ namespace rmplan
 
     namespace
     {
-        ffi::ObjectiveConfig toConfig(const ObjectiveOptions &o)
-        {
-            return ffi::ObjectiveConfig{o.direction, o.beta, o.maximize, o.jointWeight, o.rmReference, o.link, o.point};
-        }
-
         const double *values(const ompl::base::State *s)
         {
             return s->as<ompl::base::RealVectorStateSpace::StateType>()->values;
@@ -30,7 +25,7 @@ namespace rmplan
     {
         if (si->getStateDimension() != robot_->dof())
             throw std::runtime_error("ReflectedMassObjective: state space dimension differs from the robot's dof");
-        auto handle = callRust([&] { return ffi::new_objective(*robot_->impl().handle, toConfig(options_)); });
+        auto handle = callRust([&] { return ffi::new_objective(*robot_->impl().handle, toBridge(options_)); });
         impl_ = std::make_unique<Impl>(Impl{std::move(handle)});
         description_ = options_.maximize ? "Reflected mass (maximise)" : "Reflected mass (minimise)";
     }

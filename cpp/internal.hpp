@@ -1,6 +1,8 @@
 // Shared by the shim's sources, not installed: the Rust handles behind the public classes.
 #pragma once
 
+#include "rmplan/ClikStateSampler.hpp"
+#include "rmplan/ReflectedMassObjective.hpp"
 #include "rmplan/Robot.hpp"
 #include "rmplan/src/ffi.rs.h"
 
@@ -35,6 +37,32 @@ namespace rmplan
     {
         for (std::size_t k = 0; k < bounds.low.size(); ++k)
             q[k] = rng.uniformReal(bounds.low[k], bounds.high[k]);
+    }
+
+    /// The public option structs and their bridge forms, field for field.
+    inline ffi::ObjectiveConfig toBridge(const ObjectiveOptions &o)
+    {
+        return ffi::ObjectiveConfig{o.direction, o.beta, o.maximize, o.jointWeight, o.rmReference, o.link, o.point};
+    }
+
+    inline ObjectiveOptions fromBridge(const ffi::ObjectiveConfig &c)
+    {
+        return ObjectiveOptions{c.direction, c.beta, c.maximize, c.joint_weight, c.rm_reference, std::string(c.link),
+                                c.point};
+    }
+
+    inline ffi::ClikConfig toBridge(const ClikOptions &o)
+    {
+        return ffi::ClikConfig{o.nullspace, o.direction, o.maximize, o.step, o.tolerance, o.maxIterations,
+                               o.orientation.has_value(), o.orientation.value_or(std::array<double, 9>{})};
+    }
+
+    inline ClikOptions fromBridge(const ffi::ClikConfig &c)
+    {
+        ClikOptions o{c.nullspace, c.direction, c.maximize, c.step, c.tolerance, c.max_iterations, std::nullopt};
+        if (c.has_orientation)
+            o.orientation = c.orientation;
+        return o;
     }
 
     inline rust::Slice<const double> slice(const double *values, std::size_t n)

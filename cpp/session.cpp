@@ -68,16 +68,7 @@ namespace rmplan
             s.scene = Scene::load(s.robot, std::string(request.scene_file), std::string(request.collision_file));
             s.space = std::make_shared<JointStateSpace>(s.robot);
 
-            ClikOptions clik;
-            clik.nullspace = request.clik.nullspace;
-            clik.direction = request.clik.direction;
-            clik.maximize = request.clik.maximize;
-            clik.step = request.clik.step;
-            clik.tolerance = request.clik.tolerance;
-            clik.maxIterations = request.clik.max_iterations;
-            if (request.clik.has_orientation)
-                clik.orientation = request.clik.orientation;
-            s.solver = std::make_shared<ClikSolver>(s.robot, clik);
+            s.solver = std::make_shared<ClikSolver>(s.robot, fromBridge(request.clik));
             s.solver->addSeed(request.start.data());
             s.space->setStateSamplerAllocator(
                 clikStateSamplerAllocator(s.solver, WorkspaceBox{request.workspace_min, request.workspace_max}, seed + 1));
@@ -109,18 +100,10 @@ namespace rmplan
             s.pdef = std::make_shared<ob::ProblemDefinition>(s.si);
             s.pdef->addStartState(start);
             s.pdef->setGoal(s.goal);
-            ObjectiveOptions objective;
-            objective.direction = request.objective.direction;
-            objective.beta = request.objective.beta;
-            objective.maximize = request.objective.maximize;
-            objective.jointWeight = request.objective.joint_weight;
-            objective.rmReference = request.objective.rm_reference;
-            objective.link = std::string(request.objective.link);
-            objective.point = request.objective.point;
             if (request.path_length_objective)
                 s.pdef->setOptimizationObjective(std::make_shared<ob::PathLengthOptimizationObjective>(s.si));
             else
-                s.pdef->setOptimizationObjective(std::make_shared<ReflectedMassObjective>(s.si, s.robot, objective));
+                s.pdef->setOptimizationObjective(std::make_shared<ReflectedMassObjective>(s.si, s.robot, fromBridge(request.objective)));
 
             s.planner = std::make_shared<RRTstarRM>(s.si);
             s.planner->setLocalSeed(seed);

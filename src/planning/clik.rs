@@ -71,7 +71,7 @@ impl ClikSettings {
 
     pub fn validate(&self, model: &RobotModel) -> Result<()> {
         let positive = [self.tolerance, self.orientation_tolerance, self.gain, self.max_step];
-        if positive.iter().any(|v| !(v.is_finite() && *v > 0.0)) || !(self.damping >= 0.0) {
+        if positive.iter().any(|v| !(v.is_finite() && *v > 0.0)) || self.damping.is_nan() || self.damping < 0.0 {
             return Err(Error::Invalid("CLIK tolerances, gain and step must be positive".into()));
         }
         if self.max_iterations == 0 || self.point.body >= model.dof() {

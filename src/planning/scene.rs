@@ -130,7 +130,7 @@ impl CollisionFile {
     pub fn body_capsules(&self, model: &RobotModel) -> Result<Vec<BodyCapsule>> {
         let mut out = Vec::new();
         for c in &self.capsules {
-            if !(c.radius.is_finite() && c.radius > 0.0) || !c.from.iter().chain(&c.to).all(|v| v.is_finite()) {
+            if !(c.radius.is_finite() && c.radius > 0.0 && c.from.iter().chain(&c.to).all(|v| v.is_finite())) {
                 return Err(Error::Invalid(format!("collision capsule on '{}' has bad numbers", c.link)));
             }
             let frame = model.links().iter().find(|l| l.name == c.link).ok_or_else(|| Error::UnknownLink {

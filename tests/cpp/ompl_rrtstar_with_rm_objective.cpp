@@ -49,6 +49,33 @@ int main()
     CHECK(std::abs(tip[0] - 0.149) < 1e-3 && std::abs(tip[1] - 0.200) < 1e-3 && std::abs(tip[2] - 0.434) < 1e-3);
     CHECK(std::abs(robot->reflectedMass(start.data(), {1.0, 0.0, 0.0}) - 0.4610134577590623) < 1e-9);
 
+    // The nullspace term really acts: the same targets, solved from the same seed, with and without it.
+    {
+        rmplan::ClikOptions plainOptions;
+        plainOptions.nullspace = false;
+        rmplan::ClikSolver withDescent(robot), plain(robot, plainOptions);
+        ompl::RNG rng(11);
+        double rmDescent = 0.0, rmPlain = 0.0;
+        int both = 0;
+        std::vector<double> qa(6), qb(6);
+        for (int i = 0; i < 40; ++i)
+        {
+            const std::array<double, 3> target{rng.uniformReal(0.2, 0.6), rng.uniformReal(-0.1, 0.3),
+                                               rng.uniformReal(0.15, 0.5)};
+            if (withDescent.solve(target, start.data(), qa.data()) && plain.solve(target, start.data(), qb.data()))
+            {
+                CHECK(std::abs(robot->tipPosition(qa.data())[0] - target[0]) < 1e-3);
+                rmDescent += robot->reflectedMass(qa.data(), {1.0, 0.0, 0.0});
+                rmPlain += robot->reflectedMass(qb.data(), {1.0, 0.0, 0.0});
+                ++both;
+            }
+        }
+        CHECK(both >= 30);
+        CHECK(rmDescent < 0.8 * rmPlain);
+        std::printf("CLIK over %d targets: mean RM_x %.4f kg with nullspace descent, %.4f kg without\n", both,
+                    rmDescent / both, rmPlain / both);
+    }
+
     auto space = std::make_shared<rmplan::JointStateSpace>(robot);
     rmplan::ClikOptions clik;  // nullspace RM descent along x
     auto solver = std::make_shared<rmplan::ClikSolver>(robot, clik);
