@@ -9,6 +9,7 @@
 
 #include <Eigen/Geometry>
 
+#include <cstdint>
 #include <mutex>
 
 namespace rmplan
@@ -27,11 +28,40 @@ namespace rmplan
             return t;
         }
 
-        void requirePositive(const std::string &name, std::initializer_list<double> values)
+        std::shared_ptr<fcl::CollisionGeometryd> makeGeometry(const std::string &name, ShapeType type,
+                                                              const std::array<double, 3> &d)
         {
-            for (double v : values)
-                if (!(v > 0.0) || !std::isfinite(v))
+            const int needed = type == ShapeType::Box ? 3 : type == ShapeType::Sphere ? 1 : 2;
+            for (int i = 0; i < needed; ++i)
+                if (!(d[i] > 0.0) || !std::isfinite(d[i]))
                     throw std::invalid_argument("scene object '" + name + "': dimensions must be positive");
+            switch (type)
+            {
+                case ShapeType::Box:
+                    return std::make_shared<fcl::Boxd>(d[0], d[1], d[2]);
+                case ShapeType::Sphere:
+                    return std::make_shared<fcl::Sphered>(d[0]);
+                case ShapeType::Cylinder:
+                    return std::make_shared<fcl::Cylinderd>(d[0], d[1]);
+                case ShapeType::Capsule:
+                    break;
+            }
+            return std::make_shared<fcl::Capsuled>(d[0], d[1]);
+        }
+
+        ShapeType shapeFromCode(std::uint8_t code)
+        {
+            switch (code)
+            {
+                case 0:
+                    return ShapeType::Box;
+                case 1:
+                    return ShapeType::Sphere;
+                case 2:
+                    return ShapeType::Cylinder;
+                default:
+                    return ShapeType::Capsule;
+            }
         }
     }  // namespace
 
@@ -66,79 +96,53 @@ namespace rmplan
         auto spec = callRust([&] { return robot->impl().handle->load_scene(sceneFile, collisionFile); });
         auto scene = std::make_shared<Scene>(robot);
         for (const auto &o : spec.objects)
-        {
-            const std::string name(o.name);
-            switch (o.shape)
-            {
-                case 0:
-                    scene->addBox(name, o.dims, o.position, o.rpy);
-                    break;
-                case 1:
-                    scene->addSphere(name, o.dims[0], o.position);
-                    break;
-                case 2:
-                    scene->addCylinder(name, o.dims[0], o.dims[1], o.position, o.rpy);
-                    break;
-                default:
-                    scene->addCapsule(name, o.dims[0], o.dims[1], o.position, o.rpy);
-            }
-        }
-        for (const auto &c : spec.capsules)
-            scene->addBodyCapsule(c.body, c.radius, c.from, c.to);
+            scene->addObstacle(std::string(o.name), shapeFromCode(o.shape), o.dims, o.position, o.rpy);
+        for (const auto &r : spec.robot_shapes)
+            scene->addBodyShape(r.body, shapeFromCode(r.shape), r.dims, r.rotation, r.translation);
         return scene;
+    }
+
+    void Scene::addObstacle(const std::string &name, ShapeType type, const std::array<double, 3> &dims,
+                            const std::array<double, 3> &position, const std::array<double, 3> &rpy)
+    {
+        auto geometry = makeGeometry(name, type, dims);
+        impl_->obstacles.push_back({name, std::make_unique<fcl::CollisionObjectd>(geometry, pose(position, rpy))});
     }
 
     void Scene::addBox(const std::string &name, const std::array<double, 3> &size,
                        const std::array<double, 3> &position, const std::array<double, 3> &rpy)
     {
-        requirePositive(name, {size[0], size[1], size[2]});
-        auto geometry = std::make_shared<fcl::Boxd>(size[0], size[1], size[2]);
-        impl_->obstacles.push_back({name, std::make_unique<fcl::CollisionObjectd>(geometry, pose(position, rpy))});
+        addObstacle(name, ShapeType::Box, size, position, rpy);
     }
 
     void Scene::addSphere(const std::string &name, double radius, const std::array<double, 3> &position)
     {
-        requirePositive(name, {radius});
-        auto geometry = std::make_shared<fcl::Sphered>(radius);
-        impl_->obstacles.push_back({name, std::make_unique<fcl::CollisionObjectd>(geometry, pose(position, {}))});
+        addObstacle(name, ShapeType::Sphere, {radius, 0.0, 0.0}, position);
     }
 
     void Scene::addCylinder(const std::string &name, double radius, double length,
                             const std::array<double, 3> &position, const std::array<double, 3> &rpy)
     {
-        requirePositive(name, {radius, length});
-        auto geometry = std::make_shared<fcl::Cylinderd>(radius, length);
-        impl_->obstacles.push_back({name, std::make_unique<fcl::CollisionObjectd>(geometry, pose(position, rpy))});
+        addObstacle(name, ShapeType::Cylinder, {radius, length, 0.0}, position, rpy);
     }
 
     void Scene::addCapsule(const std::string &name, double radius, double length,
                            const std::array<double, 3> &position, const std::array<double, 3> &rpy)
     {
-        requirePositive(name, {radius, length});
-        auto geometry = std::make_shared<fcl::Capsuled>(radius, length);
-        impl_->obstacles.push_back({name, std::make_unique<fcl::CollisionObjectd>(geometry, pose(position, rpy))});
+        addObstacle(name, ShapeType::Capsule, {radius, length, 0.0}, position, rpy);
     }
 
-    void Scene::addBodyCapsule(std::size_t body, double radius, const std::array<double, 3> &from,
-                               const std::array<double, 3> &to)
+    void Scene::addBodyShape(std::size_t body, ShapeType type, const std::array<double, 3> &dims,
+                             const std::array<double, 9> &rotation, const std::array<double, 3> &translation)
     {
         if (body >= robot_->dof())
-            throw std::invalid_argument("Scene::addBodyCapsule: body index out of range");
-        requirePositive("robot capsule", {radius});
-        const Eigen::Vector3d a(from[0], from[1], from[2]), b(to[0], to[1], to[2]);
-        const double length = (b - a).norm();
+            throw std::invalid_argument("Scene::addBodyShape: body index out of range");
         Eigen::Isometry3d inBody = Eigen::Isometry3d::Identity();
-        inBody.translation() = 0.5 * (a + b);
-        std::shared_ptr<fcl::CollisionGeometryd> geometry;
-        if (length < 1e-9)
-            geometry = std::make_shared<fcl::Sphered>(radius);
-        else
-        {
-            inBody.linear() = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), (b - a) / length)
-                                  .toRotationMatrix();
-            geometry = std::make_shared<fcl::Capsuled>(radius, length);
-        }
-        impl_->shapes.push_back({body, inBody, std::make_unique<fcl::CollisionObjectd>(geometry)});
+        inBody.linear() << rotation[0], rotation[1], rotation[2], rotation[3], rotation[4], rotation[5], rotation[6],
+            rotation[7], rotation[8];
+        inBody.translation() = Eigen::Vector3d(translation[0], translation[1], translation[2]);
+        impl_->shapes.push_back(
+            {body, inBody, std::make_unique<fcl::CollisionObjectd>(makeGeometry("robot shape", type, dims))});
     }
 
     std::string Scene::firstContact(const double *q) const

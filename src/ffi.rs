@@ -6,6 +6,7 @@
 //! only as `Err` through the `Result`s below.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use nalgebra::{Matrix3, Vector3};
@@ -14,7 +15,7 @@ use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, tip_pose};
 use crate::planning::clik::{ClikSampler, ClikSettings, NullspaceSettings};
 use crate::planning::objective::{ObjectiveSettings, RmObjective, RmSense};
-use crate::planning::scene::{CollisionFile, SceneFile, Shape};
+use crate::planning::scene::{robot_shapes, SceneFile, Shape};
 use crate::reflected_mass::{reflected_mass, unit_direction, RmOptions};
 use crate::robot::{BodyPoint, ChainSpec, RobotModel};
 use crate::workspace::Workspace;
@@ -54,17 +55,19 @@ pub mod bridge {
         rpy: [f64; 3],
     }
 
-    /// A collision capsule on moving body `body`, segment ends in that body's frame.
-    struct CapsuleSpec {
+    /// A collision primitive on moving body `body` (shape codes as for scene objects), placed in that body's frame:
+    /// row-major rotation and translation.
+    struct RobotShapeSpec {
         body: usize,
-        radius: f64,
-        from: [f64; 3],
-        to: [f64; 3],
+        shape: u8,
+        dims: [f64; 3],
+        rotation: [f64; 9],
+        translation: [f64; 3],
     }
 
     struct SceneSpec {
         objects: Vec<SceneObjectSpec>,
-        capsules: Vec<CapsuleSpec>,
+        robot_shapes: Vec<RobotShapeSpec>,
     }
 
     /// One planning problem for the command line. Empty file names mean "none"; `seed_path` is flattened,
@@ -122,6 +125,8 @@ pub mod bridge {
         /// 12 values per moving body: row-major rotation, then translation (world frame).
         fn body_poses(self: &RobotHandle, q: &[f64], out: &mut [f64]) -> Result<()>;
         fn reflected_mass(self: &RobotHandle, q: &[f64], direction: [f64; 3]) -> Result<f64>;
+        /// Obstacles from `scene_file` ("" for none) and the robot's geometry from `collision_file`, or when that is
+        /// "", from NAME.collision.json beside the URDF if present, else the URDF's primitive collision elements.
         fn load_scene(self: &RobotHandle, scene_file: &str, collision_file: &str) -> Result<SceneSpec>;
 
         type ObjectiveHandle;
@@ -163,6 +168,7 @@ fn no_panic_result<T>(f: impl FnOnce() -> Result<T>) -> Result<T> {
 /// The robot model as C++ sees it.
 pub struct RobotHandle {
     model: Arc<RobotModel>,
+    urdf: PathBuf,
     workspace: Mutex<Workspace>,
 }
 
@@ -170,14 +176,14 @@ fn load_robot(urdf: &str, base: &str, tip: &str) -> Result<Box<RobotHandle>> {
     no_panic_result(|| {
         let spec = ChainSpec::new((!base.is_empty()).then_some(base), (!tip.is_empty()).then_some(tip));
         let model = RobotModel::from_urdf_file(urdf, &spec)?;
-        Ok(Box::new(RobotHandle::new(Arc::new(model))))
+        Ok(Box::new(RobotHandle::new(Arc::new(model), PathBuf::from(urdf))))
     })
 }
 
 impl RobotHandle {
-    pub fn new(model: Arc<RobotModel>) -> RobotHandle {
+    pub fn new(model: Arc<RobotModel>, urdf: PathBuf) -> RobotHandle {
         let workspace = Mutex::new(Workspace::new(&model));
-        RobotHandle { model, workspace }
+        RobotHandle { model, urdf, workspace }
     }
 
     pub fn model(&self) -> &Arc<RobotModel> {
@@ -275,16 +281,17 @@ impl RobotHandle {
 
     fn load_scene(&self, scene_file: &str, collision_file: &str) -> Result<bridge::SceneSpec> {
         no_panic_result(|| {
-            let mut spec = bridge::SceneSpec { objects: Vec::new(), capsules: Vec::new() };
+            let mut spec = bridge::SceneSpec { objects: Vec::new(), robot_shapes: Vec::new() };
+            let code = |shape: Shape| match shape {
+                Shape::Box => 0,
+                Shape::Sphere => 1,
+                Shape::Cylinder => 2,
+                Shape::Capsule => 3,
+            };
             if !scene_file.is_empty() {
-                for o in SceneFile::read(std::path::Path::new(scene_file))?.objects {
+                for o in SceneFile::read(Path::new(scene_file))?.objects {
                     let dims = o.dimensions()?;
-                    let shape = match o.shape {
-                        Shape::Box => 0,
-                        Shape::Sphere => 1,
-                        Shape::Cylinder => 2,
-                        Shape::Capsule => 3,
-                    };
+                    let shape = code(o.shape);
                     spec.objects.push(bridge::SceneObjectSpec {
                         name: o.name,
                         shape,
@@ -294,16 +301,21 @@ impl RobotHandle {
                     });
                 }
             }
-            if !collision_file.is_empty() {
-                let file = CollisionFile::read(std::path::Path::new(collision_file))?;
-                for c in file.body_capsules(&self.model)? {
-                    spec.capsules.push(bridge::CapsuleSpec {
-                        body: c.body,
-                        radius: c.radius,
-                        from: [c.from.x, c.from.y, c.from.z],
-                        to: [c.to.x, c.to.y, c.to.z],
-                    });
+            let collision = (!collision_file.is_empty()).then(|| Path::new(collision_file));
+            for s in robot_shapes(&self.urdf, collision, &self.model)? {
+                let mut rotation = [0.0; 9];
+                for i in 0..3 {
+                    for j in 0..3 {
+                        rotation[3 * i + j] = s.rotation[(i, j)];
+                    }
                 }
+                spec.robot_shapes.push(bridge::RobotShapeSpec {
+                    body: s.body,
+                    shape: code(s.shape),
+                    dims: s.dims,
+                    rotation,
+                    translation: [s.translation.x, s.translation.y, s.translation.z],
+                });
             }
             Ok(spec)
         })

@@ -1,4 +1,4 @@
-// rmplan::Scene — an FCL collision world (boxes, spheres, cylinders, capsules) and the robot's link capsules,
+// rmplan::Scene — an FCL collision world (boxes, spheres, cylinders, capsules) and the robot's collision shapes,
 // with an OMPL state validity checker.
 #pragma once
 
@@ -13,17 +13,30 @@
 
 namespace rmplan
 {
+    /// FCL primitives. `dims`: box edge lengths; sphere (radius); cylinder and capsule (radius, length), along z.
+    enum class ShapeType
+    {
+        Box,
+        Sphere,
+        Cylinder,
+        Capsule
+    };
+
     class Scene
     {
     public:
         explicit Scene(RobotPtr robot);
         ~Scene();
 
-        /// Read a scene file and a robot collision file (JSON formats in rmplan's README; either may be "").
+        /// Read a scene file ("" for none) and the robot's geometry: from `collisionFile`, or when that is "", from
+        /// NAME.collision.json beside the URDF if present, else from the URDF's primitive collision elements.
+        /// (JSON formats in rmplan's README.)
         static std::shared_ptr<Scene> load(RobotPtr robot, const std::string &sceneFile,
-                                           const std::string &collisionFile);
+                                           const std::string &collisionFile = "");
 
-        /// Obstacles, in the robot's base frame; cylinders and capsules run along their local z axis.
+        /// An obstacle at `position`/`rpy` (URDF roll-pitch-yaw) in the robot's base frame.
+        void addObstacle(const std::string &name, ShapeType type, const std::array<double, 3> &dims,
+                         const std::array<double, 3> &position, const std::array<double, 3> &rpy = {});
         void addBox(const std::string &name, const std::array<double, 3> &size, const std::array<double, 3> &position,
                     const std::array<double, 3> &rpy = {});
         void addSphere(const std::string &name, double radius, const std::array<double, 3> &position);
@@ -31,10 +44,10 @@ namespace rmplan
                          const std::array<double, 3> &rpy = {});
         void addCapsule(const std::string &name, double radius, double length, const std::array<double, 3> &position,
                         const std::array<double, 3> &rpy = {});
-        /// Robot geometry: a capsule around the segment from-to on moving body `body` (joint index), in that
-        /// body's frame.
-        void addBodyCapsule(std::size_t body, double radius, const std::array<double, 3> &from,
-                            const std::array<double, 3> &to);
+        /// Robot geometry: a primitive on moving body `body` (joint index), placed in that body's frame
+        /// (row-major rotation, translation).
+        void addBodyShape(std::size_t body, ShapeType type, const std::array<double, 3> &dims,
+                          const std::array<double, 9> &rotation, const std::array<double, 3> &translation);
 
         /// True when any robot capsule touches any obstacle at configuration q (dof() values).
         bool inCollision(const double *q) const;

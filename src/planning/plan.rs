@@ -19,7 +19,6 @@ use crate::kinematics::{forward_kinematics, point_position};
 use crate::planning::clik::{self, ClikSettings, ClikWorkspace};
 use crate::planning::objective::{ObjectiveSettings, RmSense};
 use crate::planning::postprocess::{smooth_and_time, Shape, TimingLimits};
-use crate::planning::scene::default_collision_file;
 use crate::reflected_mass::{reflected_mass, RmOptions};
 use crate::robot::{ChainSpec, RobotModel};
 use crate::workspace::Workspace;
@@ -91,7 +90,8 @@ pub struct PlanSpec {
     /// Waypoints of the output trajectory.
     pub waypoints: usize,
     pub scene: Option<PathBuf>,
-    /// Robot collision capsules; `None`: `NAME.collision.json` beside the URDF when it exists.
+    /// Robot collision capsules; `None`: `NAME.collision.json` beside the URDF when it exists, else the URDF's
+    /// primitive collision elements.
     pub collision: Option<PathBuf>,
     /// Random seed (repeatable runs).
     pub seed: u64,
@@ -243,12 +243,7 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
         Planner::RrtStar => (false, 1.0),
     };
     let beta = spec.beta.unwrap_or(default_beta);
-    let collision = match &spec.collision {
-        Some(p) => p.clone(),
-        None => default_collision_file(&spec.urdf),
-    };
-    let collision =
-        if spec.collision.is_some() || collision.exists() { collision.display().to_string() } else { String::new() };
+    let collision = spec.collision.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
     let (lo, hi) = spec.workspace.unwrap_or_else(|| {
         let margin = Vector3::repeat(0.15);
         (start_tip.inf(&spec.goal_position) - margin, start_tip.sup(&spec.goal_position) + margin)

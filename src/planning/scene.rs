@@ -4,16 +4,19 @@
 //! "rpy": [..]}, {"shape": "sphere", "radius": r, ...}, {"shape": "cylinder" | "capsule", "radius": r,
 //! "length": l, ...}]}` — positions in the robot's base frame, cylinders and capsules along their local z axis.
 //!
-//! Robot collision file: `{"capsules": [{"link": NAME, "radius": r, "from": [x, y, z], "to": [x, y, z]}]}` — one
-//! or more capsules per link, segment ends in that link's frame. Used where the URDF only has meshes.
+//! Robot geometry comes from a collision file, `{"capsules": [{"link": NAME, "radius": r, "from": [x, y, z],
+//! "to": [x, y, z]}]}` — one or more capsules per link, segment ends in that link's frame — for URDFs that only
+//! have meshes; otherwise from the URDF's own primitive `<collision>` elements (box, sphere, cylinder, capsule) of
+//! every link that moves. Meshes are not used.
 
 use std::path::Path;
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Rotation3, Vector3};
 use serde::Deserialize;
 
 use crate::error::{Error, Result};
 use crate::robot::RobotModel;
+use crate::spatial::rotation_from_rpy;
 
 /// Shapes of scene objects.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
@@ -95,13 +98,43 @@ pub struct CollisionFile {
     pub capsules: Vec<LinkCapsule>,
 }
 
-/// A capsule on a moving body, segment ends in the body's frame.
+/// A collision primitive rigidly attached to a moving body, placed in the body's frame. Cylinders and capsules
+/// run along their local z axis; `dims` as for [`SceneObject::dimensions`].
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BodyCapsule {
+pub struct RobotShape {
     pub body: usize,
-    pub radius: f64,
-    pub from: Vector3<f64>,
-    pub to: Vector3<f64>,
+    pub shape: Shape,
+    pub dims: [f64; 3],
+    pub rotation: Matrix3<f64>,
+    pub translation: Vector3<f64>,
+}
+
+impl RobotShape {
+    /// A capsule around the segment `from`–`to` (a sphere when they coincide).
+    pub fn capsule(body: usize, radius: f64, from: Vector3<f64>, to: Vector3<f64>) -> RobotShape {
+        let axis = to - from;
+        let length = axis.norm();
+        let centre = (from + to) / 2.0;
+        if length < 1e-9 {
+            return RobotShape {
+                body,
+                shape: Shape::Sphere,
+                dims: [radius, 0.0, 0.0],
+                rotation: Matrix3::identity(),
+                translation: centre,
+            };
+        }
+        // z onto the segment; the half-turn about x covers the antiparallel case.
+        let rotation = Rotation3::rotation_between(&Vector3::z(), &axis)
+            .unwrap_or_else(|| Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI));
+        RobotShape {
+            body,
+            shape: Shape::Capsule,
+            dims: [radius, length, 0.0],
+            rotation: *rotation.matrix(),
+            translation: centre,
+        }
+    }
 }
 
 fn read_json<T: for<'de> Deserialize<'de>>(path: &Path, what: &str) -> Result<T> {
@@ -126,8 +159,8 @@ impl CollisionFile {
     }
 
     /// The capsules on the moving bodies of `model`. Capsules on links of the fixed base are dropped (they cannot
-    /// move into anything); capsules on links outside the chain are an error.
-    pub fn body_capsules(&self, model: &RobotModel) -> Result<Vec<BodyCapsule>> {
+    /// move into anything); capsules on unknown links are an error.
+    pub fn robot_shapes(&self, model: &RobotModel) -> Result<Vec<RobotShape>> {
         let mut out = Vec::new();
         for c in &self.capsules {
             if !(c.radius.is_finite() && c.radius > 0.0 && c.from.iter().chain(&c.to).all(|v| v.is_finite())) {
@@ -139,7 +172,7 @@ impl CollisionFile {
             })?;
             let Some(body) = frame.body else { continue };
             let place = |p: [f64; 3]| frame.rotation * Vector3::from(p) + frame.translation;
-            out.push(BodyCapsule { body, radius: c.radius, from: place(c.from), to: place(c.to) });
+            out.push(RobotShape::capsule(body, c.radius, place(c.from), place(c.to)));
         }
         Ok(out)
     }
@@ -148,6 +181,55 @@ impl CollisionFile {
 /// The collision file that belongs to a URDF: `NAME.collision.json` beside `NAME.urdf`.
 pub fn default_collision_file(urdf: &Path) -> std::path::PathBuf {
     urdf.with_extension("collision.json")
+}
+
+/// The primitive `<collision>` elements of every moving link of `model` in the URDF at `urdf`, placed on their
+/// bodies. Meshes are skipped.
+pub fn urdf_collision_shapes(urdf: &Path, model: &RobotModel) -> Result<Vec<RobotShape>> {
+    let robot =
+        urdf_rs::read_file(urdf).map_err(|e| Error::UrdfRead { path: urdf.to_path_buf(), reason: e.to_string() })?;
+    let mut out = Vec::new();
+    for link in &robot.links {
+        let Some(frame) = model.links().iter().find(|f| f.name == link.name) else { continue };
+        let Some(body) = frame.body else { continue };
+        for c in &link.collision {
+            let (shape, dims) = match c.geometry {
+                urdf_rs::Geometry::Box { size } => (Shape::Box, size.0),
+                urdf_rs::Geometry::Sphere { radius } => (Shape::Sphere, [radius, 0.0, 0.0]),
+                urdf_rs::Geometry::Cylinder { radius, length } => (Shape::Cylinder, [radius, length, 0.0]),
+                urdf_rs::Geometry::Capsule { radius, length } => (Shape::Capsule, [radius, length, 0.0]),
+                urdf_rs::Geometry::Mesh { .. } => continue,
+            };
+            let origin_rotation = rotation_from_rpy(c.origin.rpy.0);
+            let origin = Vector3::from(c.origin.xyz.0);
+            let values = dims.iter().chain(&c.origin.xyz.0).chain(&c.origin.rpy.0);
+            if !values.clone().all(|v| v.is_finite()) || dims[0] <= 0.0 {
+                return Err(Error::UrdfMalformed(format!(
+                    "collision geometry of link '{}' has bad numbers",
+                    link.name
+                )));
+            }
+            out.push(RobotShape {
+                body,
+                shape,
+                dims,
+                rotation: frame.rotation * origin_rotation,
+                translation: frame.rotation * origin + frame.translation,
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// The robot's collision geometry: the collision file when one is given or `NAME.collision.json` exists beside the
+/// URDF, else the URDF's primitive collision elements.
+pub fn robot_shapes(urdf: &Path, collision_file: Option<&Path>, model: &RobotModel) -> Result<Vec<RobotShape>> {
+    let default = default_collision_file(urdf);
+    match collision_file {
+        Some(file) => CollisionFile::read(file)?.robot_shapes(model),
+        None if default.exists() => CollisionFile::read(&default)?.robot_shapes(model),
+        None => urdf_collision_shapes(urdf, model),
+    }
 }
 
 #[cfg(test)]
@@ -159,12 +241,38 @@ mod tests {
     fn shipped_ur5_files_parse() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots");
         let model = RobotModel::from_urdf_file(dir.join("ur5.urdf"), &ChainSpec::default()).unwrap();
-        let capsules = CollisionFile::read(&default_collision_file(&dir.join("ur5.urdf"))).unwrap();
-        let on_bodies = capsules.body_capsules(&model).unwrap();
-        assert!(on_bodies.len() >= model.dof(), "every moving body has geometry");
+        let shapes = robot_shapes(&dir.join("ur5.urdf"), None, &model).unwrap();
+        assert_eq!(shapes.len(), 6, "the shipped collision file: one capsule per moving body");
+        assert!(shapes.iter().all(|s| s.shape == Shape::Capsule));
+        // The UR5 URDF itself only has meshes.
+        assert!(urdf_collision_shapes(&dir.join("ur5.urdf"), &model).unwrap().is_empty());
         let scene = SceneFile::read(&dir.join("ur5_paper_scene.json")).unwrap();
         let names: Vec<&str> = scene.objects.iter().map(|o| o.name.as_str()).collect();
         assert_eq!(names, ["table", "cup", "hand"]);
+    }
+
+    #[test]
+    fn urdf_primitives_become_robot_shapes() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots");
+        let urdf = dir.join("panda_collision.urdf");
+        let model = RobotModel::from_urdf_file(&urdf, &ChainSpec::new(None, Some("panda_hand_tcp"))).unwrap();
+        let shapes = robot_shapes(&urdf, None, &model).unwrap();
+        // Every moving body has geometry; link0 (the fixed base) contributes none.
+        assert!((0..model.dof()).all(|b| shapes.iter().any(|s| s.body == b)));
+        assert!(shapes.iter().any(|s| s.shape == Shape::Cylinder) && shapes.iter().any(|s| s.shape == Shape::Sphere));
+        // The finger (a locked side branch) rides on the hand's body.
+        let finger = model.link_point("panda_leftfinger", Vector3::zeros()).unwrap();
+        assert_eq!(finger.body, model.dof() - 1);
+    }
+
+    #[test]
+    fn capsules_align_their_axis_with_the_segment() {
+        for (from, to) in [([0.0, 0.0, 0.0], [0.3, -0.1, 0.2]), ([0.0, 0.0, 0.1], [0.0, 0.0, -0.1])] {
+            let (a, b) = (Vector3::from(from), Vector3::from(to));
+            let c = RobotShape::capsule(0, 0.05, a, b);
+            assert!((c.rotation * Vector3::z() * c.dims[1] / 2.0 + c.translation - b).norm() < 1e-12);
+        }
+        assert_eq!(RobotShape::capsule(0, 0.05, Vector3::zeros(), Vector3::zeros()).shape, Shape::Sphere);
     }
 
     #[test]

@@ -70,8 +70,8 @@ impl Joint {
     }
 }
 
-/// Where a URDF link of the chain sits: on which moving body (`None`: the fixed base) and at which placement in
-/// that body's frame.
+/// Where a URDF link sits: on which moving body (`None`: the fixed base) and at which placement in that body's
+/// frame. Links of side branches (locked at their zero position) are included, on the body they hang from.
 #[derive(Clone, Debug)]
 pub struct LinkFrame {
     pub name: String,
@@ -137,7 +137,7 @@ impl RobotModel {
         &self.bodies
     }
 
-    /// The URDF links of the chain, each with the body it rides on.
+    /// The URDF links below the base (chain and side branches), each with the body it rides on.
     pub fn links(&self) -> &[LinkFrame] {
         &self.links
     }
@@ -157,7 +157,8 @@ impl RobotModel {
         (self.tip_rotation, self.tip_translation)
     }
 
-    /// A point given in the frame of chain link `link`. Links of the fixed base do not move and have no RM.
+    /// A point given in the frame of link `link` (a chain link or a locked side branch). Links of the fixed base
+    /// do not move and have no RM.
     pub fn link_point(&self, link: &str, point: Vector3<f64>) -> Result<BodyPoint> {
         let frame = self.links.iter().find(|l| l.name == link).ok_or_else(|| Error::UnknownLink {
             name: link.to_string(),

@@ -243,7 +243,7 @@ fn build(robot: &urdf_rs::Robot, spec: &ChainSpec) -> Result<RobotModel> {
 
     // Every link under the base rides on the body of its nearest path ancestor; side branches are locked at
     // their zero position. Links on the fixed base carry no moving mass.
-    let mut bodies = vec![BodyInertia::ZERO; joints.len()];
+    let mut frames: Vec<Option<(Option<usize>, Placement)>> = vec![None; robot.links.len()];
     for l in 0..robot.links.len() {
         if depth[l].is_none() {
             continue;
@@ -256,19 +256,24 @@ fn build(robot: &urdf_rs::Robot, spec: &ChainSpec) -> Result<RobotModel> {
             rel = Placement::from_pose(&j.origin).then(&rel);
             a = parent_link(a).unwrap();
         }
-        let (Some(b), in_body) = owner[a].unwrap() else { continue };
+        let (body, in_body) = owner[a].unwrap();
+        frames[l] = Some((body, in_body.then(&rel)));
+    }
+    let mut bodies = vec![BodyInertia::ZERO; joints.len()];
+    for (l, frame) in frames.iter().enumerate() {
+        let Some((Some(b), placement)) = frame else { continue };
         let inertia = link_inertia(&robot.links[l])?;
         if inertia.mass == 0.0 && inertia.inertia_com.norm() == 0.0 {
             continue;
         }
-        let placement = in_body.then(&rel);
-        let moved = inertia.transformed(&placement.r, &placement.t);
-        bodies[b] = bodies[b].combined(&moved);
+        bodies[*b] = bodies[*b].combined(&inertia.transformed(&placement.r, &placement.t));
     }
 
-    let links = (0..robot.links.len())
-        .filter_map(|l| {
-            owner[l].map(|(body, p)| LinkFrame {
+    let links = frames
+        .iter()
+        .enumerate()
+        .filter_map(|(l, frame)| {
+            frame.map(|(body, p)| LinkFrame {
                 name: robot.links[l].name.clone(),
                 body,
                 rotation: p.r,
@@ -377,6 +382,9 @@ mod tests {
         assert_eq!(p.body, 1);
         assert!((p.local - Vector3::new(1.1, 0.0, 0.0)).norm() < 1e-15);
         assert!(m.link_point("base", Vector3::zeros()).is_err());
-        assert!(m.link_point("side", Vector3::zeros()).is_err(), "side branches are not chain links");
+        // A side branch is locked at zero and rides on the body it hangs from (b, at y = 1).
+        let side = m.link_point("side", Vector3::new(0.0, 0.0, 0.1)).unwrap();
+        assert_eq!(side.body, 1);
+        assert!((side.local - Vector3::new(0.0, 1.0, 0.1)).norm() < 1e-15);
     }
 }
