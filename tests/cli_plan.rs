@@ -113,6 +113,23 @@ fn rrtstar_rm_lowers_rm_against_the_baseline() {
 }
 
 #[test]
+fn a_seed_path_is_refined_instead_of_searched_for() {
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let first = out_file("seed-source.json");
+    run_plan(&plan_args(&ur5, &scene, first.to_str().unwrap(), "rrtstar-rm", "5"), &first);
+    // One RRT* iteration cannot reach the goal from scratch (see plan_errors_are_one_line), but with the previous
+    // trajectory in the tree it starts from a solution.
+    let out = out_file("seeded.json");
+    let mut args = plan_args(&ur5, &scene, out.to_str().unwrap(), "rrtstar-rm", "5");
+    let iterations = args.iter().position(|a| *a == "--iterations").unwrap();
+    args[iterations + 1] = "1";
+    args.extend(["--seed-path", first.to_str().unwrap()]);
+    let v = run_plan(&args, &out);
+    assert!(v["goal_error_m"].as_f64().unwrap() <= 0.005);
+    assert_eq!(v["iterations"], 1);
+}
+
+#[test]
 fn maximize_raises_rm_and_cube_points_work() {
     let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
     let base = |extra: &[&'static str], name: &str| {

@@ -57,7 +57,8 @@ pub struct PlanArgs {
     /// Scene JSON (obstacles).
     #[arg(long, value_name = "FILE")]
     pub scene: Option<PathBuf>,
-    /// Robot collision capsules JSON (default: NAME.collision.json beside the URDF, if present).
+    /// Robot collision capsules JSON (default: NAME.collision.json beside the URDF if present, else the URDF's
+    /// primitive collision shapes).
     #[arg(long, value_name = "FILE")]
     pub collision: Option<PathBuf>,
     /// Random seed: the same seed gives the same plan.
