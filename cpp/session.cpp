@@ -109,15 +109,18 @@ namespace rmplan
             s.planner->setLocalSeed(seed);
             s.planner->setRange(request.range);
             s.planner->setGoalBias(request.goal_bias);
-            if (!request.seed_path.empty())
+            std::size_t offset = 0;
+            for (std::uint64_t states : request.seed_path_lengths)
             {
-                if (request.seed_path.size() % n != 0)
-                    throw std::runtime_error("seed path length is not a multiple of the joint count");
+                if (offset + states * n > request.seed_paths.size())
+                    throw std::runtime_error("seed paths are shorter than their declared lengths");
                 std::vector<std::vector<double>> seed;
-                for (std::size_t i = 0; i < request.seed_path.size(); i += n)
-                    seed.emplace_back(request.seed_path.begin() + i, request.seed_path.begin() + i + n);
+                for (std::uint64_t i = 0; i < states; ++i, offset += n)
+                    seed.emplace_back(request.seed_paths.begin() + offset, request.seed_paths.begin() + offset + n);
                 s.planner->addSeedPath(seed);
             }
+            if (offset != request.seed_paths.size())
+                throw std::runtime_error("seed paths are longer than their declared lengths");
             s.planner->setProblemDefinition(s.pdef);
             s.planner->setup();
         }

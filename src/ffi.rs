@@ -70,8 +70,8 @@ pub mod bridge {
         robot_shapes: Vec<RobotShapeSpec>,
     }
 
-    /// One planning problem for the command line. Empty file names mean "none"; `seed_path` is flattened,
-    /// `dof` values per state.
+    /// One planning problem for the command line. Empty file names mean "none"; `seed_paths` holds the seed
+    /// paths' states flattened (`dof` values each), `seed_path_lengths` the number of states of each path.
     struct PlanRequest {
         urdf: String,
         base: String,
@@ -91,7 +91,8 @@ pub mod bridge {
         workspace_max: [f64; 3],
         scene_file: String,
         collision_file: String,
-        seed_path: Vec<f64>,
+        seed_paths: Vec<f64>,
+        seed_path_lengths: Vec<u64>,
         /// Plan with OMPL's joint-space PathLengthOptimizationObjective instead (for benchmarks).
         path_length_objective: bool,
     }

@@ -118,12 +118,13 @@ fn a_seed_path_is_refined_instead_of_searched_for() {
     let first = out_file("seed-source.json");
     run_plan(&plan_args(&ur5, &scene, first.to_str().unwrap(), "rrtstar-rm", "5"), &first);
     // One RRT* iteration cannot reach the goal from scratch (see plan_errors_are_one_line), but with the previous
-    // trajectory in the tree it starts from a solution.
+    // trajectory in the tree (here twice: several seed paths are accepted) it starts from a solution.
     let out = out_file("seeded.json");
     let mut args = plan_args(&ur5, &scene, out.to_str().unwrap(), "rrtstar-rm", "5");
     let iterations = args.iter().position(|a| *a == "--iterations").unwrap();
     args[iterations + 1] = "1";
-    args.extend(["--seed-path", first.to_str().unwrap()]);
+    let seed = first.to_str().unwrap();
+    args.extend(["--seed-path", seed, "--seed-path", seed]);
     let v = run_plan(&args, &out);
     assert!(v["goal_error_m"].as_f64().unwrap() <= 0.005);
     assert_eq!(v["iterations"], 1);

@@ -67,9 +67,9 @@ pub struct PlanArgs {
     /// RRT* steering range (rad, joint space).
     #[arg(long, value_name = "RAD", default_value_t = PlanSpec::DEFAULT_RANGE, allow_hyphen_values = true)]
     pub range: f64,
-    /// A trajectory file whose positions seed the RRT* tree.
+    /// A trajectory file whose positions seed the RRT* tree (repeat for several).
     #[arg(long, value_name = "FILE")]
-    pub seed_path: Option<PathBuf>,
+    pub seed_path: Vec<PathBuf>,
     /// Output trajectory JSON.
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
@@ -111,7 +111,7 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
     spec.collision = args.collision.clone();
     spec.seed = args.seed;
     spec.range = args.range;
-    if let Some(path) = &args.seed_path {
+    for path in &args.seed_path {
         spec.seed_paths.push(JointTrajectory::read(path)?.positions);
     }
     Ok(spec)

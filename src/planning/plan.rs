@@ -1,8 +1,8 @@
 //! The Rust planning API: one call from a task description to a timed, RM-evaluated trajectory.
 //!
 //! It builds the OMPL problem in the C++ shim (through [`crate::ffi`]): joint state space, FCL scene, the RM
-//! objective, the CLIK sampler and goal, and [`RRTstarRM`](../../include/rmplan/RRTstarRM.hpp); then smooths and
-//! times the solution here and evaluates RM along it.
+//! objective, the CLIK sampler and goal, and `rmplan::RRTstarRM`; then smooths and times the solution here and
+//! evaluates RM along it.
 //!
 //! Planners: `rrtstar-rm` (the paper's RRT*-RM: β = 0.5, CLIK with nullspace RM descent) and `rrtstar` (the
 //! paper's baseline: the same planner and post-processing with β = 1 and plain CLIK).
@@ -195,7 +195,7 @@ pub fn configuration_for_tip(model: &RobotModel, target: &Vector3<f64>, seed: u6
     Err(Error::Invalid(format!("start position ({:.4}, {:.4}, {:.4}) is unreachable", target.x, target.y, target.z)))
 }
 
-fn bridge_direction(v: &Vector3<f64>) -> [f64; 3] {
+fn array3(v: &Vector3<f64>) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
 
@@ -248,24 +248,27 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
         let margin = Vector3::repeat(0.15);
         (start_tip.inf(&spec.goal_position) - margin, start_tip.sup(&spec.goal_position) + margin)
     });
-    if spec.seed_paths.len() > 1 {
-        return Err(Error::Invalid("one seed path at most".into()));
-    }
     for seed_path in &spec.seed_paths {
         for q in seed_path {
             model.check_configuration(q)?;
         }
     }
     let maximize = spec.sense == RmSense::Maximize;
+    let sense = spec.sense;
+    let mut clik = ClikSettings::new(&model);
+    if rm_planner {
+        clik = clik.with_nullspace(spec.direction, sense);
+    }
+    let nullspace_step = clik.nullspace.as_ref().map_or(0.0, |ns| ns.step);
     let request = bridge::PlanRequest {
         urdf: spec.urdf.display().to_string(),
         base: spec.base.clone().unwrap_or_default(),
         tip: spec.tip.clone().unwrap_or_default(),
         start: start.clone(),
-        goal_position: bridge_direction(&spec.goal_position),
+        goal_position: array3(&spec.goal_position),
         goal_tolerance: spec.goal_tolerance,
         objective: bridge::ObjectiveConfig {
-            direction: bridge_direction(&spec.direction),
+            direction: array3(&spec.direction),
             beta,
             maximize,
             joint_weight: ObjectiveSettings::DEFAULT_JOINT_WEIGHT,
@@ -274,12 +277,12 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
             point: [0.0; 3],
         },
         clik: bridge::ClikConfig {
-            nullspace: rm_planner,
-            direction: bridge_direction(&spec.direction),
+            nullspace: clik.nullspace.is_some(),
+            direction: array3(&spec.direction),
             maximize,
-            step: 0.5,
-            tolerance: 1e-4,
-            max_iterations: 200,
+            step: nullspace_step,
+            tolerance: clik.tolerance,
+            max_iterations: clik.max_iterations as u32,
             has_orientation: false,
             orientation: [0.0; 9],
         },
@@ -288,11 +291,12 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
         seed: spec.seed,
         range: spec.range,
         goal_bias: spec.goal_bias,
-        workspace_min: bridge_direction(&lo),
-        workspace_max: bridge_direction(&hi),
+        workspace_min: array3(&lo),
+        workspace_max: array3(&hi),
         scene_file: spec.scene.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
         collision_file: collision,
-        seed_path: spec.seed_paths.iter().flatten().flatten().copied().collect(),
+        seed_paths: spec.seed_paths.iter().flatten().flatten().copied().collect(),
+        seed_path_lengths: spec.seed_paths.iter().map(|p| p.len() as u64).collect(),
         path_length_objective: spec.objective == ObjectiveKind::JointPathLength,
     };
     let mut session = bridge::new_planning_session(&request).map_err(|e| Error::Invalid(e.what().to_string()))?;
@@ -342,7 +346,7 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
         first_solution_time_s: (result.first_solution_time >= 0.0).then_some(result.first_solution_time),
         planner: spec.planner.name(),
         tip_positions,
-        direction: bridge_direction(&spec.direction),
+        direction: array3(&spec.direction),
         maximize,
         beta,
         seed: spec.seed,
