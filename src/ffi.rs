@@ -2,7 +2,7 @@
 //!
 //! C++ calls the Rust robot model, RM objective and CLIK solver through opaque handles; Rust calls the C++
 //! planning session (OMPL + FCL) for the command line. No Rust panic may cross into C++ (it would abort the
-//! process inside an OMPL callback), so every entry point runs under [`no_panic`]; C++ exceptions reach Rust
+//! process inside an OMPL callback), so every entry point runs under `no_panic`; C++ exceptions reach Rust
 //! only as `Err` through the `Result`s below.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};

@@ -1,8 +1,9 @@
 //! rmplan: reflected-mass-aware motion planning for robot arms.
 //!
 //! Layers, each with one home: [`robot`] (the read-only chain model from a URDF) → [`kinematics`] and [`crba`]
-//! (forward kinematics, Jacobians, mass matrix, written into a reusable [`Workspace`]) → [`reflected_mass`]
-//! (RM, its closed-form gradient, worst-case direction) → [`batch`] and [`iso15066`].
+//! (forward kinematics, Jacobians, mass matrix, written into a reusable [`Workspace`]) → [`reflected_mass`](mod@reflected_mass)
+//! (RM, its closed-form gradient, worst-case direction) → [`batch`] and [`iso15066`] → [`planning`] (objective,
+//! CLIK sampler, scenes, tasks, post-processing) → [`ffi`] (the cxx bridge to the C++ OMPL shim).
 
 // Numeric kernels index several arrays by joint number; iterator chains would hide that.
 #![allow(clippy::needless_range_loop)]

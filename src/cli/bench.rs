@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use clap::Args;
 use nalgebra::Vector3;
 use rmplan::planning::plan::{plan, ObjectiveKind, PlanSpec, Planner, Start};
+use rmplan::planning::plot::{plot_plan, PlotSeries};
 use rmplan::planning::task::{PAPER_DIRECTION, PAPER_GOAL, PAPER_START};
 use rmplan::{Error, Result};
 use serde_json::json;
@@ -30,6 +31,9 @@ pub struct BenchArgs {
     /// Also write all figures as JSON.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
+    /// Also draw both planners' seed-1 plans (tip paths and RM per waypoint) into one PNG, like the paper's Fig. 3.
+    #[arg(long, value_name = "FILE.png")]
+    pub plot: Option<PathBuf>,
 }
 
 struct Stats {
@@ -74,12 +78,16 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     println!("paper task, {} seeds, {} s each (RM along x, kg)", args.seeds, args.time);
     println!("| planner | RM per waypoint mean ± std (min, max) | cumulative RM mean ± std (min, max) | max goal error | planning time mean (max) | first solution mean (max) | iterations mean |");
     println!("|---|---|---|---|---|---|---|");
+    let mut first_plans = Vec::new();
     for planner in [Planner::RrtStar, Planner::RrtStarRm] {
         let (mut cumulative, mut waypoint_rm, mut goal, mut time, mut first, mut iterations) =
             (vec![], vec![], vec![], vec![], vec![], vec![]);
         for seed in 1..=args.seeds {
             let p = plan(&paper_spec(args, planner, seed))?;
             cumulative.push(p.cumulative_rm);
+            if seed == 1 {
+                first_plans.push(p.clone());
+            }
             waypoint_rm.extend(&p.rm);
             goal.push(p.goal_error_m);
             time.push(p.planning_time_s);
@@ -103,6 +111,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         );
     }
     let reduction = 1.0 - cumulative_means[1] / cumulative_means[0];
+    if let Some(png) = &args.plot {
+        let series: Vec<PlotSeries> = first_plans
+            .iter()
+            .map(|p| PlotSeries { label: p.planner, tip_positions: &p.tip_positions, rm: &p.rm })
+            .collect();
+        plot_plan(png, "paper task (seed 1): RM along base x", &series, Some(PAPER_GOAL))?;
+    }
     println!("rrtstar-rm reduces the mean cumulative RM by {:.1}% against rrtstar", 100.0 * reduction);
     report.insert("cumulative_rm_reduction".into(), json!(reduction));
 
