@@ -7,6 +7,7 @@ fn main() {
         "cpp/Robot.cpp",
         "cpp/JointStateSpace.cpp",
         "cpp/ReflectedMassObjective.cpp",
+        "cpp/ClikSolver.cpp",
         "cpp/ClikStateSampler.cpp",
         "cpp/TipPositionGoal.cpp",
         "cpp/RRTstarRM.cpp",

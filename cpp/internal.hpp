@@ -1,7 +1,7 @@
 // Shared by the shim's sources, not installed: the Rust handles behind the public classes.
 #pragma once
 
-#include "rmplan/ClikStateSampler.hpp"
+#include "rmplan/ClikSolver.hpp"
 #include "rmplan/ReflectedMassObjective.hpp"
 #include "rmplan/Robot.hpp"
 #include "rmplan/src/ffi.rs.h"

@@ -2,7 +2,7 @@
 // the CLIK solver.
 #pragma once
 
-#include "rmplan/ClikStateSampler.hpp"
+#include "rmplan/ClikSolver.hpp"
 
 #include <ompl/base/SpaceInformation.h>
 #include <ompl/base/goals/GoalSampleableRegion.h>

@@ -1,6 +1,7 @@
 // rmplan: reflected-mass-aware motion planning as an OMPL plugin. Everything in one include.
 #pragma once
 
+#include "rmplan/ClikSolver.hpp"
 #include "rmplan/ClikStateSampler.hpp"
 #include "rmplan/JointStateSpace.hpp"
 #include "rmplan/RRTstarRM.hpp"

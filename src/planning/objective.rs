@@ -143,6 +143,9 @@ impl StateCache {
 struct Evaluator {
     workspace: Workspace,
     cache: StateCache,
+    /// The two most recently requested states with their terms, and which of them was used last.
+    recent: [Option<(Vec<f64>, StateTerms)>; 2],
+    most_recent: usize,
     hits: u64,
     misses: u64,
 }
@@ -161,7 +164,18 @@ impl RmObjective {
         settings.validate(&model)?;
         let workspace = Workspace::new(&model);
         let cache = StateCache { entries: HashMap::default(), capacity: Self::DEFAULT_CACHE_CAPACITY };
-        Ok(RmObjective { model, settings, evaluator: Mutex::new(Evaluator { workspace, cache, hits: 0, misses: 0 }) })
+        Ok(RmObjective {
+            model,
+            settings,
+            evaluator: Mutex::new(Evaluator {
+                workspace,
+                cache,
+                recent: [None, None],
+                most_recent: 0,
+                hits: 0,
+                misses: 0,
+            }),
+        })
     }
 
     pub fn settings(&self) -> &ObjectiveSettings {
@@ -172,25 +186,53 @@ impl RmObjective {
         &self.model
     }
 
+    fn lock(&self) -> std::sync::MutexGuard<'_, Evaluator> {
+        self.evaluator.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
     /// Point position and RM at `q`, from the cache when possible.
     pub fn state_terms(&self, q: &[f64]) -> Result<StateTerms> {
-        let mut guard = self.evaluator.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-        let ev = &mut *guard;
-        let key = StateCache::key(q);
-        if let Some(terms) = ev.cache.get(key, q) {
+        self.terms(&mut self.lock(), q)
+    }
+
+    fn terms(&self, ev: &mut Evaluator, q: &[f64]) -> Result<StateTerms> {
+        // RRT* costs one new state against its whole neighbourhood in a row: check the two most recent states
+        // before the hash table.
+        if let Some(i) = (0..2).find(|&i| ev.recent[i].as_ref().is_some_and(|(r, _)| r.as_slice() == q)) {
             ev.hits += 1;
-            return Ok(terms);
+            ev.most_recent = i;
+            return Ok(ev.recent[i].as_ref().unwrap().1);
         }
-        ev.misses += 1;
-        let s = &self.settings;
-        let rm = reflected_mass(&self.model, &mut ev.workspace, q, &s.direction, &s.point, &s.rm_options)?.value;
-        let position = point_position(&ev.workspace, &s.point);
-        let rm_term = match s.sense {
-            RmSense::Minimize => rm / s.rm_reference,
-            RmSense::Maximize => s.rm_reference / rm,
+        let key = StateCache::key(q);
+        let terms = match ev.cache.get(key, q) {
+            Some(terms) => {
+                ev.hits += 1;
+                terms
+            }
+            None => {
+                ev.misses += 1;
+                let s = &self.settings;
+                let rm =
+                    reflected_mass(&self.model, &mut ev.workspace, q, &s.direction, &s.point, &s.rm_options)?.value;
+                let position = point_position(&ev.workspace, &s.point);
+                let rm_term = match s.sense {
+                    RmSense::Minimize => rm / s.rm_reference,
+                    RmSense::Maximize => s.rm_reference / rm,
+                };
+                let terms = StateTerms { position, rm, rm_term };
+                ev.cache.insert(key, q, terms);
+                terms
+            }
         };
-        let terms = StateTerms { position, rm, rm_term };
-        ev.cache.insert(key, q, terms);
+        let older = 1 - ev.most_recent;
+        match &mut ev.recent[older] {
+            Some((r, t)) if r.len() == q.len() => {
+                r.copy_from_slice(q);
+                *t = terms;
+            }
+            slot => *slot = Some((q.to_vec(), terms)),
+        }
+        ev.most_recent = older;
         Ok(terms)
     }
 
@@ -202,8 +244,10 @@ impl RmObjective {
 
     /// Additive cost of the straight joint-space motion `a → b` (see the module notes).
     pub fn motion_cost(&self, a: &[f64], b: &[f64]) -> Result<f64> {
-        let ta = self.state_terms(a)?;
-        let tb = self.state_terms(b)?;
+        let mut ev = self.lock();
+        let ta = self.terms(&mut ev, a)?;
+        let tb = self.terms(&mut ev, b)?;
+        drop(ev);
         let joint_distance = a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt();
         let distance = (tb.position - ta.position).norm() + self.settings.joint_weight * joint_distance;
         let beta = self.settings.beta;
@@ -212,7 +256,7 @@ impl RmObjective {
 
     /// `(hits, misses)` of the state cache.
     pub fn cache_statistics(&self) -> (u64, u64) {
-        let ev = self.evaluator.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        let ev = self.lock();
         (ev.hits, ev.misses)
     }
 }
@@ -276,6 +320,13 @@ mod tests {
             o.motion_cost(&A, &B).unwrap();
         }
         assert_eq!(o.cache_statistics(), (18, 2));
+        // Alternating neighbours against one new state, as RRT* does, then states seen long ago.
+        let first = o.motion_cost(&A, &C).unwrap();
+        for _ in 0..5 {
+            o.motion_cost(&B, &C).unwrap();
+            assert_eq!(o.motion_cost(&A, &C).unwrap(), first);
+        }
+        assert_eq!(o.cache_statistics(), (18 + 1 + 20, 3));
         assert!(o.motion_cost(&A, &[0.0; 5]).is_err());
     }
 }

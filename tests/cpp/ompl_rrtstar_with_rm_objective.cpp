@@ -1,5 +1,6 @@
 // OMPL's own ompl::geometric::RRTstar planning the paper task with rmplan's ReflectedMassObjective, CLIK sampler
 // allocator, tip goal and FCL scene. Includes only the public headers and OMPL.
+#include <rmplan/ClikSolver.hpp>
 #include <rmplan/ClikStateSampler.hpp>
 #include <rmplan/JointStateSpace.hpp>
 #include <rmplan/ReflectedMassObjective.hpp>

@@ -1,5 +1,6 @@
 // rmplan::RRTstarRM refining a seed path: the seed goes into the tree inside solve(), gives an immediate solution,
 // and RRT* can only improve on it.
+#include <rmplan/ClikSolver.hpp>
 #include <rmplan/ClikStateSampler.hpp>
 #include <rmplan/JointStateSpace.hpp>
 #include <rmplan/RRTstarRM.hpp>

@@ -1,0 +1,36 @@
+#include "rmplan/ClikSolver.hpp"
+
+#include "internal.hpp"
+
+namespace rmplan
+{
+    struct ClikSolver::Impl
+    {
+        rust::Box<ffi::ClikHandle> handle;
+    };
+
+    ClikSolver::ClikSolver(RobotPtr robot, ClikOptions options) : robot_(std::move(robot)), options_(std::move(options))
+    {
+        auto handle = callRust([&] { return ffi::new_clik(*robot_->impl().handle, toBridge(options_)); });
+        impl_ = std::make_unique<Impl>(Impl{std::move(handle)});
+    }
+
+    ClikSolver::~ClikSolver() = default;
+
+    bool ClikSolver::solve(const std::array<double, 3> &target, const double *near, double *q) const
+    {
+        const std::size_t n = robot_->dof();
+        return impl_->handle->solve_towards(target, near ? slice(near, n) : rust::Slice<const double>(),
+                                            rust::Slice<double>(q, n));
+    }
+
+    void ClikSolver::addSeed(const double *q)
+    {
+        callRust([&] { impl_->handle->add_seed(slice(q, robot_->dof())); });
+    }
+
+    std::array<std::uint64_t, 2> ClikSolver::statistics() const
+    {
+        return impl_->handle->statistics();
+    }
+}  // namespace rmplan

@@ -1,0 +1,65 @@
+// rmplan::ClikSolver — configurations from tip positions by closed-loop IK on the linear Jacobian, with
+// reflected-mass descent in its nullspace (paper Eqs. 11-12). Shared by the CLIK state sampler and the tip goal.
+#pragma once
+
+#include "rmplan/Robot.hpp"
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+
+namespace rmplan
+{
+    struct ClikOptions
+    {
+        /// RM descent in the nullspace of J_v (false: plain CLIK, the paper's RRT* baseline).
+        bool nullspace = true;
+        std::array<double, 3> direction{{1.0, 0.0, 0.0}};
+        /// Ascend RM instead of descending.
+        bool maximize = false;
+        /// Gradient step alpha of the nullspace term.
+        double step = 0.5;
+        /// Position tolerance (m).
+        double tolerance = 1e-4;
+        unsigned maxIterations = 200;
+        /// Optional target orientation of the tip frame (row-major rotation, world axes): 6-D task.
+        std::optional<std::array<double, 9>> orientation;
+    };
+
+    /// The CLIK solver, shared by samplers and goals. It remembers every configuration it produced (and the
+    /// seeds you add) and solves each new target from the one whose tip is nearest, so solutions stay on one
+    /// smooth IK branch. Thread-safe.
+    class ClikSolver
+    {
+    public:
+        ClikSolver(RobotPtr robot, ClikOptions options = {});
+        ~ClikSolver();
+
+        /// Steer the tip to `target` from `near` (nullptr: the nearest known configuration); writes dof() values
+        /// into `q`. False when CLIK does not converge.
+        bool solve(const std::array<double, 3> &target, const double *near, double *q) const;
+        /// Remember a configuration to solve from (e.g. the start state).
+        void addSeed(const double *q);
+
+        /// {attempts, successes}.
+        std::array<std::uint64_t, 2> statistics() const;
+        const RobotPtr &robot() const
+        {
+            return robot_;
+        }
+        const ClikOptions &options() const
+        {
+            return options_;
+        }
+
+    private:
+        struct Impl;
+        RobotPtr robot_;
+        ClikOptions options_;
+        std::unique_ptr<Impl> impl_;
+    };
+
+    using ClikSolverPtr = std::shared_ptr<ClikSolver>;
+
+}  // namespace rmplan
