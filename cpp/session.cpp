@@ -103,7 +103,8 @@ namespace rmplan
             if (request.path_length_objective)
                 s.pdef->setOptimizationObjective(std::make_shared<ob::PathLengthOptimizationObjective>(s.si));
             else
-                s.pdef->setOptimizationObjective(std::make_shared<ReflectedMassObjective>(s.si, s.robot, fromBridge(request.objective)));
+                s.pdef->setOptimizationObjective(
+                    std::make_shared<ReflectedMassObjective>(s.si, s.robot, fromBridge(request.objective)));
 
             s.planner = std::make_shared<RRTstarRM>(s.si);
             s.planner->setLocalSeed(seed);
@@ -114,10 +115,11 @@ namespace rmplan
             {
                 if (offset + states * n > request.seed_paths.size())
                     throw std::runtime_error("seed paths are shorter than their declared lengths");
-                std::vector<std::vector<double>> seed;
+                std::vector<std::vector<double>> waypoints;
                 for (std::uint64_t i = 0; i < states; ++i, offset += n)
-                    seed.emplace_back(request.seed_paths.begin() + offset, request.seed_paths.begin() + offset + n);
-                s.planner->addSeedPath(seed);
+                    waypoints.emplace_back(request.seed_paths.begin() + offset,
+                                           request.seed_paths.begin() + offset + n);
+                s.planner->addSeedPath(waypoints);
             }
             if (offset != request.seed_paths.size())
                 throw std::runtime_error("seed paths are longer than their declared lengths");
@@ -148,6 +150,7 @@ namespace rmplan
             }
             const ob::PlannerStatus status = s.planner->solve(ptc);
             const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            s.pdef->setIntermediateSolutionCallback(nullptr);  // it refers to this call's locals
 
             PlanResult result{};
             result.planning_time = elapsed;
