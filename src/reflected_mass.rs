@@ -280,6 +280,68 @@ mod tests {
         assert!(opts.value_from_inverse(0.0).0.value == 10.0);
     }
 
+    /// A slider (prismatic x) carrying an arm (revolute z) with a point mass at its end: closed-form M and RM.
+    const SLIDER_ARM: &str = r#"<robot name="slider">
+      <link name="world"/>
+      <link name="carriage"><inertial><origin xyz="0 0 0"/><mass value="2"/>
+        <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+      <link name="arm"><inertial><origin xyz="0.5 0 0"/><mass value="1"/>
+        <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+      <link name="tip"/>
+      <joint name="slide" type="prismatic"><parent link="world"/><child link="carriage"/><axis xyz="1 0 0"/>
+        <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+      <joint name="turn" type="continuous"><parent link="carriage"/><child link="arm"/><axis xyz="0 0 1"/>
+        <limit effort="1" velocity="1"/></joint>
+      <joint name="fix" type="fixed"><parent link="arm"/><child link="tip"/><origin xyz="0.5 0 0"/></joint>
+    </robot>"#;
+
+    #[test]
+    fn prismatic_chain_matches_closed_form() {
+        let model = RobotModel::from_urdf_str(SLIDER_ARM, &ChainSpec::default()).unwrap();
+        let mut ws = Workspace::new(&model);
+        let opts = RmOptions::default();
+        let tip = model.tip_point();
+        for &theta in &[0.3f64, 1.1, -2.0] {
+            let q = [0.2, theta];
+            crate::kinematics::forward_kinematics(&model, &mut ws, &q);
+            crate::crba::mass_matrix(&model, &mut ws);
+            // M = [[m1 + m2, -m2 l s], [-m2 l s, m2 l²]] with m1 = 2, m2 = 1, l = 0.5 (point mass at the tip)
+            let (s_, c_) = theta.sin_cos();
+            let expected = nalgebra::DMatrix::from_row_slice(2, 2, &[3.0, -0.5 * s_, -0.5 * s_, 0.25]);
+            assert!((ws.mass_matrix() - &expected).amax() < 1e-14, "{}", ws.mass_matrix());
+            let along = unit_direction([c_, s_, 0.0]).unwrap();
+            let across = unit_direction([-s_, c_, 0.0]).unwrap();
+            let rm_along = reflected_mass(&model, &mut ws, &q, &along, &tip, &opts).unwrap().value;
+            let rm_across = reflected_mass(&model, &mut ws, &q, &across, &tip, &opts).unwrap().value;
+            // Λ_v⁻¹ = J M⁻¹ Jᵀ in closed form for this chain
+            let j = nalgebra::Matrix2::new(1.0, -0.5 * s_, 0.0, 0.5 * c_);
+            let lv_inv = j * expected.fixed_view::<2, 2>(0, 0).try_inverse().unwrap() * j.transpose();
+            for (u, rm) in [(along, rm_along), (across, rm_across)] {
+                let u2 = nalgebra::Vector2::new(u.x, u.y);
+                assert!((rm - 1.0 / (u2.transpose() * lv_inv * u2)[0]).abs() < 1e-12);
+            }
+            // A push along the arm drives only the slider (Jᵀu = (cos θ, 0)), but the free rotation couples in:
+            // RM = det M / (cos²θ · M₁₁) = (3 − sin²θ) / cos²θ.
+            assert!((rm_along - (3.0 - s_ * s_) / (c_ * c_)).abs() < 1e-12, "{rm_along}");
+            // Straight up, the planar chain cannot move at all: saturated, finite.
+            let up = reflected_mass(&model, &mut ws, &q, &Vector3::z(), &tip, &opts).unwrap();
+            assert!(up.saturated && up.value == 2.0 * opts.cap);
+            // The closed-form gradient holds for prismatic joints too.
+            let u = unit_direction([0.3, 0.8, 0.0]).unwrap();
+            let mut grad = [0.0; 2];
+            reflected_mass_gradient(&model, &mut ws, &q, &u, &tip, &opts, &mut grad).unwrap();
+            for k in 0..2 {
+                let (mut qp, mut qm) = (q, q);
+                qp[k] += 1e-6;
+                qm[k] -= 1e-6;
+                let fd = (reflected_mass(&model, &mut ws, &qp, &u, &tip, &opts).unwrap().value
+                    - reflected_mass(&model, &mut ws, &qm, &u, &tip, &opts).unwrap().value)
+                    / 2e-6;
+                assert!((fd - grad[k]).abs() < 1e-6 * (1.0 + fd.abs()), "joint {k}: {fd} vs {}", grad[k]);
+            }
+        }
+    }
+
     #[test]
     fn bad_inputs_are_errors() {
         let model = ur5();
