@@ -388,3 +388,35 @@ mod tests {
         assert!((side.local - Vector3::new(0.0, 1.0, 0.1)).norm() < 1e-15);
     }
 }
+
+#[cfg(test)]
+mod robustness {
+    use super::*;
+
+    /// Truncated and corrupted URDFs give errors (or, where still well-formed, models), never panics.
+    #[test]
+    fn damaged_urdfs_never_panic() {
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/robots/ur5.urdf")).unwrap();
+        let step = (text.len() / 150).max(1);
+        for cut in (0..text.len()).step_by(step) {
+            let _ = RobotModel::from_urdf_str(&text[..cut], &ChainSpec::default());
+        }
+        for (from, to) in [
+            ("value=\"8.393\"", "value=\"-1\""),
+            ("value=\"8.393\"", "value=\"nan\""),
+            ("ixx=\"0.1338857818623325\"", "ixx=\"-5\""),
+            ("<axis xyz=\"0 0 1\"/>", "<axis xyz=\"0 0 0\"/>"),
+            ("lower=\"-3.141592653589793\"", "lower=\"4\""),
+            ("<parent link=\"upper_arm_link\"/>", "<parent link=\"nowhere\"/>"),
+            ("<child link=\"forearm_link\"/>", "<child link=\"shoulder_link\"/>"),
+            ("type=\"revolute\"", "type=\"planar\""),
+            ("xyz=\"-0.425 0 0\"", "xyz=\"inf 0 0\""),
+        ] {
+            let damaged = text.replacen(from, to, 1);
+            assert_ne!(damaged, text, "pattern {from} not found");
+            let result = RobotModel::from_urdf_str(&damaged, &ChainSpec::default());
+            let message = result.err().map(|e| e.to_string()).unwrap_or_default();
+            assert!(!message.is_empty() && !message.contains('\n'), "{from} -> {to}: '{message}'");
+        }
+    }
+}
