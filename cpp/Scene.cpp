@@ -9,8 +9,10 @@
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <cstdint>
 #include <mutex>
+#include <utility>
 
 namespace rmplan
 {
@@ -80,6 +82,8 @@ namespace rmplan
         };
         std::vector<Obstacle> obstacles;
         std::vector<BodyShape> shapes;
+        /// Robot shape pairs checked against each other (empty: no self-collision checking).
+        std::vector<std::pair<std::size_t, std::size_t>> selfPairs;
         mutable std::mutex mutex;  // placing the robot shapes mutates them
         mutable std::vector<double> poses;
     };
@@ -145,16 +149,12 @@ namespace rmplan
             {body, inBody, std::make_unique<fcl::CollisionObjectd>(makeGeometry("robot shape", type, dims))});
     }
 
-    std::string Scene::firstContact(const double *q) const
+    void Scene::placeRobot(const double *q) const
     {
-        if (impl_->obstacles.empty() || impl_->shapes.empty())
-            return "";
-        std::lock_guard<std::mutex> lock(impl_->mutex);
         auto &poses = impl_->poses;
         callRust([&] {
             robot_->impl().handle->body_poses(slice(q, robot_->dof()), rust::Slice<double>(poses.data(), poses.size()));
         });
-        fcl::CollisionRequestd request;
         for (auto &shape : impl_->shapes)
         {
             const double *p = &poses[12 * shape.body];
@@ -163,16 +163,55 @@ namespace rmplan
             body.translation() = Eigen::Vector3d(p[9], p[10], p[11]);
             shape.object->setTransform(body * shape.inBody);
             shape.object->computeAABB();
-            for (const auto &obstacle : impl_->obstacles)
-            {
-                if (!shape.object->getAABB().overlap(obstacle.object->getAABB()))
-                    continue;
-                fcl::CollisionResultd result;
-                if (fcl::collide(shape.object.get(), obstacle.object.get(), request, result) > 0)
-                    return obstacle.name;
-            }
         }
+    }
+
+    namespace
+    {
+        bool touching(const fcl::CollisionObjectd &a, const fcl::CollisionObjectd &b)
+        {
+            if (!a.getAABB().overlap(b.getAABB()))
+                return false;
+            fcl::CollisionRequestd request;
+            fcl::CollisionResultd result;
+            return fcl::collide(&a, &b, request, result) > 0;
+        }
+    }  // namespace
+
+    std::string Scene::firstContact(const double *q) const
+    {
+        const bool self = !impl_->selfPairs.empty();
+        if (impl_->shapes.empty() || (impl_->obstacles.empty() && !self))
+            return "";
+        std::lock_guard<std::mutex> lock(impl_->mutex);
+        placeRobot(q);
+        for (const auto &shape : impl_->shapes)
+            for (const auto &obstacle : impl_->obstacles)
+                if (touching(*shape.object, *obstacle.object))
+                    return obstacle.name;
+        for (const auto &[a, b] : impl_->selfPairs)
+            if (touching(*impl_->shapes[a].object, *impl_->shapes[b].object))
+                return "itself (the bodies of '" + robot_->jointNames()[impl_->shapes[a].body] + "' and '" +
+                       robot_->jointNames()[impl_->shapes[b].body] + "')";
         return "";
+    }
+
+    std::size_t Scene::enableSelfCollision(const double *reference)
+    {
+        std::lock_guard<std::mutex> lock(impl_->mutex);
+        impl_->selfPairs.clear();
+        placeRobot(reference);
+        const auto &shapes = impl_->shapes;
+        for (std::size_t a = 0; a < shapes.size(); ++a)
+            for (std::size_t b = a + 1; b < shapes.size(); ++b)
+            {
+                const std::size_t lo = std::min(shapes[a].body, shapes[b].body);
+                const std::size_t hi = std::max(shapes[a].body, shapes[b].body);
+                // Neighbouring bodies meet at their joint; pairs touching at the reference always touch.
+                if (hi - lo >= 2 && !touching(*shapes[a].object, *shapes[b].object))
+                    impl_->selfPairs.emplace_back(a, b);
+            }
+        return impl_->selfPairs.size();
     }
 
     bool Scene::inCollision(const double *q) const

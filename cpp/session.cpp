@@ -66,6 +66,12 @@ namespace rmplan
             if (request.start.size() != n)
                 throw std::runtime_error("start needs " + std::to_string(n) + " joint values");
             s.scene = Scene::load(s.robot, std::string(request.scene_file), std::string(request.collision_file));
+            if (!request.self_collision_reference.empty())
+            {
+                if (request.self_collision_reference.size() != n)
+                    throw std::runtime_error("self-collision reference needs " + std::to_string(n) + " joint values");
+                s.scene->enableSelfCollision(request.self_collision_reference.data());
+            }
             s.space = std::make_shared<JointStateSpace>(s.robot);
 
             s.solver = std::make_shared<ClikSolver>(s.robot, fromBridge(request.clik));
@@ -86,7 +92,10 @@ namespace rmplan
                 throw std::runtime_error("start configuration is outside the joint limits");
             const std::string contact = s.scene->firstContact(request.start.data());
             if (!contact.empty())
-                throw std::runtime_error("start configuration collides with '" + contact + "'");
+            {
+                const bool self = contact.rfind("itself", 0) == 0;  // Scene names self-contacts "itself (...)"
+                throw std::runtime_error("start configuration collides with " + (self ? contact : "'" + contact + "'"));
+            }
 
             s.goal = std::make_shared<TipPositionGoal>(s.si, s.solver, request.goal_position, request.goal_tolerance);
             s.goal->setLocalSeed(seed + 2);

@@ -91,6 +91,8 @@ pub mod bridge {
         workspace_max: [f64; 3],
         scene_file: String,
         collision_file: String,
+        /// Reference configuration for self-collision checking (see `Scene::enableSelfCollision`); empty: off.
+        self_collision_reference: Vec<f64>,
         seed_paths: Vec<f64>,
         seed_path_lengths: Vec<u64>,
         /// Plan with OMPL's joint-space PathLengthOptimizationObjective instead (for benchmarks).

@@ -195,6 +195,7 @@ fn plan_errors_are_one_line() {
     check(with(PAPER_START, "3.0,0,0.2", &[]), "unreachable");
     check(with("0,0.6,0,0,0,0", "0.55,0,0.234", &[]), "collides with 'table'");
     check(with("0,-1,4.0,0,0,0", "0.55,0,0.234", &[]), "outside the joint limits");
+    check(with("0,-1.5,2.9,0,0,0", "0.55,0,0.234", &["--self-collision"]), "collides with itself (the bodies of");
     // Values with a leading minus parse after a space as well as after '='.
     check(with("-10,0,0,0,0,0", "-0.3,0.2,0.3", &[]), "outside the joint limits");
     check(with("0,-1,0", "0.55,0,0.234", &[]), "expected 6 joint values");

@@ -49,9 +49,16 @@ namespace rmplan
         void addBodyShape(std::size_t body, ShapeType type, const std::array<double, 3> &dims,
                           const std::array<double, 9> &rotation, const std::array<double, 3> &translation);
 
-        /// True when any robot capsule touches any obstacle at configuration q (dof() values).
+        /// Also check the robot's shapes against each other: every pair on bodies at least two joints apart
+        /// (neighbours meet at their joint) that is apart at the `reference` configuration (dof() values; pairs
+        /// touching there are taken to touch always, like an SRDF's disabled collisions). Call after adding the
+        /// robot's shapes. Returns the number of pairs checked.
+        std::size_t enableSelfCollision(const double *reference);
+
+        /// True when any robot shape touches any obstacle (or, with self-collision on, another robot shape) at
+        /// configuration q (dof() values).
         bool inCollision(const double *q) const;
-        /// Name of the first obstacle touched at q, or "" when free.
+        /// Name of the first obstacle touched at q ("itself (...)" for a self-collision), or "" when free.
         std::string firstContact(const double *q) const;
 
         std::vector<std::string> obstacleNames() const;
@@ -62,6 +69,8 @@ namespace rmplan
         }
 
     private:
+        void placeRobot(const double *q) const;  // caller holds the mutex
+
         struct Impl;
         RobotPtr robot_;
         std::unique_ptr<Impl> impl_;

@@ -61,6 +61,9 @@ pub struct PlanArgs {
     /// primitive collision shapes).
     #[arg(long, value_name = "FILE")]
     pub collision: Option<PathBuf>,
+    /// Also check the robot against itself (body pairs two or more joints apart that are apart in the zero pose).
+    #[arg(long)]
+    pub self_collision: bool,
     /// Random seed: the same seed gives the same plan.
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub seed: u64,
@@ -109,6 +112,7 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
     spec.waypoints = args.waypoints;
     spec.scene = args.scene.clone();
     spec.collision = args.collision.clone();
+    spec.self_collision = args.self_collision;
     spec.seed = args.seed;
     spec.range = args.range;
     for path in &args.seed_path {

@@ -100,6 +100,9 @@ pub struct PlanSpec {
     pub goal_bias: f64,
     /// Tip-sampling box; `None`: the box around start and goal tips, grown by 0.15 m.
     pub workspace: Option<(Vector3<f64>, Vector3<f64>)>,
+    /// Also check the robot against itself (pairs at least two joints apart that are apart in the neutral
+    /// configuration: zero where the limits allow, else mid-range).
+    pub self_collision: bool,
     /// Joint-space paths inserted into the RRT* tree before planning.
     pub seed_paths: Vec<Vec<Vec<f64>>>,
     pub objective: ObjectiveKind,
@@ -134,6 +137,7 @@ impl PlanSpec {
             range: Self::DEFAULT_RANGE,
             goal_bias: Self::DEFAULT_GOAL_BIAS,
             workspace: None,
+            self_collision: false,
             seed_paths: Vec::new(),
             objective: ObjectiveKind::ReflectedMass,
         }
@@ -295,6 +299,7 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
         workspace_max: array3(&hi),
         scene_file: spec.scene.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
         collision_file: collision,
+        self_collision_reference: if spec.self_collision { model.neutral_configuration() } else { Vec::new() },
         seed_paths: spec.seed_paths.iter().flatten().flatten().copied().collect(),
         seed_path_lengths: spec.seed_paths.iter().map(|p| p.len() as u64).collect(),
         path_length_objective: spec.objective == ObjectiveKind::JointPathLength,

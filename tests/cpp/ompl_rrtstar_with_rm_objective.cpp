@@ -100,6 +100,13 @@ int main()
         s[k] = start[k];
     CHECK(si->isValid(s.get()));
 
+    // Self-collision: off by default; on, the elbow folded back puts the forearm into the shoulder.
+    const std::vector<double> zero(6, 0.0), folded = {0.0, -1.5, 2.9, 0.0, 0.0, 0.0};
+    CHECK(scene->firstContact(folded.data()).empty());
+    CHECK(scene->enableSelfCollision(zero.data()) > 0);
+    CHECK(scene->firstContact(folded.data()).rfind("itself", 0) == 0);
+    CHECK(si->isValid(s.get()));
+
     auto pdef = std::make_shared<ob::ProblemDefinition>(si);
     pdef->addStartState(s);
     auto goal = std::make_shared<rmplan::TipPositionGoal>(si, solver, std::array<double, 3>{0.55, 0.0, 0.234}, 0.005);
