@@ -4,5 +4,5 @@
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 cargo build --release --locked
-cargo test --release --locked
+cargo test --release --locked --all-targets  # --all-targets: the benchmarks run once, in test mode
 bash scripts/cpp_tests.sh
