@@ -121,7 +121,6 @@ pub mod bridge {
         fn lower_limits(self: &RobotHandle) -> Vec<f64>;
         fn upper_limits(self: &RobotHandle) -> Vec<f64>;
         fn velocity_limits(self: &RobotHandle) -> Vec<f64>;
-        fn body_count(self: &RobotHandle) -> usize;
         fn tip_position(self: &RobotHandle, q: &[f64]) -> Result<[f64; 3]>;
         /// Tip frame in the world: row-major rotation, then position.
         fn tip_pose(self: &RobotHandle, q: &[f64]) -> Result<[f64; 12]>;
@@ -166,6 +165,18 @@ fn no_panic<T>(fallback: impl FnOnce() -> T, f: impl FnOnce() -> T) -> T {
 
 fn no_panic_result<T>(f: impl FnOnce() -> Result<T>) -> Result<T> {
     no_panic(|| Err(Error::Invalid("internal error (panic) in rmplan".into())), f)
+}
+
+/// A pose as the bridge passes it: row-major rotation, then translation.
+fn pose_values(rotation: &Matrix3<f64>, translation: &Vector3<f64>) -> [f64; 12] {
+    let mut out = [0.0; 12];
+    for i in 0..3 {
+        for j in 0..3 {
+            out[3 * i + j] = rotation[(i, j)];
+        }
+        out[9 + i] = translation[i];
+    }
+    out
 }
 
 /// The robot model as C++ sees it.
@@ -218,19 +229,8 @@ impl RobotHandle {
         self.model.joints().iter().map(|j| j.max_velocity).collect()
     }
 
-    fn body_count(&self) -> usize {
-        self.model.dof()
-    }
-
     fn tip_position(&self, q: &[f64]) -> Result<[f64; 3]> {
-        no_panic_result(|| {
-            self.model.check_configuration(q)?;
-            self.with_workspace(|ws| {
-                forward_kinematics(&self.model, ws, q);
-                let p = tip_pose(&self.model, ws).1;
-                Ok([p.x, p.y, p.z])
-            })
-        })
+        self.tip_pose(q).map(|pose| [pose[9], pose[10], pose[11]])
     }
 
     fn tip_pose(&self, q: &[f64]) -> Result<[f64; 12]> {
@@ -239,14 +239,7 @@ impl RobotHandle {
             self.with_workspace(|ws| {
                 forward_kinematics(&self.model, ws, q);
                 let (r, p) = tip_pose(&self.model, ws);
-                let mut out = [0.0; 12];
-                for i in 0..3 {
-                    for j in 0..3 {
-                        out[3 * i + j] = r[(i, j)];
-                    }
-                    out[9 + i] = p[i];
-                }
-                Ok(out)
+                Ok(pose_values(&r, &p))
             })
         })
     }
@@ -260,14 +253,7 @@ impl RobotHandle {
             self.with_workspace(|ws| {
                 forward_kinematics(&self.model, ws, q);
                 for (k, chunk) in out.chunks_exact_mut(12).enumerate() {
-                    let r = ws.body_rotation(k);
-                    let t = ws.body_position(k);
-                    for i in 0..3 {
-                        for j in 0..3 {
-                            chunk[3 * i + j] = r[(i, j)];
-                        }
-                        chunk[9 + i] = t[i];
-                    }
+                    chunk.copy_from_slice(&pose_values(ws.body_rotation(k), ws.body_position(k)));
                 }
                 Ok(())
             })
@@ -306,18 +292,13 @@ impl RobotHandle {
             }
             let collision = (!collision_file.is_empty()).then(|| Path::new(collision_file));
             for s in robot_shapes(&self.urdf, collision, &self.model)? {
-                let mut rotation = [0.0; 9];
-                for i in 0..3 {
-                    for j in 0..3 {
-                        rotation[3 * i + j] = s.rotation[(i, j)];
-                    }
-                }
+                let pose = pose_values(&s.rotation, &s.translation);
                 spec.robot_shapes.push(bridge::RobotShapeSpec {
                     body: s.body,
                     shape: code(s.shape),
                     dims: s.dims,
-                    rotation,
-                    translation: [s.translation.x, s.translation.y, s.translation.z],
+                    rotation: std::array::from_fn(|i| pose[i]),
+                    translation: [pose[9], pose[10], pose[11]],
                 });
             }
             Ok(spec)
