@@ -1,6 +1,7 @@
 #include "rmplan/ClikStateSampler.hpp"
 
 #include "internal.hpp"
+#include "rmplan/JointStateSpace.hpp"
 
 #include <ompl/base/spaces/RealVectorStateSpace.h>
 
@@ -37,28 +38,42 @@ namespace rmplan
             for (int a = 0; a < 3; ++a)
                 target[a] = rng_.uniformReal(box_.min[a], box_.max[a]);
             if (solver_->solve(target, nullptr, q))
+            {
+                // CLIK leaves continuous joints unwrapped; the space wraps them (and the limits hold already).
+                space_->enforceBounds(state);
                 return;
+            }
         }
         ++fallbacks_;
         uniformJoints(boundsOf(space_), rng_, q);
     }
 
+    // Both perturb the joints within the limits; continuous joints of a rmplan::JointStateSpace wrap around.
     void ClikStateSampler::sampleUniformNear(ompl::base::State *state, const ompl::base::State *near, double distance)
     {
         const auto &bounds = boundsOf(space_);
         double *q = state->as<Values>()->values;
         const double *c = near->as<Values>()->values;
         for (std::size_t k = 0; k < bounds.low.size(); ++k)
-            q[k] = rng_.uniformReal(std::max(bounds.low[k], c[k] - distance), std::min(bounds.high[k], c[k] + distance));
+            q[k] = wraps(k) ? rng_.uniformReal(c[k] - distance, c[k] + distance)
+                            : rng_.uniformReal(std::max(bounds.low[k], c[k] - distance),
+                                               std::min(bounds.high[k], c[k] + distance));
+        space_->enforceBounds(state);
     }
 
     void ClikStateSampler::sampleGaussian(ompl::base::State *state, const ompl::base::State *mean, double stdDev)
     {
-        const auto &bounds = boundsOf(space_);
         double *q = state->as<Values>()->values;
         const double *c = mean->as<Values>()->values;
-        for (std::size_t k = 0; k < bounds.low.size(); ++k)
-            q[k] = std::clamp(rng_.gaussian(c[k], stdDev), bounds.low[k], bounds.high[k]);
+        for (std::size_t k = 0; k < space_->getDimension(); ++k)
+            q[k] = rng_.gaussian(c[k], stdDev);
+        space_->enforceBounds(state);
+    }
+
+    bool ClikStateSampler::wraps(std::size_t k) const
+    {
+        const auto *joints = dynamic_cast<const JointStateSpace *>(space_);
+        return joints != nullptr && joints->isContinuous(k);
     }
 
     ompl::base::StateSamplerAllocator clikStateSamplerAllocator(ClikSolverPtr solver, WorkspaceBox box,

@@ -1,5 +1,7 @@
 #include "rmplan/RRTstarRM.hpp"
 
+#include "rmplan/JointStateSpace.hpp"
+
 #include <ompl/base/goals/GoalRegion.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
 #include <ompl/util/Console.h>
@@ -11,10 +13,14 @@ namespace rmplan
 {
     namespace
     {
-        void setValues(ompl::base::State *state, const std::vector<double> &values)
+        void setValues(const ompl::base::SpaceInformation &si, ompl::base::State *state,
+                       const std::vector<double> &values)
         {
             auto *out = state->as<ompl::base::RealVectorStateSpace::StateType>()->values;
             std::copy(values.begin(), values.end(), out);
+            // Seed paths may carry continuous joints unwrapped.
+            if (const auto *joints = dynamic_cast<const JointStateSpace *>(si.getStateSpace().get()))
+                joints->wrapContinuous(state);
         }
     }  // namespace
 
@@ -65,7 +71,7 @@ namespace rmplan
         for (const auto &seed : pendingSeeds_)
         {
             ompl::base::State *first = si_->allocState();
-            setValues(first, seed.front());
+            setValues(*si_, first, seed.front());
             // Hang the seed off the start state nearest to its first waypoint.
             Motion *parent = startMotions_.front();
             for (Motion *s : startMotions_)
@@ -78,7 +84,7 @@ namespace rmplan
             for (std::size_t i = begin; i < seed.size(); ++i)
             {
                 auto *motion = new Motion(si_);
-                setValues(motion->state, seed[i]);
+                setValues(*si_, motion->state, seed[i]);
                 if (!si_->isValid(motion->state) || !si_->checkMotion(parent->state, motion->state))
                 {
                     si_->freeState(motion->state);

@@ -59,7 +59,10 @@ namespace rmplan
                 uniformJoints(si_->getStateSpace()->as<ompl::base::RealVectorStateSpace>()->getBounds(), rng_, r);
                 from = r;
             }
-            if (solver_->solve(position_, from, q) && si_->isValid(state))
+            if (!solver_->solve(position_, from, q))
+                continue;
+            si_->enforceBounds(state);  // wraps continuous joints; CLIK keeps the limits already
+            if (si_->isValid(state))
                 break;
         }
         si_->freeState(near);

@@ -27,6 +27,8 @@ namespace rmplan
     {
         namespace ob = ompl::base;
 
+        constexpr std::size_t kNoStart = static_cast<std::size_t>(-1);
+
         struct PlanningSession::Impl
         {
             RobotPtr robot;
@@ -39,6 +41,7 @@ namespace rmplan
             std::shared_ptr<RRTstarRM> planner;
             double timeLimit{1.0};
             std::uint64_t maxIterations{0};
+            std::size_t startIndex{kNoStart};
         };
 
         namespace
@@ -63,7 +66,7 @@ namespace rmplan
             s.maxIterations = request.max_iterations;
             s.robot = Robot::load(std::string(request.urdf), std::string(request.base), std::string(request.tip));
             const std::size_t n = s.robot->dof();
-            if (request.start.size() != n)
+            if (request.start_candidates.empty() || request.start_candidates.size() % n != 0)
                 throw std::runtime_error("start needs " + std::to_string(n) + " joint values");
             s.scene = Scene::load(s.robot, std::string(request.scene_file), std::string(request.collision_file));
             if (!request.self_collision_reference.empty())
@@ -74,8 +77,32 @@ namespace rmplan
             }
             s.space = std::make_shared<JointStateSpace>(s.robot);
 
+            // The first candidate within the limits and collision-free is the start.
+            ob::ScopedState<> start(s.space);
+            std::string problem;
+            const std::size_t candidates = request.start_candidates.size() / n;
+            for (std::size_t c = 0; c < candidates && s.startIndex == kNoStart; ++c)
+            {
+                const double *q = request.start_candidates.data() + c * n;
+                for (std::size_t k = 0; k < n; ++k)
+                    start[k] = q[k];
+                s.space->wrapContinuous(start.get());
+                const std::string contact = s.scene->firstContact(q);
+                if (!s.space->satisfiesBounds(start.get()))
+                    problem = "is outside the joint limits";
+                else if (!contact.empty())
+                    // Scene names self-contacts "itself (...)"
+                    problem = "collides with " + (contact.rfind("itself", 0) == 0 ? contact : "'" + contact + "'");
+                else
+                    s.startIndex = c;
+            }
+            if (s.startIndex == kNoStart)
+                throw std::runtime_error(candidates == 1 ? "start configuration " + problem
+                                                         : "none of the " + std::to_string(candidates) +
+                                                               " IK solutions for the start position is valid (the "
+                                                               "last " + problem + ")");
             s.solver = std::make_shared<ClikSolver>(s.robot, fromBridge(request.clik));
-            s.solver->addSeed(request.start.data());
+            s.solver->addSeed(JointStateSpace::values(start.get()));
             s.space->setStateSamplerAllocator(
                 clikStateSamplerAllocator(s.solver, WorkspaceBox{request.workspace_min, request.workspace_max}, seed + 1));
 
@@ -85,17 +112,6 @@ namespace rmplan
             s.si->setStateValidityCheckingResolution(0.02 / s.space->getMaximumExtent());
             s.si->setup();
 
-            ob::ScopedState<> start(s.space);
-            for (std::size_t k = 0; k < n; ++k)
-                start[k] = request.start[k];
-            if (!s.space->satisfiesBounds(start.get()))
-                throw std::runtime_error("start configuration is outside the joint limits");
-            const std::string contact = s.scene->firstContact(request.start.data());
-            if (!contact.empty())
-            {
-                const bool self = contact.rfind("itself", 0) == 0;  // Scene names self-contacts "itself (...)"
-                throw std::runtime_error("start configuration collides with " + (self ? contact : "'" + contact + "'"));
-            }
 
             s.goal = std::make_shared<TipPositionGoal>(s.si, s.solver, request.goal_position, request.goal_tolerance);
             s.goal->setLocalSeed(seed + 2);
@@ -149,7 +165,11 @@ namespace rmplan
                         firstSolution =
                             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
                 });
-            ob::PlannerTerminationCondition ptc = ob::timedPlannerTerminationCondition(s.timeLimit);
+            // An infinite time limit (Rust sends one for very long budgets, whose deadline would overflow OMPL's
+            // clock) leaves only the iteration budget.
+            ob::PlannerTerminationCondition ptc = std::isfinite(s.timeLimit)
+                                                      ? ob::timedPlannerTerminationCondition(s.timeLimit)
+                                                      : ob::plannerNonTerminatingCondition();
             if (s.maxIterations > 0)
             {
                 auto *planner = s.planner.get();
@@ -165,6 +185,7 @@ namespace rmplan
             result.planning_time = elapsed;
             result.first_solution_time = firstSolution;
             result.iterations = s.planner->numIterations();
+            result.start_index = s.startIndex;
             ob::PlannerData data(s.si);
             s.planner->getPlannerData(data);
             result.tree_size = data.numVertices();
@@ -196,6 +217,7 @@ namespace rmplan
             ob::ScopedState<> state(s.space);
             for (std::size_t k = 0; k < q.size(); ++k)
                 state[k] = q[k];
+            s.space->wrapContinuous(state.get());
             return s.si->isValid(state.get());
         }
 

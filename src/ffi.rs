@@ -76,11 +76,14 @@ pub mod bridge {
         urdf: String,
         base: String,
         tip: String,
-        start: Vec<f64>,
+        /// Start configurations (`dof` values each), tried in order: the first within the limits and
+        /// collision-free is the start.
+        start_candidates: Vec<f64>,
         goal_position: [f64; 3],
         goal_tolerance: f64,
         objective: ObjectiveConfig,
         clik: ClikConfig,
+        /// Seconds; infinite: no time limit.
         time_limit: f64,
         /// Stop after this many RRT* iterations (0: run for `time_limit`); with `seed`, makes runs repeatable.
         max_iterations: u64,
@@ -111,6 +114,8 @@ pub mod bridge {
         /// Seconds until the first solution; negative when none was found.
         first_solution_time: f64,
         goal_distance: f64,
+        /// Which of the request's start candidates is the start.
+        start_index: usize,
     }
 
     extern "Rust" {

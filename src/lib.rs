@@ -14,6 +14,7 @@ pub mod error;
 pub mod ffi;
 pub mod iso15066;
 pub mod kinematics;
+pub mod output;
 pub mod planning;
 pub mod reflected_mass;
 pub mod robot;

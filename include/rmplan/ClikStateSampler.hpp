@@ -22,7 +22,8 @@ namespace rmplan
 
     /// OMPL state sampler: sampleUniform draws a tip position uniformly in the workspace box and solves for it
     /// with the CLIK solver. After `attempts` failed solves it falls back to a uniform joint sample.
-    /// sampleUniformNear and sampleGaussian perturb the joints (uniformly / normally), clamped to the bounds.
+    /// sampleUniformNear and sampleGaussian perturb the joints (uniformly / normally) within the bounds, wrapping
+    /// the continuous joints of a rmplan::JointStateSpace.
     /// The space must be a RealVectorStateSpace over the robot's joints (e.g. rmplan::JointStateSpace).
     class ClikStateSampler : public ompl::base::StateSampler
     {
@@ -42,6 +43,8 @@ namespace rmplan
         }
 
     private:
+        bool wraps(std::size_t k) const;  // joint k is continuous in a rmplan::JointStateSpace
+
         ClikSolverPtr solver_;
         WorkspaceBox box_;
         unsigned attempts_;

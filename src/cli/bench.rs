@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use nalgebra::Vector3;
+use rmplan::output::Outputs;
 use rmplan::planning::plan::{plan, ObjectiveKind, PlanSpec, Planner, Start};
 use rmplan::planning::plot::{plot_plan, PlotSeries};
 use rmplan::planning::task::{PAPER_DIRECTION, PAPER_GOAL, PAPER_START};
@@ -69,9 +70,31 @@ fn paper_spec(args: &BenchArgs, planner: Planner, seed: u64) -> PlanSpec {
     spec
 }
 
+/// The most seeds per planner and RRT* iterations per run that a benchmark accepts.
+const MAX_SEEDS: u64 = 10_000;
+const MAX_OBJECTIVE_ITERATIONS: u64 = 10_000_000;
+
+fn check_args(args: &BenchArgs) -> Result<()> {
+    if !(1..=MAX_SEEDS).contains(&args.seeds) {
+        return Err(Error::Invalid(format!("--seeds must be between 1 and {MAX_SEEDS}, got {}", args.seeds)));
+    }
+    if !(1..=MAX_OBJECTIVE_ITERATIONS).contains(&args.objective_iterations) {
+        return Err(Error::Invalid(format!(
+            "--objective-iterations must be between 1 and {MAX_OBJECTIVE_ITERATIONS}, got {}",
+            args.objective_iterations
+        )));
+    }
+    PlanSpec::check_time_limit(args.time)
+}
+
 pub fn run(args: &BenchArgs) -> Result<()> {
-    if args.seeds == 0 {
-        return Err(Error::Invalid("--seeds must be at least 1".into()));
+    check_args(args)?;
+    let mut outputs = Outputs::new();
+    if let Some(path) = &args.json {
+        outputs.declare(path, "json")?;
+    }
+    if let Some(png) = &args.plot {
+        outputs.declare(png, "png")?;
     }
     let mut report = serde_json::Map::new();
     let mut cumulative_means = Vec::new();
@@ -116,7 +139,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             .iter()
             .map(|p| PlotSeries { label: p.planner, tip_positions: &p.tip_positions, rm: &p.rm })
             .collect();
-        plot_plan(png, "paper task (seed 1): RM along base x", &series, Some(PAPER_GOAL))?;
+        outputs
+            .stage_with(png, |tmp| plot_plan(tmp, "paper task (seed 1): RM along base x", &series, Some(PAPER_GOAL)))?;
     }
     println!("rrtstar-rm reduces the mean cumulative RM by {:.1}% against rrtstar", 100.0 * reduction);
     report.insert("cumulative_rm_reduction".into(), json!(reduction));
@@ -148,7 +172,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&serde_json::Value::Object(report))
             .map_err(|e| Error::Invalid(e.to_string()))?;
-        std::fs::write(path, text).map_err(|e| Error::Io { path: path.clone(), reason: e.to_string() })?;
+        outputs.stage(path, (text + "\n").as_bytes())?;
     }
-    Ok(())
+    outputs.commit()
 }

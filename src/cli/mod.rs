@@ -14,7 +14,12 @@ use clap::{Parser, Subcommand};
 pub const EXIT_ERROR: i32 = 2;
 
 #[derive(Parser)]
-#[command(name = "rmplan", version, about = "Reflected-mass-aware motion planning for robot arms")]
+#[command(
+    name = "rmplan",
+    version,
+    about = "Reflected-mass-aware motion planning for robot arms",
+    arg_required_else_help = true
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -44,6 +49,11 @@ pub fn run() -> i32 {
             if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
                 print!("{e}");
                 return 0;
+            }
+            // `rmplan` alone (or a subcommand group without its command): the usage, then a non-zero exit.
+            if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                eprint!("{e}");
+                return EXIT_ERROR;
             }
             eprintln!("{}", one_line_clap_error(&e.to_string()));
             return EXIT_ERROR;

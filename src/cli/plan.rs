@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
+use rmplan::output::Outputs;
 use rmplan::planning::objective::RmSense;
 use rmplan::planning::plan::{plan, Plan, PlanSpec, Planner, Start};
 use rmplan::planning::plot::{plot_plan, PlotSeries};
@@ -116,28 +117,36 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
     spec.seed = args.seed;
     spec.range = args.range;
     for path in &args.seed_path {
-        spec.seed_paths.push(JointTrajectory::read(path)?.positions);
+        spec.seed_paths.push(JointTrajectory::read(path)?);
     }
     Ok(spec)
 }
 
-pub fn write_plan(path: &std::path::Path, plan: &Plan) -> Result<()> {
-    let text = serde_json::to_string_pretty(plan).map_err(|e| Error::Invalid(e.to_string()))?;
-    std::fs::write(path, text + "\n").map_err(|e| Error::Io { path: path.to_path_buf(), reason: e.to_string() })
+/// The plan as the JSON text of `--out`.
+pub fn plan_json(plan: &Plan) -> Result<String> {
+    serde_json::to_string_pretty(plan).map(|text| text + "\n").map_err(|e| Error::Invalid(e.to_string()))
 }
 
 pub fn run(args: &PlanArgs) -> Result<()> {
+    // Every output path is checked before planning; nothing is replaced until all of them are written.
+    let mut outputs = Outputs::new();
+    outputs.declare(&args.out, "json")?;
+    if let Some(png) = &args.plot {
+        outputs.declare(png, "png")?;
+    }
     let spec = spec_from_args(args)?;
     let plan = plan(&spec)?;
-    write_plan(&args.out, &plan)?;
+    outputs.stage(&args.out, plan_json(&plan)?.as_bytes())?;
     if let Some(png) = &args.plot {
         let series = [PlotSeries { label: plan.planner, tip_positions: &plan.tip_positions, rm: &plan.rm }];
         let title = format!(
             "{} — RM along [{:.2}, {:.2}, {:.2}]",
             plan.planner, plan.direction[0], plan.direction[1], plan.direction[2]
         );
-        plot_plan(png, &title, &series, Some([spec.goal_position.x, spec.goal_position.y, spec.goal_position.z]))?;
+        let goal = [spec.goal_position.x, spec.goal_position.y, spec.goal_position.z];
+        outputs.stage_with(png, |tmp| plot_plan(tmp, &title, &series, Some(goal)))?;
     }
+    outputs.commit()?;
     println!(
         "{}: {} waypoints over {:.2} s, cumulative RM {:.4} kg (mean {:.4}, max {:.4}), goal error {:.2} mm, \
          planned in {:.2} s ({} iterations, {} tree states, {}) -> {}",

@@ -28,11 +28,11 @@ pub struct RmArgs {
     /// Trajectory JSON file {"joint_names": [...], "positions": [[...], ...]}.
     #[arg(long, value_name = "FILE")]
     pub trajectory: Option<PathBuf>,
-    /// Also print the gradient dm/dq (with --q).
-    #[arg(long, requires = "q")]
+    /// Also print the gradient dm/dq (with --trajectory: at every waypoint).
+    #[arg(long)]
     pub grad: bool,
-    /// Also print the worst-case direction and its RM (with --q).
-    #[arg(long, requires = "q")]
+    /// Also print the worst-case direction and its RM (with --trajectory: at every waypoint).
+    #[arg(long)]
     pub worst_case: bool,
     /// Evaluate at a point on this chain link instead of the tip origin.
     #[arg(long, value_name = "LINK")]
@@ -63,7 +63,7 @@ pub fn run(args: &RmArgs) -> Result<()> {
     let mut ws = Workspace::new(&model);
     match (&args.q, &args.trajectory) {
         (Some(Numbers(q)), _) => single(&model, &mut ws, q, &u, &point, &options, args),
-        (None, Some(path)) => along_trajectory(&model, &mut ws, path, &u, &point, &options, args.json),
+        (None, Some(path)) => along_trajectory(&model, &mut ws, path, &u, &point, &options, args),
         (None, None) => Err(Error::Invalid("give --q or --trajectory".into())),
     }
 }
@@ -127,23 +127,47 @@ fn along_trajectory(
     u: &Vector3<f64>,
     point: &BodyPoint,
     options: &RmOptions,
-    as_json: bool,
+    args: &RmArgs,
 ) -> Result<()> {
     let trajectory = JointTrajectory::read(path)?;
     trajectory.check_joints(&model.joint_names())?;
     let mut values = Vec::with_capacity(trajectory.positions.len());
+    let mut grads = Vec::new();
+    let mut worst = Vec::new();
     let mut saturated = 0;
+    let mut grad = vec![0.0; model.dof()];
     for q in &trajectory.positions {
-        let rm = reflected_mass(model, ws, q, u, point, options)?;
+        let rm = if args.grad {
+            let rm = reflected_mass_gradient(model, ws, q, u, point, options, &mut grad)?;
+            grads.push(grad.clone());
+            rm
+        } else {
+            reflected_mass(model, ws, q, u, point, options)?
+        };
+        if args.worst_case {
+            worst.push(worst_case(model, ws, q, point, options)?);
+        }
         saturated += rm.saturated as usize;
         values.push(rm.value);
     }
     let cumulative: f64 = values.iter().sum();
     let mean = cumulative / values.len() as f64;
     let max = values.iter().cloned().fold(f64::MIN, f64::max);
-    if as_json {
-        let out = json!({"rm": values, "cumulative_rm": cumulative, "mean_rm": mean, "max_rm": max,
-                         "saturated_waypoints": saturated});
+    if args.json {
+        let mut out = json!({"rm": values, "cumulative_rm": cumulative, "mean_rm": mean, "max_rm": max,
+                             "saturated_waypoints": saturated});
+        if args.grad {
+            out["grad"] = json!(grads);
+        }
+        if args.worst_case {
+            out["worst_case"] = worst
+                .iter()
+                .map(|w| {
+                    json!({"rm": w.rm.value, "saturated": w.rm.saturated,
+                                "direction": [w.direction.x, w.direction.y, w.direction.z]})
+                })
+                .collect();
+        }
         println!("{out}");
     } else {
         println!("waypoints: {}", values.len());
@@ -152,6 +176,19 @@ fn along_trajectory(
         println!("max RM: {max:.6} kg");
         if saturated > 0 {
             println!("saturated waypoints (near-singular): {saturated}");
+        }
+        for (i, rm) in values.iter().enumerate() {
+            if !args.grad && !args.worst_case {
+                break;
+            }
+            let mut line = format!("waypoint {i}: RM {rm:.6} kg");
+            if let Some(g) = grads.get(i) {
+                line += &format!(", gradient dm/dq [{}]", fmt_vec(g));
+            }
+            if let Some(w) = worst.get(i) {
+                line += &format!(", worst case {:.6} kg along [{}]", w.rm.value, fmt_vec(w.direction.as_slice()));
+            }
+            println!("{line}");
         }
     }
     Ok(())

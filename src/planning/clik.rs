@@ -86,6 +86,10 @@ impl ClikSettings {
     }
 }
 
+/// Task errors (m, rad) above this are scaled down to it before the solve: the direction is kept, and no
+/// reachable target is that far.
+const MAX_TASK_ERROR: f64 = 10.0;
+
 /// Outcome of a converged solve.
 #[derive(Clone, Copy, Debug)]
 pub struct ClikSolution {
@@ -177,7 +181,16 @@ pub fn solve(
             }
         }
         let chol = jjt.cholesky()?;
-        let e = Vector6::from_row_slice(&error) * settings.gain;
+        // Far-off targets (beyond any arm's reach) would overflow the solve; the step is scaled down anyway.
+        let mut e = Vector6::from_row_slice(&error);
+        let error_norm = e.norm();
+        if !error_norm.is_finite() {
+            return None;
+        }
+        if error_norm > MAX_TASK_ERROR {
+            e *= MAX_TASK_ERROR / error_norm;
+        }
+        let e = e * settings.gain;
         let y = chol.solve(&e);
         for k in 0..n {
             buffers.step[k] = (0..rows).map(|r| j[(r, k)] * y[r]).sum();
@@ -217,6 +230,9 @@ pub fn solve(
             && nullspace_norm < 1e-3;
         if converged {
             return Some(ClikSolution { iterations: iteration, position_error });
+        }
+        if !buffers.step.iter().all(|s| s.is_finite()) {
+            return None;
         }
         scale_to_norm(&mut buffers.step, settings.max_step);
         q.iter_mut().zip(&buffers.step).for_each(|(v, s)| *v += s);
@@ -377,8 +393,10 @@ mod tests {
         sampler.add_seed(&START).unwrap();
         let mut q = [0.0; 6];
         assert!(!sampler.sample(&Vector3::new(3.0, 0.0, 0.0), None, &mut q));
+        // Far beyond reach: no overflow into NaN joint values.
+        assert!(!sampler.sample(&Vector3::new(1e308, 0.0, -1e308), None, &mut q));
         assert!(sampler.sample(&Vector3::new(0.4, 0.1, 0.3), None, &mut q));
-        assert_eq!(sampler.statistics(), (2, 1));
+        assert_eq!(sampler.statistics(), (3, 1));
         assert!(sampler.add_seed(&[0.0; 3]).is_err());
     }
 }

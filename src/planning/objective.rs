@@ -248,7 +248,7 @@ impl RmObjective {
         let ta = self.terms(&mut ev, a)?;
         let tb = self.terms(&mut ev, b)?;
         drop(ev);
-        let joint_distance = a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt();
+        let joint_distance = self.model.joint_distance(a, b);
         let distance = (tb.position - ta.position).norm() + self.settings.joint_weight * joint_distance;
         let beta = self.settings.beta;
         Ok(distance * (beta + (1.0 - beta) * 0.5 * (ta.rm_term + tb.rm_term)))

@@ -21,6 +21,7 @@ use crate::planning::objective::{ObjectiveSettings, RmSense};
 use crate::planning::postprocess::{smooth_and_time, Shape, TimingLimits};
 use crate::reflected_mass::{reflected_mass, RmOptions};
 use crate::robot::{ChainSpec, RobotModel};
+use crate::trajectory::JointTrajectory;
 use crate::workspace::Workspace;
 
 /// Which planner.
@@ -104,7 +105,8 @@ pub struct PlanSpec {
     /// configuration: zero where the limits allow, else mid-range).
     pub self_collision: bool,
     /// Joint-space paths inserted into the RRT* tree before planning.
-    pub seed_paths: Vec<Vec<Vec<f64>>>,
+    /// Their joint names must be the chain's.
+    pub seed_paths: Vec<JointTrajectory>,
     pub objective: ObjectiveKind,
 }
 
@@ -179,28 +181,99 @@ fn lcg(state: &mut u64) -> f64 {
     (*state >> 11) as f64 / (1u64 << 53) as f64
 }
 
-/// A configuration whose tip is at `target`: plain CLIK from the neutral configuration, then from deterministic
-/// pseudo-random ones within the limits.
-pub fn configuration_for_tip(model: &RobotModel, target: &Vector3<f64>, seed: u64) -> Result<Vec<f64>> {
+/// IK solutions tried as the start of a plan from a tip position.
+const START_CANDIDATES: usize = 16;
+
+fn array3(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+impl PlanSpec {
+    /// The most output waypoints a plan may ask for (each is evaluated and written out).
+    pub const MAX_WAYPOINTS: usize = 100_000;
+    /// Time limits from this many seconds on mean "no time limit" (a deadline that far ahead would overflow
+    /// OMPL's clock).
+    pub const UNLIMITED_TIME: f64 = 1e6;
+
+    /// A planning time must be a positive number (`inf` and values from [`Self::UNLIMITED_TIME`] on: none).
+    pub fn check_time_limit(time: f64) -> Result<()> {
+        if time > 0.0 {
+            Ok(())
+        } else {
+            Err(Error::Invalid(format!("planning time must be a positive number of seconds, got {time}")))
+        }
+    }
+
+    /// Check the settings that do not depend on the robot; `clik_tolerance` is the IK position tolerance.
+    fn validate(&self, clik_tolerance: f64) -> Result<()> {
+        let check_positive = |v: f64, what: &str| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(Error::Invalid(format!("{what} must be a positive number, got {v}")))
+            }
+        };
+        check_positive(self.goal_tolerance, "goal tolerance")?;
+        if self.goal_tolerance <= clik_tolerance {
+            return Err(Error::Invalid(format!(
+                "goal tolerance {} m is not above the IK tolerance {clik_tolerance} m: goal states cannot be placed \
+                 that precisely",
+                self.goal_tolerance
+            )));
+        }
+        Self::check_time_limit(self.time_limit)?;
+        check_positive(self.range, "range")?;
+        if !(2..=Self::MAX_WAYPOINTS).contains(&self.waypoints) {
+            return Err(Error::Invalid(format!(
+                "the number of waypoints must be between 2 and {}, got {}",
+                Self::MAX_WAYPOINTS,
+                self.waypoints
+            )));
+        }
+        if !(0.0..=1.0).contains(&self.goal_bias) {
+            return Err(Error::Invalid("goal bias must be in [0, 1]".into()));
+        }
+        if !self.goal_position.iter().all(|v| v.is_finite()) {
+            return Err(Error::Invalid("goal position must be finite".into()));
+        }
+        if self.beta.is_some_and(|b| !(0.0..=1.0).contains(&b)) {
+            return Err(Error::Invalid(format!("beta must be in [0, 1], got {}", self.beta.unwrap_or(f64::NAN))));
+        }
+        if self.sense == RmSense::Maximize && self.planner == Planner::RrtStar && self.beta.unwrap_or(1.0) == 1.0 {
+            return Err(Error::Invalid(
+                "maximising has no effect with the rrtstar planner at beta = 1 (its cost is path length alone): \
+                 use --planner rrtstar-rm, or a beta below 1"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Candidate start configurations for a tip position, in a fixed order that does not depend on the plan's seed:
+/// plain CLIK from the neutral configuration, then from deterministic pseudo-random ones within the limits.
+/// The planning session takes the first that is within the limits and collision-free.
+pub fn start_candidates(model: &RobotModel, target: &Vector3<f64>, count: usize) -> Vec<Vec<f64>> {
     let settings = ClikSettings::new(model);
     let mut buffers = ClikWorkspace::new(model);
     let mut q = vec![0.0; model.dof()];
-    let mut state = seed ^ 0x9e37_79b9_7f4a_7c15;
+    let mut state = 0x9e37_79b9_7f4a_7c15;
     let mut start = model.neutral_configuration();
-    for _ in 0..32 {
-        if clik::solve(model, &mut buffers, &start, target, &settings, &mut q).is_some() {
-            return Ok(q);
+    let mut found: Vec<Vec<f64>> = Vec::new();
+    for _ in 0..4 * count {
+        if found.len() == count {
+            break;
+        }
+        let distinct = |q: &[f64]| found.iter().all(|f| f.iter().zip(q).any(|(a, b)| (a - b).abs() > 1e-3));
+        if clik::solve(model, &mut buffers, &start, target, &settings, &mut q).is_some() && distinct(&q) {
+            found.push(q.clone());
         }
         for (v, j) in start.iter_mut().zip(model.joints()) {
             let (lo, hi) = (j.lower.max(-std::f64::consts::PI), j.upper.min(std::f64::consts::PI));
             *v = lo + (hi - lo) * lcg(&mut state);
         }
     }
-    Err(Error::Invalid(format!("start position ({:.4}, {:.4}, {:.4}) is unreachable", target.x, target.y, target.z)))
-}
-
-fn array3(v: &Vector3<f64>) -> [f64; 3] {
-    [v.x, v.y, v.z]
+    found
 }
 
 /// Plan, smooth, time and evaluate.
@@ -208,37 +281,29 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
     let model =
         Arc::new(RobotModel::from_urdf_file(&spec.urdf, &ChainSpec::new(spec.base.as_deref(), spec.tip.as_deref()))?);
     let n = model.dof();
-    let check_positive = |v: f64, what: &str| {
-        if v.is_finite() && v > 0.0 {
-            Ok(())
-        } else {
-            Err(Error::Invalid(format!("{what} must be a positive number, got {v}")))
-        }
-    };
-    check_positive(spec.goal_tolerance, "goal tolerance")?;
-    check_positive(spec.time_limit, "planning time")?;
-    check_positive(spec.range, "range")?;
-    if spec.waypoints < 2 {
-        return Err(Error::Invalid("at least 2 waypoints are needed".into()));
-    }
-    if !(0.0..=1.0).contains(&spec.goal_bias) {
-        return Err(Error::Invalid("goal bias must be in [0, 1]".into()));
-    }
-    if !spec.goal_position.iter().all(|v| v.is_finite()) {
-        return Err(Error::Invalid("goal position must be finite".into()));
-    }
-    let start = match &spec.start {
+    let mut clik = ClikSettings::new(&model);
+    spec.validate(clik.tolerance)?;
+    let candidates = match &spec.start {
         Start::Configuration(q) => {
             model.check_configuration(q)?;
-            q.clone()
+            if !model.within_limits(q) {
+                return Err(Error::Invalid("start configuration is outside the joint limits".into()));
+            }
+            vec![q.clone()]
         }
-        Start::TipPosition(p) => configuration_for_tip(&model, p, spec.seed)?,
+        Start::TipPosition(p) => {
+            let found = start_candidates(&model, p, START_CANDIDATES);
+            if found.is_empty() {
+                return Err(Error::Invalid(format!(
+                    "start position ({:.4}, {:.4}, {:.4}) is unreachable",
+                    p.x, p.y, p.z
+                )));
+            }
+            found
+        }
     };
-    if !model.within_limits(&start) {
-        return Err(Error::Invalid("start configuration is outside the joint limits".into()));
-    }
     let mut ws = Workspace::new(&model);
-    forward_kinematics(&model, &mut ws, &start);
+    forward_kinematics(&model, &mut ws, &candidates[0]);
     let tip = model.tip_point();
     let start_tip = point_position(&ws, &tip);
 
@@ -253,13 +318,10 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
         (start_tip.inf(&spec.goal_position) - margin, start_tip.sup(&spec.goal_position) + margin)
     });
     for seed_path in &spec.seed_paths {
-        for q in seed_path {
-            model.check_configuration(q)?;
-        }
+        seed_path.check_joints(&model.joint_names()).map_err(|e| Error::Invalid(format!("seed path: {e}")))?;
     }
     let maximize = spec.sense == RmSense::Maximize;
     let sense = spec.sense;
-    let mut clik = ClikSettings::new(&model);
     if rm_planner {
         clik = clik.with_nullspace(spec.direction, sense);
     }
@@ -268,7 +330,7 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
         urdf: spec.urdf.display().to_string(),
         base: spec.base.clone().unwrap_or_default(),
         tip: spec.tip.clone().unwrap_or_default(),
-        start: start.clone(),
+        start_candidates: candidates.iter().flatten().copied().collect(),
         goal_position: array3(&spec.goal_position),
         goal_tolerance: spec.goal_tolerance,
         objective: bridge::ObjectiveConfig {
@@ -290,7 +352,7 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
             has_orientation: false,
             orientation: [0.0; 9],
         },
-        time_limit: spec.time_limit,
+        time_limit: if spec.time_limit >= PlanSpec::UNLIMITED_TIME { f64::INFINITY } else { spec.time_limit },
         max_iterations: spec.max_iterations.unwrap_or(0),
         seed: spec.seed,
         range: spec.range,
@@ -300,8 +362,8 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
         scene_file: spec.scene.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
         collision_file: collision,
         self_collision_reference: if spec.self_collision { model.neutral_configuration() } else { Vec::new() },
-        seed_paths: spec.seed_paths.iter().flatten().flatten().copied().collect(),
-        seed_path_lengths: spec.seed_paths.iter().map(|p| p.len() as u64).collect(),
+        seed_paths: spec.seed_paths.iter().flat_map(|p| p.positions.iter().flatten()).copied().collect(),
+        seed_path_lengths: spec.seed_paths.iter().map(|p| p.positions.len() as u64).collect(),
         path_length_objective: spec.objective == ObjectiveKind::JointPathLength,
     };
     let mut session = bridge::new_planning_session(&request).map_err(|e| Error::Invalid(e.what().to_string()))?;
@@ -312,13 +374,17 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
         } else {
             String::new()
         };
+        // Name the budget that ran out.
         let budget = match spec.max_iterations {
-            Some(i) => format!("{i} iterations"),
-            None => format!("{} s of planning", spec.time_limit),
+            Some(i) if result.iterations >= i => format!("{i} iterations"),
+            _ => format!("{} s of planning", spec.time_limit),
         };
         return Err(Error::Invalid(format!("no solution within {budget}{closest}")));
     }
-    let path_nodes: Vec<Vec<f64>> = result.path.chunks(n).map(<[f64]>::to_vec).collect();
+    let mut path_nodes: Vec<Vec<f64>> = result.path.chunks(n).map(<[f64]>::to_vec).collect();
+    // OMPL wraps continuous joints into [-π, π]; the trajectory continues from the start as given.
+    let start = &candidates[result.start_index.min(candidates.len() - 1)];
+    model.unwrap_path(start, &mut path_nodes);
 
     let lower: Vec<f64> = model.joints().iter().map(|j| j.lower).collect();
     let upper: Vec<f64> = model.joints().iter().map(|j| j.upper).collect();

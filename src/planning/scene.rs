@@ -225,9 +225,23 @@ pub fn urdf_collision_shapes(urdf: &Path, model: &RobotModel) -> Result<Vec<Robo
 /// URDF, else the URDF's primitive collision elements.
 pub fn robot_shapes(urdf: &Path, collision_file: Option<&Path>, model: &RobotModel) -> Result<Vec<RobotShape>> {
     let default = default_collision_file(urdf);
+    let from_file = |file: &Path| {
+        CollisionFile::read(file)?.robot_shapes(model).map_err(|e| match e {
+            Error::UnknownLink { name, known } => Error::Io {
+                path: file.to_path_buf(),
+                reason: format!(
+                    "collision shapes on link '{name}', which is not on the chain {} -> {} (links: {known}); \
+                     give a collision file for this chain",
+                    model.base_link(),
+                    model.tip_link()
+                ),
+            },
+            other => other,
+        })
+    };
     match collision_file {
-        Some(file) => CollisionFile::read(file)?.robot_shapes(model),
-        None if default.exists() => CollisionFile::read(&default)?.robot_shapes(model),
+        Some(file) => from_file(file),
+        None if default.exists() => from_file(&default),
         None => urdf_collision_shapes(urdf, model),
     }
 }
@@ -249,6 +263,16 @@ mod tests {
         let scene = SceneFile::read(&dir.join("ur5_paper_scene.json")).unwrap();
         let names: Vec<&str> = scene.objects.iter().map(|o| o.name.as_str()).collect();
         assert_eq!(names, ["table", "cup", "hand"]);
+    }
+
+    #[test]
+    fn sub_chain_names_the_collision_file_and_the_link_outside_it() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots");
+        let model =
+            RobotModel::from_urdf_file(dir.join("ur5.urdf"), &ChainSpec::new(Some("upper_arm_link"), None)).unwrap();
+        let message = robot_shapes(&dir.join("ur5.urdf"), None, &model).unwrap_err().to_string();
+        assert!(message.contains("ur5.collision.json") && message.contains("'shoulder_link'"), "{message}");
+        assert!(message.contains("upper_arm_link -> tool0") && !message.contains('\n'), "{message}");
     }
 
     #[test]

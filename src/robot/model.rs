@@ -198,6 +198,39 @@ impl RobotModel {
         q.len() == self.dof() && self.joints.iter().zip(q).all(|(j, &v)| v >= j.lower && v <= j.upper)
     }
 
+    /// Difference `b − a` of joint `k`, the short way round (within [−π, π]) for a continuous joint.
+    pub fn joint_difference(&self, k: usize, a: f64, b: f64) -> f64 {
+        let d = b - a;
+        match self.joints[k].kind {
+            JointKind::Continuous => d - std::f64::consts::TAU * (d / std::f64::consts::TAU).round(),
+            _ => d,
+        }
+    }
+
+    /// Joint-space distance between two configurations, continuous joints the short way round (as the planner's
+    /// state space measures it).
+    pub fn joint_distance(&self, a: &[f64], b: &[f64]) -> f64 {
+        (0..self.dof().min(a.len()).min(b.len()))
+            .map(|k| self.joint_difference(k, a[k], b[k]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    /// Make a path continuous in its continuous joints: it starts at `start` exactly (the first node may differ
+    /// from it by whole turns), and each node follows the one before by the short way round.
+    pub fn unwrap_path(&self, start: &[f64], path: &mut [Vec<f64>]) {
+        for (k, joint) in self.joints.iter().enumerate() {
+            if joint.kind != JointKind::Continuous || path.is_empty() {
+                continue;
+            }
+            let mut previous = start[k];
+            for node in path.iter_mut() {
+                node[k] = previous + self.joint_difference(k, previous, node[k]);
+                previous = node[k];
+            }
+        }
+    }
+
     /// A configuration inside the limits: zero where allowed, otherwise the middle of the range.
     pub fn neutral_configuration(&self) -> Vec<f64> {
         self.joints

@@ -10,6 +10,9 @@ use super::model::{Joint, JointKind, LinkFrame, RobotModel};
 use crate::error::{Error, Result};
 use crate::spatial::{rotation_from_rpy, BodyInertia};
 
+/// Position limits beyond this (rad or m) are not a real joint's: they would make the planner's space useless.
+const MAX_LIMIT: f64 = 1e4;
+
 /// Which part of the URDF tree is the chain.
 #[derive(Clone, Debug, Default)]
 pub struct ChainSpec {
@@ -214,6 +217,20 @@ fn build(robot: &urdf_rs::Robot, spec: &ChainSpec) -> Result<RobotModel> {
                 if lower.is_nan() || upper.is_nan() || lower > upper {
                     return Err(Error::UrdfMalformed(format!("joint '{}' has limits lower > upper", joint.name)));
                 }
+                if kind != JointKind::Continuous && (lower.abs() > MAX_LIMIT || upper.abs() > MAX_LIMIT) {
+                    return Err(Error::UrdfMalformed(format!(
+                        "joint '{}' has position limits [{lower}, {upper}] beyond ±{MAX_LIMIT} (rad or m); an \
+                         unbounded revolute joint is type \"continuous\"",
+                        joint.name
+                    )));
+                }
+                let velocity = joint.limit.velocity;
+                if velocity.is_nan() || velocity < 0.0 {
+                    return Err(Error::UrdfMalformed(format!(
+                        "joint '{}' has velocity limit {velocity}: it must be a number >= 0",
+                        joint.name
+                    )));
+                }
                 joints.push(
                     Joint {
                         name: joint.name.clone(),
@@ -223,7 +240,7 @@ fn build(robot: &urdf_rs::Robot, spec: &ChainSpec) -> Result<RobotModel> {
                         origin_translation: origin.t,
                         lower,
                         upper,
-                        max_velocity: if joint.limit.velocity.is_finite() { joint.limit.velocity } else { 0.0 },
+                        max_velocity: if velocity.is_finite() { velocity } else { 0.0 },
                         max_effort: if joint.limit.effort.is_finite() { joint.limit.effort } else { 0.0 },
                         rodrigues: [Matrix3::zeros(); 2],
                         axis_is_z: false,
@@ -417,6 +434,24 @@ mod robustness {
             let result = RobotModel::from_urdf_str(&damaged, &ChainSpec::default());
             let message = result.err().map(|e| e.to_string()).unwrap_or_default();
             assert!(!message.is_empty() && !message.contains('\n'), "{from} -> {to}: '{message}'");
+        }
+    }
+
+    #[test]
+    fn unusable_limits_name_the_joint() {
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/robots/ur5.urdf")).unwrap();
+        let limit = "lower=\"-3.141592653589793\" upper=\"3.141592653589793\" velocity=\"3.141592653589793\"";
+        assert!(text.contains(limit));
+        for (damaged, needle) in [
+            ("lower=\"-1e300\" upper=\"1e300\" velocity=\"3\"", "position limits"),
+            ("lower=\"-3\" upper=\"3\" velocity=\"-1\"", "velocity limit -1"),
+            ("lower=\"-3\" upper=\"3\" velocity=\"nan\"", "velocity limit NaN"),
+        ] {
+            let message = RobotModel::from_urdf_str(&text.replacen(limit, damaged, 1), &ChainSpec::default())
+                .err()
+                .map(|e| e.to_string())
+                .unwrap_or_default();
+            assert!(message.contains("joint 'elbow_joint'") && message.contains(needle), "{damaged}: '{message}'");
         }
     }
 }

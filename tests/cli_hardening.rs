@@ -1,0 +1,290 @@
+//! Adversarial command lines: every bad input is one line on stderr with exit code 2, no panic, no hang, no
+//! half-written or replaced file; flags that cannot act are refused; continuous joints plan over their real range.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+const PAPER_START: &str = "1.383,-0.933,-1.989,-1.790,1.571,-0.188";
+
+fn repo(path: &str) -> String {
+    format!("{}/{path}", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("rmplan-hardening-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn rmplan(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rmplan")).args(args).output().expect("run rmplan")
+}
+
+fn assert_error(args: &[&str], needle: &str) -> Output {
+    let o = rmplan(args);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "rmplan {args:?}: {stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one line expected: {stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(stderr.contains(needle), "expected '{needle}' in: {stderr}");
+    o
+}
+
+/// The paper task with a small iteration budget, writing to `out`; `extra` is appended.
+fn paper_plan<'a>(ur5: &'a str, scene: &'a str, out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec![
+        "plan",
+        "--robot",
+        ur5,
+        "--start",
+        PAPER_START,
+        "--goal-position",
+        "0.55,0.0,0.234",
+        "--direction",
+        "1,0,0",
+        "--scene",
+        scene,
+        "--iterations",
+        "300",
+        "--time",
+        "30",
+        "--out",
+        out,
+    ];
+    args.extend_from_slice(extra);
+    args
+}
+
+#[test]
+fn failing_outputs_leave_existing_files_intact() {
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let dir = scratch("outputs");
+    let out = dir.join("plan.json");
+    std::fs::write(&out, "old contents").unwrap();
+    let o = out.to_str().unwrap();
+    let subdir = dir.join("figure.png");
+    std::fs::create_dir_all(&subdir).unwrap();
+    let missing = dir.join("missing/figure.png");
+    let txt = dir.join("figure.txt");
+    for (plot, needle) in [
+        (missing.to_str().unwrap(), "does not exist"),
+        (subdir.to_str().unwrap(), "is a directory"),
+        (txt.to_str().unwrap(), ".png"),
+    ] {
+        let o = assert_error(&paper_plan(&ur5, &scene, o, &["--plot", plot]), needle);
+        assert!(o.stdout.is_empty(), "nothing planned before the check");
+        assert_eq!(std::fs::read_to_string(&out).unwrap(), "old contents");
+    }
+    assert_error(&paper_plan(&ur5, &scene, dir.join("plan.txt").to_str().unwrap(), &[]), ".json");
+    assert_error(&paper_plan(&ur5, &scene, dir.to_str().unwrap(), &[]), "");
+    // A failing plan (here: an unreachable goal) replaces nothing either.
+    let mut args = paper_plan(&ur5, &scene, o, &[]);
+    args[6] = "3,0,0";
+    assert_error(&args, "unreachable");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "old contents");
+    // Success replaces both, and no temporary file is left behind.
+    let png = dir.join("ok.png");
+    let ok = rmplan(&paper_plan(&ur5, &scene, o, &["--plot", png.to_str().unwrap()]));
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(v["positions"].as_array().unwrap().len(), 48);
+    assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+#[test]
+fn sizes_and_budgets_are_bounded() {
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let out = scratch("sizes").join("p.json");
+    let o = out.to_str().unwrap();
+    assert_error(&paper_plan(&ur5, &scene, o, &["--waypoints", "18446744073709551615"]), "waypoints");
+    assert_error(&paper_plan(&ur5, &scene, o, &["--waypoints", "1000000000"]), "between 2 and 100000");
+    assert_error(&paper_plan(&ur5, &scene, o, &["--waypoints", "1e9"]), "1e9");
+    assert_error(&paper_plan(&ur5, &scene, o, &["--waypoints", "1"]), "between 2");
+    assert_error(&["bench", "--seeds", "1000000000"], "--seeds");
+    assert_error(&["bench", "--seeds", "0"], "--seeds");
+    assert_error(&["bench", "--objective-iterations", "0"], "--objective-iterations");
+    let o2 = assert_error(&["bench", "--time", "nan"], "planning time");
+    assert!(o2.stdout.is_empty(), "bench printed before failing: {}", String::from_utf8_lossy(&o2.stdout));
+    // A huge time limit is no limit (the iteration budget ends the run), not an immediate "no solution".
+    let mut args = paper_plan(&ur5, &scene, o, &[]);
+    args[14] = "1e12";
+    let huge = rmplan(&args);
+    assert!(huge.status.success(), "{}", String::from_utf8_lossy(&huge.stderr));
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(v["iterations"], 300);
+    // "no solution" names the budget that ran out.
+    let mut args = paper_plan(&ur5, &scene, o, &[]);
+    args[12] = "1";
+    assert_error(&args, "no solution within 1 iterations");
+    args[12] = "100000000";
+    args[14] = "0.002";
+    assert_error(&args, "no solution within 0.002 s of planning");
+}
+
+#[test]
+fn flags_that_cannot_act_are_refused_or_act() {
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let dir = scratch("flags");
+    let out = dir.join("p.json");
+    let o = out.to_str().unwrap();
+    assert_error(&paper_plan(&ur5, &scene, o, &["--planner", "rrtstar", "--maximize"]), "no effect");
+    // With a beta below 1, RM is in rrtstar's cost and maximising is meaningful.
+    let ok = rmplan(&paper_plan(&ur5, &scene, o, &["--planner", "rrtstar", "--maximize", "--beta", "0.5"]));
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+
+    // A seed path for another chain.
+    let seed = dir.join("seed.json");
+    std::fs::write(
+        &seed,
+        r#"{"joint_names": ["a", "b", "c", "d", "e", "f"], "positions": [[1.383, -0.933, -1.989, -1.790, 1.571, -0.188]]}"#,
+    )
+    .unwrap();
+    assert_error(&paper_plan(&ur5, &scene, o, &["--seed-path", seed.to_str().unwrap()]), "do not match the chain");
+
+    // rm --trajectory with --grad and --worst-case reports them at every waypoint.
+    let rm =
+        rmplan(&["rm", "--robot", &ur5, "--direction", "1,0,0", "--trajectory", o, "--grad", "--worst-case", "--json"]);
+    assert!(rm.status.success(), "{}", String::from_utf8_lossy(&rm.stderr));
+    let v: Value = serde_json::from_slice(&rm.stdout).unwrap();
+    assert_eq!(v["grad"].as_array().unwrap().len(), 48);
+    assert_eq!(v["grad"][0].as_array().unwrap().len(), 6);
+    let worst = v["worst_case"].as_array().unwrap();
+    assert_eq!(worst.len(), 48);
+    let rm_values = v["rm"].as_array().unwrap();
+    for (w, r) in worst.iter().zip(rm_values) {
+        assert!(w["rm"].as_f64().unwrap() >= r.as_f64().unwrap() - 1e-9, "worst case is the largest RM");
+    }
+}
+
+#[test]
+fn causes_get_their_own_messages() {
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let dir = scratch("messages");
+    let o = dir.join("p.json");
+    let o = o.to_str().unwrap();
+    assert_error(&paper_plan(&ur5, &scene, o, &["--goal-tolerance", "0.00001"]), "IK tolerance");
+    let mut args = paper_plan(&ur5, &scene, o, &[]);
+    args[6] = "1e308,0,0";
+    assert_error(&args, "unreachable");
+    // A sub-chain whose default collision file names a link above its base.
+    let mut args = paper_plan(&ur5, &scene, o, &["--base", "upper_arm_link"]);
+    args[4] = "-1.989,-1.790,1.571,-0.188";
+    assert_error(&args, "ur5.collision.json");
+    let urdf = std::fs::read_to_string(&ur5).unwrap().replacen(
+        "lower=\"-3.141592653589793\" upper=\"3.141592653589793\"",
+        "lower=\"-1e300\" upper=\"1e300\"",
+        1,
+    );
+    let bad = dir.join("bad.urdf");
+    std::fs::write(&bad, urdf).unwrap();
+    assert_error(&["info", "--robot", bad.to_str().unwrap()], "joint 'elbow_joint' has position limits");
+    // No subcommand: the usage on stderr and a non-zero exit.
+    let o = rmplan(&[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("Usage: rmplan <COMMAND>"));
+}
+
+/// The UR5 with its base, first wrist and last wrist joints made continuous, and its capsules, in `dir`.
+fn continuous_ur5(dir: &Path) -> PathBuf {
+    let mut text = std::fs::read_to_string(repo("robots/ur5.urdf")).unwrap();
+    for joint in ["shoulder_pan_joint", "wrist_1_joint", "wrist_3_joint"] {
+        let from = format!("<joint name=\"{joint}\" type=\"revolute\">");
+        assert!(text.contains(&from));
+        text = text.replacen(&from, &format!("<joint name=\"{joint}\" type=\"continuous\">"), 1);
+    }
+    let urdf = dir.join("ur5_continuous.urdf");
+    std::fs::write(&urdf, text).unwrap();
+    std::fs::copy(repo("robots/ur5.collision.json"), dir.join("ur5_continuous.collision.json")).unwrap();
+    urdf
+}
+
+#[test]
+fn continuous_joints_plan_over_their_whole_range() {
+    let dir = scratch("continuous");
+    let urdf = continuous_ur5(&dir);
+    let (urdf, scene) = (urdf.to_str().unwrap().to_string(), repo("robots/ur5_paper_scene.json"));
+    let out = dir.join("p.json");
+    let o = out.to_str().unwrap();
+    // The paper start with the base turned a whole turn further (and wrist 3 past pi): the same pose.
+    let start = "7.666185307179586,-0.933,-1.989,-1.790,1.571,4.0";
+    let mut args = paper_plan(&urdf, &scene, o, &[]);
+    args[4] = start;
+    let p = rmplan(&args);
+    assert!(p.status.success(), "{}", String::from_utf8_lossy(&p.stderr));
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let positions: Vec<Vec<f64>> = serde_json::from_value(v["positions"].clone()).unwrap();
+    let first: Vec<f64> = start.split(',').map(|s| s.parse().unwrap()).collect();
+    assert_eq!(positions[0], first, "the trajectory starts at the start as given");
+    for pair in positions.windows(2) {
+        let step = pair[0].iter().zip(&pair[1]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(step < 0.5, "no wrap-around jump: {step}");
+    }
+    assert!(v["goal_error_m"].as_f64().unwrap() < 0.005);
+    // An IK start from a cube point.
+    let from = rmplan(&[
+        "plan",
+        "--robot",
+        &urdf,
+        "--from",
+        "C10",
+        "--to",
+        "C14",
+        "--direction",
+        "1,0,0",
+        "--scene",
+        &scene,
+        "--iterations",
+        "300",
+        "--time",
+        "30",
+        "--out",
+        o,
+    ]);
+    assert!(from.status.success(), "{}", String::from_utf8_lossy(&from.stderr));
+}
+
+#[test]
+fn ik_starts_are_collision_free_and_independent_of_the_seed() {
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let dir = scratch("ik-start");
+    for point in ["C3", "C4"] {
+        let mut firsts = Vec::new();
+        for seed in ["1", "2"] {
+            let out = dir.join(format!("{point}-{seed}.json"));
+            let o = out.to_str().unwrap();
+            let p = rmplan(&[
+                "plan",
+                "--robot",
+                &ur5,
+                "--from",
+                point,
+                "--to",
+                "C14",
+                "--direction",
+                "0,0,1",
+                "--scene",
+                &scene,
+                "--iterations",
+                "200",
+                "--time",
+                "30",
+                "--seed",
+                seed,
+                "--out",
+                o,
+            ]);
+            assert!(p.status.success(), "{point}: {}", String::from_utf8_lossy(&p.stderr));
+            let v: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+            firsts.push(v["positions"][0].clone());
+        }
+        assert_eq!(firsts[0], firsts[1], "{point}: the same start for every seed");
+    }
+}
