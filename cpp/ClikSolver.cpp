@@ -20,8 +20,16 @@ namespace rmplan
     bool ClikSolver::solve(const std::array<double, 3> &target, const double *near, double *q) const
     {
         const std::size_t n = robot_->dof();
-        return impl_->handle->solve_towards(target, near ? slice(near, n) : rust::Slice<const double>(),
-                                            rust::Slice<double>(q, n));
+        const bool solved = impl_->handle->solve_towards(target, near ? slice(near, n) : rust::Slice<const double>(),
+                                                         rust::Slice<double>(q, n), !filter_);
+        if (solved && filter_ && filter_(q))
+            impl_->handle->add_seed(slice(q, n));
+        return solved;
+    }
+
+    void ClikSolver::setMemoryFilter(std::function<bool(const double *)> filter)
+    {
+        filter_ = std::move(filter);
     }
 
     void ClikSolver::addSeed(const double *q)

@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
 
 namespace rmplan
@@ -63,7 +65,13 @@ namespace rmplan
                 continue;
             si_->enforceBounds(state);  // wraps continuous joints; CLIK keeps the limits already
             if (si_->isValid(state))
+            {
+                if (std::getenv("RMPLAN_DEBUG"))
+                    std::fprintf(stderr, "goal sample ok at attempt %u\n", i);
                 break;
+            }
+            if (std::getenv("RMPLAN_DEBUG"))
+                std::fprintf(stderr, "goal sample invalid at attempt %u\n", i);
         }
         si_->freeState(near);
     }

@@ -42,12 +42,14 @@ namespace rmplan
     /// The public option structs and their bridge forms, field for field.
     inline ffi::ObjectiveConfig toBridge(const ObjectiveOptions &o)
     {
-        return ffi::ObjectiveConfig{o.direction, o.beta, o.maximize, o.jointWeight, o.rmReference, o.link, o.point};
+        return ffi::ObjectiveConfig{o.direction, o.beta,    o.maximize, o.jointWeight, o.autoNormalization,
+                                    o.rmOffset,  o.rmScale, o.link,     o.point};
     }
 
     inline ObjectiveOptions fromBridge(const ffi::ObjectiveConfig &c)
     {
-        return ObjectiveOptions{c.direction, c.beta, c.maximize, c.joint_weight, c.rm_reference, std::string(c.link),
+        return ObjectiveOptions{c.direction,          c.beta,      c.maximize, c.joint_weight,
+                                c.auto_normalization, c.rm_offset, c.rm_scale, std::string(c.link),
                                 c.point};
     }
 

@@ -17,6 +17,8 @@
 #include <ompl/util/RandomNumbers.h>
 
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <cstdint>
 #include <cmath>
 #include <sstream>
@@ -53,6 +55,78 @@ namespace rmplan
                 s << "(" << p[0] << ", " << p[1] << ", " << p[2] << ")";
                 return s.str();
             }
+            /// The start among the request's candidates (one explicit start, or IK solutions of a start position):
+            /// valid (within the limits, collision-free) and, among several, the one whose IK branch reaches the goal
+            /// by the shortest collision-free joint motion (plain CLIK from it), so the planner does not begin on a
+            /// branch that the obstacles cut off from the goal. Deterministic: the same for every seed.
+            std::size_t chooseStart(const JointStateSpace &space, const ob::SpaceInformation &si, const Scene &scene,
+                                    const ClikSolver &solver, const PlanRequest &request, ob::ScopedState<> &start)
+            {
+                const std::size_t n = space.getDimension();
+                const std::size_t candidates = request.start_candidates.size() / n;
+                ClikOptions plainOptions = solver.options();
+                plainOptions.nullspace = false;
+                const ClikSolver plain(solver.robot(), plainOptions);
+                ob::ScopedState<> candidate(si.getStateSpace()), reached(si.getStateSpace());
+                std::string problem;
+                std::size_t best = kNoStart;
+                double bestScore = std::numeric_limits<double>::infinity();
+                for (std::size_t c = 0; c < candidates; ++c)
+                {
+                    const double *q = request.start_candidates.data() + c * n;
+                    for (std::size_t k = 0; k < n; ++k)
+                        candidate[k] = q[k];
+                    space.wrapContinuous(candidate.get());
+                    const std::string contact = scene.firstContact(q);
+                    if (!space.satisfiesBounds(candidate.get()))
+                    {
+                        problem = "is outside the joint limits";
+                        continue;
+                    }
+                    if (!contact.empty())
+                    {
+                        // Scene names self-contacts "itself (...)"
+                        problem = "collides with " + (contact.rfind("itself", 0) == 0 ? contact : "'" + contact + "'");
+                        continue;
+                    }
+                    double score = 0.0;
+                    if (candidates > 1)
+                    {
+                        // Unreached goal: worse than any reached one; a blocked straight motion: worse than a free one.
+                        constexpr double kBlocked = 1e3, kUnreached = 1e6;
+                        double *g = reached->as<ob::RealVectorStateSpace::StateType>()->values;
+                        if (plain.solve(request.goal_position, JointStateSpace::values(candidate.get()), g))
+                        {
+                            space.enforceBounds(reached.get());
+                            score = si.distance(candidate.get(), reached.get());
+                            if (!si.isValid(reached.get()) || !si.checkMotion(candidate.get(), reached.get()))
+                                score += kBlocked;
+                        }
+                        else
+                            score = kUnreached;
+                    }
+                    if (std::getenv("RMPLAN_DEBUG"))
+                    {
+                        std::fprintf(stderr, "candidate %zu score %.3f q", c, score);
+                        for (std::size_t k = 0; k < n; ++k)
+                            std::fprintf(stderr, " %.3f", candidate[k]);
+                        std::fprintf(stderr, "\n");
+                    }
+                    if (score < bestScore)
+                    {
+                        bestScore = score;
+                        best = c;
+                        start = candidate;
+                    }
+                }
+                if (best == kNoStart)
+                    throw std::runtime_error(candidates == 1 ? "start configuration " + problem
+                                                             : "none of the " + std::to_string(candidates) +
+                                                                   " IK solutions for the start position is valid (the "
+                                                                   "last " +
+                                                                   problem + ")");
+                return best;
+            }
         }  // namespace
 
         PlanningSession::PlanningSession(const PlanRequest &request) : impl_(std::make_unique<Impl>())
@@ -77,34 +151,10 @@ namespace rmplan
             }
             s.space = std::make_shared<JointStateSpace>(s.robot);
 
-            // The first candidate within the limits and collision-free is the start.
-            ob::ScopedState<> start(s.space);
-            std::string problem;
-            const std::size_t candidates = request.start_candidates.size() / n;
-            for (std::size_t c = 0; c < candidates && s.startIndex == kNoStart; ++c)
-            {
-                const double *q = request.start_candidates.data() + c * n;
-                for (std::size_t k = 0; k < n; ++k)
-                    start[k] = q[k];
-                s.space->wrapContinuous(start.get());
-                const std::string contact = s.scene->firstContact(q);
-                if (!s.space->satisfiesBounds(start.get()))
-                    problem = "is outside the joint limits";
-                else if (!contact.empty())
-                    // Scene names self-contacts "itself (...)"
-                    problem = "collides with " + (contact.rfind("itself", 0) == 0 ? contact : "'" + contact + "'");
-                else
-                    s.startIndex = c;
-            }
-            if (s.startIndex == kNoStart)
-                throw std::runtime_error(candidates == 1 ? "start configuration " + problem
-                                                         : "none of the " + std::to_string(candidates) +
-                                                               " IK solutions for the start position is valid (the "
-                                                               "last " + problem + ")");
             s.solver = std::make_shared<ClikSolver>(s.robot, fromBridge(request.clik));
-            s.solver->addSeed(JointStateSpace::values(start.get()));
-            s.space->setStateSamplerAllocator(
-                clikStateSamplerAllocator(s.solver, WorkspaceBox{request.workspace_min, request.workspace_max}, seed + 1));
+            if (!request.uniform_sampler)
+                s.space->setStateSamplerAllocator(clikStateSamplerAllocator(
+                    s.solver, WorkspaceBox{request.workspace_min, request.workspace_max}, seed + 1));
 
             s.si = std::make_shared<ob::SpaceInformation>(s.space);
             s.si->setStateValidityChecker(std::make_shared<SceneValidityChecker>(s.si, s.scene));
@@ -112,6 +162,21 @@ namespace rmplan
             s.si->setStateValidityCheckingResolution(0.02 / s.space->getMaximumExtent());
             s.si->setup();
 
+            // Solve later samples only from collision-free configurations.
+            {
+                ob::SpaceInformation *si = s.si.get();
+                s.solver->setMemoryFilter([si](const double *q) {
+                    ob::State *state = si->allocState();
+                    std::copy(q, q + si->getStateDimension(), state->as<ob::RealVectorStateSpace::StateType>()->values);
+                    si->enforceBounds(state);
+                    const bool valid = si->isValid(state);
+                    si->freeState(state);
+                    return valid;
+                });
+            }
+            ob::ScopedState<> start(s.space);
+            s.startIndex = chooseStart(*s.space, *s.si, *s.scene, *s.solver, request, start);
+            s.solver->addSeed(JointStateSpace::values(start.get()));
 
             s.goal = std::make_shared<TipPositionGoal>(s.si, s.solver, request.goal_position, request.goal_tolerance);
             s.goal->setLocalSeed(seed + 2);

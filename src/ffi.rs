@@ -14,7 +14,7 @@ use nalgebra::{Matrix3, Vector3};
 use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, tip_pose};
 use crate::planning::clik::{ClikSampler, ClikSettings, NullspaceSettings};
-use crate::planning::objective::{ObjectiveSettings, RmObjective, RmSense};
+use crate::planning::objective::{ObjectiveSettings, RmNormalization, RmObjective, RmSense};
 use crate::planning::scene::{robot_shapes, SceneFile, Shape};
 use crate::reflected_mass::{reflected_mass, unit_direction, RmOptions};
 use crate::robot::{BodyPoint, ChainSpec, RobotModel};
@@ -28,7 +28,10 @@ pub mod bridge {
         beta: f64,
         maximize: bool,
         joint_weight: f64,
-        rm_reference: f64,
+        /// Estimate the RM normalisation from the robot; otherwise `rm_offset` and `rm_scale` are used.
+        auto_normalization: bool,
+        rm_offset: f64,
+        rm_scale: f64,
         link: String,
         point: [f64; 3],
     }
@@ -100,6 +103,8 @@ pub mod bridge {
         seed_path_lengths: Vec<u64>,
         /// Plan with OMPL's joint-space PathLengthOptimizationObjective instead (for benchmarks).
         path_length_objective: bool,
+        /// Sample joint values uniformly (OMPL's default sampler) instead of with the CLIK sampler.
+        uniform_sampler: bool,
     }
 
     /// The raw OMPL solution (flattened states) and planner statistics.
@@ -146,8 +151,9 @@ pub mod bridge {
         type ClikHandle;
         fn new_clik(robot: &RobotHandle, config: &ClikConfig) -> Result<Box<ClikHandle>>;
         fn add_seed(self: &ClikHandle, q: &[f64]) -> Result<()>;
-        /// CLIK to `target` from `near` (or, when `near` is empty, from the nearest known configuration).
-        fn solve_towards(self: &ClikHandle, target: [f64; 3], near: &[f64], out: &mut [f64]) -> bool;
+        /// CLIK to `target` from `near` (or, when `near` is empty, from the nearest known configuration); with
+        /// `remember`, a solution joins the known configurations.
+        fn solve_towards(self: &ClikHandle, target: [f64; 3], near: &[f64], out: &mut [f64], remember: bool) -> bool;
         /// `[attempts, successes]`.
         fn statistics(self: &ClikHandle) -> [u64; 2];
     }
@@ -327,7 +333,7 @@ pub fn objective_settings(model: &RobotModel, c: &bridge::ObjectiveConfig) -> Re
     s.beta = c.beta;
     s.sense = if c.maximize { RmSense::Maximize } else { RmSense::Minimize };
     s.joint_weight = c.joint_weight;
-    s.rm_reference = c.rm_reference;
+    s.normalization = (!c.auto_normalization).then_some(RmNormalization { offset: c.rm_offset, scale: c.rm_scale });
     s.point = point_of(model, &c.link, c.point)?;
     s.validate(model)?;
     Ok(s)
@@ -389,12 +395,12 @@ impl ClikHandle {
         no_panic_result(|| self.sampler.add_seed(q))
     }
 
-    fn solve_towards(&self, target: [f64; 3], near: &[f64], out: &mut [f64]) -> bool {
+    fn solve_towards(&self, target: [f64; 3], near: &[f64], out: &mut [f64], remember: bool) -> bool {
         no_panic(
             || false,
             || {
                 let near = (!near.is_empty()).then_some(near);
-                self.sampler.sample(&Vector3::from(target), near, out)
+                self.sampler.sample(&Vector3::from(target), near, out, remember)
             },
         )
     }

@@ -125,8 +125,8 @@ fn sizes_and_budgets_are_bounded() {
     args[12] = "1";
     assert_error(&args, "no solution within 1 iterations");
     args[12] = "100000000";
-    args[14] = "0.002";
-    assert_error(&args, "no solution within 0.002 s of planning");
+    args[14] = "0.000001";
+    assert_error(&args, "no solution within 0.000001 s of planning");
 }
 
 #[test]

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 
@@ -41,6 +42,10 @@ namespace rmplan
         bool solve(const std::array<double, 3> &target, const double *near, double *q) const;
         /// Remember a configuration to solve from (e.g. the start state).
         void addSeed(const double *q);
+        /// Remember only the solutions that pass `filter` (e.g. validity in the planning scene), so that later
+        /// solves start from collision-free configurations; by default every solution is remembered. Set it before
+        /// planning starts.
+        void setMemoryFilter(std::function<bool(const double *)> filter);
 
         /// {attempts, successes}.
         std::array<std::uint64_t, 2> statistics() const;
@@ -58,6 +63,7 @@ namespace rmplan
         RobotPtr robot_;
         ClikOptions options_;
         std::unique_ptr<Impl> impl_;
+        std::function<bool(const double *)> filter_;
     };
 
     using ClikSolverPtr = std::shared_ptr<ClikSolver>;

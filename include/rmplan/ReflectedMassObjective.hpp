@@ -22,8 +22,14 @@ namespace rmplan
         bool maximize = false;
         /// Joint-space weight of the travelled distance (m per rad), so nullspace moves are not free.
         double jointWeight = 0.05;
-        /// Reference mass (kg) that makes the RM term dimensionless.
-        double rmReference = 1.0;
+        /// How RM becomes the dimensionless term r = max(0, x - rmOffset) / rmScale, with x = RM in kg (or, when
+        /// maximising, the mobility 1/RM in 1/kg). autoNormalization (the default) estimates rmOffset and rmScale
+        /// from the robot: the 1st percentile of x over its joint space and the median minus that, so r is about
+        /// 0 at the robot's best and 1 at a typical configuration. The paper's r = RM / 1 kg is
+        /// {autoNormalization = false, rmOffset = 0, rmScale = 1}.
+        bool autoNormalization = true;
+        double rmOffset = 0.0;
+        double rmScale = 1.0;
         /// Point where RM is evaluated: `point` in the frame of `link` (empty: the tip link).
         std::string link;
         std::array<double, 3> point{{0.0, 0.0, 0.0}};
@@ -31,7 +37,8 @@ namespace rmplan
 
     /// Cost of the straight joint motion a -> b:
     ///   d(a, b) * (beta + (1 - beta) * (r(a) + r(b)) / 2),  d = |x_b - x_a| + jointWeight * |q_b - q_a|,
-    /// with r = RM / rmReference (or rmReference / RM when maximising). Per-state terms are cached in Rust,
+    /// with r the normalised RM of ObjectiveOptions (a mobility term when maximising), so stateCost is a cost per
+    /// metre of travel: beta + (1 - beta) r. Per-state terms are cached in Rust,
     /// so the many motionCost calls of RRT* cost two hash look-ups each. States the model cannot evaluate cost
     /// infinity. The state space must be a rmplan::JointStateSpace (or any RealVectorStateSpace over the joints).
     class ReflectedMassObjective : public ompl::base::OptimizationObjective

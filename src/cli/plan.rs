@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 use rmplan::output::Outputs;
-use rmplan::planning::objective::RmSense;
-use rmplan::planning::plan::{plan, Plan, PlanSpec, Planner, Start};
+use rmplan::planning::objective::{RmNormalization, RmSense};
+use rmplan::planning::plan::{plan, Plan, PlanSpec, Planner, Sampler, Start};
 use rmplan::planning::plot::{plot_plan, PlotSeries};
 use rmplan::planning::task::parse_point;
 use rmplan::trajectory::JointTrajectory;
@@ -46,6 +46,14 @@ pub struct PlanArgs {
     /// Weight of the travelled distance against RM (default: 0.5 for rrtstar-rm, 1 for rrtstar).
     #[arg(long, value_name = "B", allow_hyphen_values = true)]
     pub beta: Option<f64>,
+    /// How RM enters the cost: auto (from the robot's RM range along the direction), paper (RM / 1 kg), or
+    /// OFFSET,SCALE (r = max(0, RM - OFFSET) / SCALE; maximising: of the mobility 1/RM).
+    #[arg(long, value_name = "auto|paper|OFFSET,SCALE", default_value = "auto")]
+    pub rm_normalization: String,
+    /// clik (tip positions solved by CLIK; with the nullspace RM term for rrtstar-rm) or uniform (joint values
+    /// uniformly within the limits, OMPL's default sampler).
+    #[arg(long, value_name = "SAMPLER", default_value = "clik")]
+    pub sampler: String,
     /// Planning time (s).
     #[arg(long, value_name = "S", default_value_t = PlanSpec::DEFAULT_TIME, allow_hyphen_values = true)]
     pub time: f64,
@@ -105,6 +113,23 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
         }
         spec.beta = Some(beta);
     }
+    spec.rm_normalization = match args.rm_normalization.as_str() {
+        "auto" => None,
+        "paper" => Some(RmNormalization::PAPER),
+        text => match parse_numbers(text).map(|Numbers(v)| v).as_deref() {
+            Ok([offset, scale]) => Some(RmNormalization { offset: *offset, scale: *scale }),
+            _ => {
+                return Err(Error::Invalid(format!(
+                    "--rm-normalization takes auto, paper or OFFSET,SCALE, got '{text}'"
+                )))
+            }
+        },
+    };
+    spec.sampler = match args.sampler.as_str() {
+        "clik" => Sampler::Clik,
+        "uniform" => Sampler::Uniform,
+        other => return Err(Error::Invalid(format!("unknown sampler '{other}' (choose clik or uniform)"))),
+    };
     spec.time_limit = args.time;
     if args.iterations == Some(0) {
         return Err(Error::Invalid("--iterations must be at least 1".into()));

@@ -297,8 +297,10 @@ impl ClikSampler {
     }
 
     /// Solve for `target`, from `near` when given, else from the stored configuration nearest to the target.
-    /// Successful solutions join the seed pool. Writes into `q`; false when CLIK did not converge.
-    pub fn sample(&self, target: &Vector3<f64>, near: Option<&[f64]>, q: &mut [f64]) -> bool {
+    /// Successful solutions join the seed pool when `remember` is set (callers that check validity first pass
+    /// false and [`ClikSampler::add_seed`] the valid ones, so the pool does not drift into collisions).
+    /// Writes into `q`; false when CLIK did not converge.
+    pub fn sample(&self, target: &Vector3<f64>, near: Option<&[f64]>, q: &mut [f64], remember: bool) -> bool {
         let mut guard = self.lock();
         let state = &mut *guard;
         state.attempts += 1;
@@ -315,7 +317,9 @@ impl ClikSampler {
             return false;
         }
         state.successes += 1;
-        self.remember(state, q);
+        if remember {
+            self.remember(state, q);
+        }
         true
     }
 
@@ -392,10 +396,10 @@ mod tests {
         let sampler = ClikSampler::new(model.clone(), ClikSettings::new(&model)).unwrap();
         sampler.add_seed(&START).unwrap();
         let mut q = [0.0; 6];
-        assert!(!sampler.sample(&Vector3::new(3.0, 0.0, 0.0), None, &mut q));
+        assert!(!sampler.sample(&Vector3::new(3.0, 0.0, 0.0), None, &mut q, true));
         // Far beyond reach: no overflow into NaN joint values.
-        assert!(!sampler.sample(&Vector3::new(1e308, 0.0, -1e308), None, &mut q));
-        assert!(sampler.sample(&Vector3::new(0.4, 0.1, 0.3), None, &mut q));
+        assert!(!sampler.sample(&Vector3::new(1e308, 0.0, -1e308), None, &mut q, true));
+        assert!(sampler.sample(&Vector3::new(0.4, 0.1, 0.3), None, &mut q, true));
         assert_eq!(sampler.statistics(), (3, 1));
         assert!(sampler.add_seed(&[0.0; 3]).is_err());
     }

@@ -6,12 +6,22 @@
 //! * `d = |x_b − x_a| + w_q |q_b − q_a|`: the distance travelled by the point (chord of the tip path) plus a small
 //!   joint-space term (`w_q`, m/rad, default 0.05) so that pure nullspace reconfigurations are not free;
 //!   `w_q = 0` is the paper's pure Cartesian distance.
-//! * `r(q) = m_u(q) / m_ref` when minimising; `r(q) = m_ref / m_u(q) = m_ref · uᵀΛ_v⁻¹u` when maximising.
+//! * `r(q) = max(0, x(q) − x₀) / s`, with `x = m_u` (kg) when minimising and `x = 1/m_u = uᵀΛ_v⁻¹u` (the
+//!   directional mobility, 1/kg) when maximising: lowering the mobility raises the RM, and it stays finite at
+//!   singularities, where it tends to 0.
 //!
 //! This is `β · distance + (1 − β) · ∫ r dℓ` by the trapezoidal rule: the paper's "average RM so far" times the
-//! distance so far, which is additive (a sum over edges) where the average itself is not. Maximising uses the
-//! directional mobility `uᵀΛ_v⁻¹u = 1/m_u`, so the cost stays non-negative, finite (also at singularities, where the
-//! mobility tends to 0) and additive; lowering it raises the RM.
+//! distance so far, which is additive (a sum over edges) where the average itself is not. The state cost
+//! `β + (1 − β) r(q)` is therefore a cost *per metre* of (weighted) travel.
+//!
+//! # Normalisation `x₀`, `s`
+//! With the paper's plain `r = m_u / 1 kg` the RM term hardly moves the cost: the UR5's RM along x spans about
+//! 0.42–1.2 kg on typical tasks, so at β = 0.5 the cost per metre varies by ±20% at most. The default
+//! ([`RmNormalization::estimate`]) measures the robot itself: `x₀` is the 1st percentile of `x` over
+//! configurations drawn uniformly within the joint limits (about the lowest RM — or mobility — the robot can
+//! have along `u`) and `s` the median minus `x₀`, so `r ≈ 0` at the best the robot can do and `r ≈ 1` at a
+//! typical configuration: the cost per metre then spans `β` to about `1`. `x₀ = 0`, `s = 1` is the paper's
+//! normalisation ([`RmNormalization::PAPER`]).
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -43,15 +53,96 @@ pub struct ObjectiveSettings {
     pub point: BodyPoint,
     /// Joint-space weight `w_q` of the travelled distance (m/rad).
     pub joint_weight: f64,
-    /// Reference mass `m_ref` (kg) that makes the RM term dimensionless.
-    pub rm_reference: f64,
+    /// How RM becomes the dimensionless term `r`; `None`: [`RmNormalization::estimate`] when the objective is
+    /// made.
+    pub normalization: Option<RmNormalization>,
     pub rm_options: RmOptions,
+}
+
+/// `r = max(0, x − offset) / scale`, `x` = RM (kg) when minimising, mobility 1/RM (1/kg) when maximising.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RmNormalization {
+    pub offset: f64,
+    pub scale: f64,
+}
+
+impl RmNormalization {
+    /// The paper's: `r = m_u / 1 kg` (maximising: `r = 1 kg / m_u`).
+    pub const PAPER: RmNormalization = RmNormalization { offset: 0.0, scale: 1.0 };
+
+    /// From the robot: `offset` = 1st percentile and `scale` = median − 1st percentile of `x` over 2000
+    /// configurations drawn uniformly within the joint limits (continuous joints within ±π) with a fixed seed.
+    /// Deterministic; about 2 ms.
+    pub fn estimate(
+        model: &RobotModel,
+        direction: &Vector3<f64>,
+        point: &BodyPoint,
+        sense: RmSense,
+        options: &RmOptions,
+    ) -> Result<RmNormalization> {
+        const SAMPLES: usize = 2000;
+        let mut ws = Workspace::new(model);
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut q = vec![0.0; model.dof()];
+        let mut values = Vec::with_capacity(SAMPLES);
+        for _ in 0..SAMPLES {
+            for (v, j) in q.iter_mut().zip(model.joints()) {
+                let (lo, hi) = (j.lower.max(-std::f64::consts::PI), j.upper.min(std::f64::consts::PI));
+                *v = lo + (hi - lo) * uniform();
+            }
+            if let Ok(rm) = reflected_mass(model, &mut ws, &q, direction, point, options) {
+                values.push(term_quantity(rm.value, sense));
+            }
+        }
+        values.sort_by(f64::total_cmp);
+        let at = |p: f64| values[((values.len() - 1) as f64 * p).round() as usize];
+        if values.len() < SAMPLES / 2 {
+            return Err(Error::Invalid("cannot estimate the RM range: the model fails at most configurations".into()));
+        }
+        let (offset, median) = (at(0.01), at(0.5));
+        let scale = median - offset;
+        if !(offset.is_finite() && scale.is_finite() && scale > 0.0) {
+            return Err(Error::Invalid(format!(
+                "cannot estimate the RM range: RM along the direction hardly varies (median {median})"
+            )));
+        }
+        Ok(RmNormalization { offset, scale })
+    }
+
+    /// `r` for an RM value.
+    pub fn term(&self, rm: f64, sense: RmSense) -> f64 {
+        (term_quantity(rm, sense) - self.offset).max(0.0) / self.scale
+    }
+
+    fn validate(&self) -> Result<()> {
+        if self.offset.is_finite() && self.offset >= 0.0 && self.scale.is_finite() && self.scale > 0.0 {
+            Ok(())
+        } else {
+            Err(Error::Invalid(format!(
+                "RM normalisation needs offset >= 0 and scale > 0, got {} and {}",
+                self.offset, self.scale
+            )))
+        }
+    }
+}
+
+/// The quantity the cost lowers: RM when minimising, mobility 1/RM when maximising.
+fn term_quantity(rm: f64, sense: RmSense) -> f64 {
+    match sense {
+        RmSense::Minimize => rm,
+        RmSense::Maximize => 1.0 / rm,
+    }
 }
 
 impl ObjectiveSettings {
     pub const DEFAULT_BETA: f64 = 0.5;
     pub const DEFAULT_JOINT_WEIGHT: f64 = 0.05;
-    pub const DEFAULT_RM_REFERENCE: f64 = 1.0;
 
     pub fn new(model: &RobotModel, direction: Vector3<f64>) -> ObjectiveSettings {
         ObjectiveSettings {
@@ -60,7 +151,7 @@ impl ObjectiveSettings {
             sense: RmSense::Minimize,
             point: model.tip_point(),
             joint_weight: Self::DEFAULT_JOINT_WEIGHT,
-            rm_reference: Self::DEFAULT_RM_REFERENCE,
+            normalization: None,
             rm_options: RmOptions::default(),
         }
     }
@@ -72,8 +163,8 @@ impl ObjectiveSettings {
         if !(self.joint_weight.is_finite() && self.joint_weight >= 0.0) {
             return Err(Error::Invalid(format!("joint weight must be >= 0, got {}", self.joint_weight)));
         }
-        if !(self.rm_reference.is_finite() && self.rm_reference > 0.0) {
-            return Err(Error::Invalid(format!("RM reference must be > 0, got {}", self.rm_reference)));
+        if let Some(n) = &self.normalization {
+            n.validate()?;
         }
         if (self.direction.norm() - 1.0).abs() > 1e-9 {
             return Err(Error::BadDirection);
@@ -154,18 +245,26 @@ struct Evaluator {
 pub struct RmObjective {
     model: Arc<RobotModel>,
     settings: ObjectiveSettings,
+    /// `settings.normalization`, resolved.
+    normalization: RmNormalization,
     evaluator: Mutex<Evaluator>,
 }
 
 impl RmObjective {
     pub const DEFAULT_CACHE_CAPACITY: usize = 1 << 18;
 
-    pub fn new(model: Arc<RobotModel>, settings: ObjectiveSettings) -> Result<RmObjective> {
+    pub fn new(model: Arc<RobotModel>, mut settings: ObjectiveSettings) -> Result<RmObjective> {
         settings.validate(&model)?;
+        if settings.normalization.is_none() {
+            let s = &settings;
+            settings.normalization =
+                Some(RmNormalization::estimate(&model, &s.direction, &s.point, s.sense, &s.rm_options)?);
+        }
         let workspace = Workspace::new(&model);
         let cache = StateCache { entries: HashMap::default(), capacity: Self::DEFAULT_CACHE_CAPACITY };
         Ok(RmObjective {
             model,
+            normalization: settings.normalization.unwrap_or(RmNormalization::PAPER),
             settings,
             evaluator: Mutex::new(Evaluator {
                 workspace,
@@ -178,8 +277,13 @@ impl RmObjective {
         })
     }
 
+    /// The settings, with the normalisation resolved.
     pub fn settings(&self) -> &ObjectiveSettings {
         &self.settings
+    }
+
+    pub fn normalization(&self) -> RmNormalization {
+        self.normalization
     }
 
     pub fn model(&self) -> &RobotModel {
@@ -215,10 +319,7 @@ impl RmObjective {
                 let rm =
                     reflected_mass(&self.model, &mut ev.workspace, q, &s.direction, &s.point, &s.rm_options)?.value;
                 let position = point_position(&ev.workspace, &s.point);
-                let rm_term = match s.sense {
-                    RmSense::Minimize => rm / s.rm_reference,
-                    RmSense::Maximize => s.rm_reference / rm,
-                };
+                let rm_term = self.normalization.term(rm, s.sense);
                 let terms = StateTerms { position, rm, rm_term };
                 ev.cache.insert(key, q, terms);
                 terms

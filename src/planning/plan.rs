@@ -17,7 +17,7 @@ use crate::error::{Error, Result};
 use crate::ffi::bridge;
 use crate::kinematics::{forward_kinematics, point_position};
 use crate::planning::clik::{self, ClikSettings, ClikWorkspace};
-use crate::planning::objective::{ObjectiveSettings, RmSense};
+use crate::planning::objective::{ObjectiveSettings, RmNormalization, RmSense};
 use crate::planning::postprocess::{smooth_and_time, Shape, TimingLimits};
 use crate::reflected_mass::{reflected_mass, RmOptions};
 use crate::robot::{ChainSpec, RobotModel};
@@ -59,6 +59,15 @@ pub enum ObjectiveKind {
     JointPathLength,
 }
 
+/// How RRT* draws its samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sampler {
+    /// Tip positions in the workspace box, solved by CLIK (with the nullspace RM term for rrtstar-rm).
+    Clik,
+    /// Joint values uniformly within the limits (OMPL's default sampler).
+    Uniform,
+}
+
 /// Where the motion starts.
 #[derive(Clone, Debug)]
 pub enum Start {
@@ -83,6 +92,8 @@ pub struct PlanSpec {
     pub sense: RmSense,
     /// Distance weight; `None`: 0.5 for rrtstar-rm, 1 for rrtstar.
     pub beta: Option<f64>,
+    /// How RM enters the cost; `None`: estimated from the robot (see `planning::objective`).
+    pub rm_normalization: Option<RmNormalization>,
     /// Planning time (s).
     pub time_limit: f64,
     /// Stop after this many RRT* iterations instead (still capped by `time_limit`): with `seed`, the plan is
@@ -108,6 +119,7 @@ pub struct PlanSpec {
     /// Their joint names must be the chain's.
     pub seed_paths: Vec<JointTrajectory>,
     pub objective: ObjectiveKind,
+    pub sampler: Sampler,
 }
 
 impl PlanSpec {
@@ -130,6 +142,7 @@ impl PlanSpec {
             planner: Planner::RrtStarRm,
             sense: RmSense::Minimize,
             beta: None,
+            rm_normalization: None,
             time_limit: Self::DEFAULT_TIME,
             max_iterations: None,
             waypoints: Self::DEFAULT_WAYPOINTS,
@@ -142,6 +155,7 @@ impl PlanSpec {
             self_collision: false,
             seed_paths: Vec::new(),
             objective: ObjectiveKind::ReflectedMass,
+            sampler: Sampler::Clik,
         }
     }
 }
@@ -251,8 +265,8 @@ impl PlanSpec {
 }
 
 /// Candidate start configurations for a tip position, in a fixed order that does not depend on the plan's seed:
-/// plain CLIK from the neutral configuration, then from deterministic pseudo-random ones within the limits.
-/// The planning session takes the first that is within the limits and collision-free.
+/// plain CLIK from the neutral configuration, then from deterministic pseudo-random ones within the limits, each
+/// with whole turns of its revolute joints folded towards zero. The planning session picks among them.
 pub fn start_candidates(model: &RobotModel, target: &Vector3<f64>, count: usize) -> Vec<Vec<f64>> {
     let settings = ClikSettings::new(model);
     let mut buffers = ClikWorkspace::new(model);
@@ -265,8 +279,11 @@ pub fn start_candidates(model: &RobotModel, target: &Vector3<f64>, count: usize)
             break;
         }
         let distinct = |q: &[f64]| found.iter().all(|f| f.iter().zip(q).any(|(a, b)| (a - b).abs() > 1e-3));
-        if clik::solve(model, &mut buffers, &start, target, &settings, &mut q).is_some() && distinct(&q) {
-            found.push(q.clone());
+        if clik::solve(model, &mut buffers, &start, target, &settings, &mut q).is_some() {
+            model.fold_turns(&mut q);
+            if distinct(&q) {
+                found.push(q.clone());
+            }
         }
         for (v, j) in start.iter_mut().zip(model.joints()) {
             let (lo, hi) = (j.lower.max(-std::f64::consts::PI), j.upper.min(std::f64::consts::PI));
@@ -338,7 +355,9 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
             beta,
             maximize,
             joint_weight: ObjectiveSettings::DEFAULT_JOINT_WEIGHT,
-            rm_reference: ObjectiveSettings::DEFAULT_RM_REFERENCE,
+            auto_normalization: spec.rm_normalization.is_none(),
+            rm_offset: spec.rm_normalization.map_or(0.0, |n| n.offset),
+            rm_scale: spec.rm_normalization.map_or(1.0, |n| n.scale),
             link: String::new(),
             point: [0.0; 3],
         },
@@ -365,6 +384,7 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
         seed_paths: spec.seed_paths.iter().flat_map(|p| p.positions.iter().flatten()).copied().collect(),
         seed_path_lengths: spec.seed_paths.iter().map(|p| p.positions.len() as u64).collect(),
         path_length_objective: spec.objective == ObjectiveKind::JointPathLength,
+        uniform_sampler: spec.sampler == Sampler::Uniform,
     };
     let mut session = bridge::new_planning_session(&request).map_err(|e| Error::Invalid(e.what().to_string()))?;
     let result = session.pin_mut().solve().map_err(|e| Error::Invalid(e.what().to_string()))?;

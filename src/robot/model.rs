@@ -231,6 +231,20 @@ impl RobotModel {
         }
     }
 
+    /// Take whole turns off revolute joints where the limits allow, so each lies within [−π, π] if it can: the
+    /// same pose, away from the far ends of wide (±2π) ranges, where a planner would have to turn a joint all the
+    /// way round to reach the usual representation of nearby poses.
+    pub fn fold_turns(&self, q: &mut [f64]) {
+        for (v, j) in q.iter_mut().zip(&self.joints) {
+            if j.kind == JointKind::Revolute {
+                let folded = *v - std::f64::consts::TAU * (*v / std::f64::consts::TAU).round();
+                if folded >= j.lower && folded <= j.upper {
+                    *v = folded;
+                }
+            }
+        }
+    }
+
     /// A configuration inside the limits: zero where allowed, otherwise the middle of the range.
     pub fn neutral_configuration(&self) -> Vec<f64> {
         self.joints
