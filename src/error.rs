@@ -11,7 +11,7 @@ pub enum Error {
     UrdfMalformed(String),
     #[error("unknown link '{name}' (links: {known})")]
     UnknownLink { name: String, known: String },
-    #[error("no default tip link: several links are deepest ({choices}); pick one with --tip")]
+    #[error("no default tip link: several links are deepest ({choices}); name the tip link")]
     AmbiguousTip { choices: String },
     #[error("link '{tip}' is not below base link '{base}'")]
     NotAChain { base: String, tip: String },

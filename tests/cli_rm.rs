@@ -142,7 +142,10 @@ fn bad_inputs_give_one_line_errors() {
     let massless = temp_file("massless.urdf", &massless);
     assert_error(&["rm", "--robot", massless.to_str().unwrap(), "--direction", "1,0,0", "--q", PAPER_Q], "no mass");
     let panda = repo("robots/panda.urdf");
-    assert_error(&["rm", "--robot", &panda, "--direction", "1,0,0", "--q", "0,0,0,-1,0,1,0"], "pick one with --tip");
+    assert_error(
+        &["rm", "--robot", &panda, "--direction", "1,0,0", "--q", "0,0,0,-1,0,1,0"],
+        "name the tip link with --tip",
+    );
     assert_error(&["rm", "--robot", &ur5, "--direction", "1,0,0"], "--q");
     assert_error(&["rm", "--robot", &ur5, "--direction", "1,0,0", "--q", PAPER_Q, "--cap", "-1"], "cap");
     assert_error(&["frobnicate"], "unrecognized subcommand");

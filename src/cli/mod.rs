@@ -58,6 +58,11 @@ pub fn run() -> i32 {
     };
     match result {
         Ok(()) => 0,
+        // The library's messages name no flags; add the one that fixes it.
+        Err(e @ rmplan::Error::AmbiguousTip { .. }) => {
+            eprintln!("error: {e} with --tip");
+            EXIT_ERROR
+        }
         Err(e) => {
             eprintln!("error: {e}");
             EXIT_ERROR
