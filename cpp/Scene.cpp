@@ -178,8 +178,16 @@ namespace rmplan
         }
     }  // namespace
 
+    void Scene::requireRobotShapes() const
+    {
+        if (impl_->shapes.empty() && !impl_->obstacles.empty())
+            throw std::runtime_error("Scene: the robot has no collision shapes, so its obstacles cannot be checked "
+                                     "(give a collision file or add them with addBodyShape)");
+    }
+
     std::string Scene::firstContact(const double *q) const
     {
+        requireRobotShapes();
         const bool self = !impl_->selfPairs.empty();
         if (impl_->shapes.empty() || (impl_->obstacles.empty() && !self))
             return "";
@@ -227,6 +235,11 @@ namespace rmplan
         return names;
     }
 
+    std::size_t Scene::obstacleCount() const
+    {
+        return impl_->obstacles.size();
+    }
+
     std::size_t Scene::robotShapeCount() const
     {
         return impl_->shapes.size();
@@ -235,12 +248,14 @@ namespace rmplan
     SceneValidityChecker::SceneValidityChecker(const ompl::base::SpaceInformationPtr &si, ScenePtr scene)
       : StateValidityChecker(si), scene_(std::move(scene))
     {
+        scene_->requireRobotShapes();
     }
 
     bool SceneValidityChecker::isValid(const ompl::base::State *state) const
     {
         if (!si_->satisfiesBounds(state))
             return false;
+        scene_->requireRobotShapes();  // a set-up error, not an invalid state: let it reach the caller
         try
         {
             return !scene_->inCollision(state->as<ompl::base::RealVectorStateSpace::StateType>()->values);

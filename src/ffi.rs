@@ -129,6 +129,7 @@ pub mod bridge {
         fn reflected_mass(self: &RobotHandle, q: &[f64], direction: [f64; 3]) -> Result<f64>;
         /// Obstacles from `scene_file` ("" for none) and the robot's geometry from `collision_file`, or when that is
         /// "", from NAME.collision.json beside the URDF if present, else the URDF's primitive collision elements.
+        /// Fails when the scene has obstacles but the robot has no collision shapes (nothing could be checked).
         fn load_scene(self: &RobotHandle, scene_file: &str, collision_file: &str) -> Result<SceneSpec>;
 
         type ObjectiveHandle;
@@ -291,7 +292,14 @@ impl RobotHandle {
                 }
             }
             let collision = (!collision_file.is_empty()).then(|| Path::new(collision_file));
-            for s in robot_shapes(&self.urdf, collision, &self.model)? {
+            let shapes = robot_shapes(&self.urdf, collision, &self.model)?;
+            if shapes.is_empty() && !spec.objects.is_empty() {
+                return Err(Error::Invalid(format!(
+                    "the robot has no collision shapes, so the obstacles of {scene_file} cannot be checked \
+                     (give a collision file, or a URDF with primitive collision elements)"
+                )));
+            }
+            for s in shapes {
                 let pose = pose_values(&s.rotation, &s.translation);
                 spec.robot_shapes.push(bridge::RobotShapeSpec {
                     body: s.body,

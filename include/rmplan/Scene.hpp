@@ -30,7 +30,8 @@ namespace rmplan
 
         /// Read a scene file ("" for none) and the robot's geometry: from `collisionFile`, or when that is "", from
         /// NAME.collision.json beside the URDF if present, else from the URDF's primitive collision elements.
-        /// (JSON formats in rmplan's README.)
+        /// (JSON formats in rmplan's README.) Throws std::runtime_error when the scene has obstacles but the robot
+        /// has no collision shapes.
         static std::shared_ptr<Scene> load(RobotPtr robot, const std::string &sceneFile,
                                            const std::string &collisionFile = "");
 
@@ -56,12 +57,15 @@ namespace rmplan
         std::size_t enableSelfCollision(const double *reference);
 
         /// True when any robot shape touches any obstacle (or, with self-collision on, another robot shape) at
-        /// configuration q (dof() values).
+        /// configuration q (dof() values). Throws std::runtime_error when there are obstacles but no robot shapes
+        /// (nothing could collide with them).
         bool inCollision(const double *q) const;
-        /// Name of the first obstacle touched at q ("itself (...)" for a self-collision), or "" when free.
+        /// Name of the first obstacle touched at q ("itself (...)" for a self-collision), or "" when free. Throws
+        /// as inCollision.
         std::string firstContact(const double *q) const;
 
         std::vector<std::string> obstacleNames() const;
+        std::size_t obstacleCount() const;
         std::size_t robotShapeCount() const;
         const RobotPtr &robot() const
         {
@@ -70,6 +74,8 @@ namespace rmplan
 
     private:
         void placeRobot(const double *q) const;  // caller holds the mutex
+        void requireRobotShapes() const;
+        friend class SceneValidityChecker;
 
         struct Impl;
         RobotPtr robot_;
@@ -78,7 +84,8 @@ namespace rmplan
 
     using ScenePtr = std::shared_ptr<Scene>;
 
-    /// Valid = within the state space bounds and collision-free in the scene.
+    /// Valid = within the state space bounds and collision-free in the scene. Construction and isValid throw
+    /// std::runtime_error, as Scene::inCollision, when the scene has obstacles but no robot shapes.
     class SceneValidityChecker : public ompl::base::StateValidityChecker
     {
     public:
