@@ -6,10 +6,24 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 
 namespace rmplan
 {
+    namespace
+    {
+        double *values(ompl::base::State *state)
+        {
+            return state->as<ompl::base::RealVectorStateSpace::StateType>()->values;
+        }
+
+        /// Half-width (rad or m per joint) of the perturbation that restarts CLIK near an earlier goal sample.
+        constexpr double kRestartSpread = 0.3;
+        /// Earlier samples kept for restarts and the distinctness check.
+        constexpr std::size_t kKeptSamples = 256;
+        /// Joint-space distance below which a solution is the same state as an earlier sample.
+        constexpr double kSameState = 1e-9;
+    }  // namespace
+
     TipPositionGoal::TipPositionGoal(const ompl::base::SpaceInformationPtr &si, ClikSolverPtr solver,
                                      std::array<double, 3> position, double tolerance,
                                      std::optional<std::array<double, 9>> orientation)
@@ -20,6 +34,8 @@ namespace rmplan
     {
         if (!(tolerance > 0.0) || !std::isfinite(tolerance))
             throw std::runtime_error("TipPositionGoal: tolerance must be positive");
+        if (si->getStateDimension() != solver_->robot()->dof())
+            throw std::runtime_error("TipPositionGoal: state space dimension differs from the robot's dof");
         setThreshold(tolerance);
     }
 
@@ -45,28 +61,77 @@ namespace rmplan
         return distance;
     }
 
-    void TipPositionGoal::sampleGoal(ompl::base::State *state) const
+    bool TipPositionGoal::trySampleGoal(ompl::base::State *state) const
     {
-        double *q = state->as<ompl::base::RealVectorStateSpace::StateType>()->values;
-        ompl::base::State *near = si_->allocState();
-        for (unsigned i = 0; i < attempts_; ++i)
-        {
-            const double *from = nullptr;
-            if (i > 0)
+        std::lock_guard<std::mutex> lock(mutex_);
+        const auto &bounds = si_->getStateSpace()->as<ompl::base::RealVectorStateSpace>()->getBounds();
+        const std::size_t n = bounds.low.size();
+        double *q = values(state);
+        const auto isNew = [&] {
+            for (const auto &s : samples_)
             {
-                // Restart from a random configuration.
-                double *r = near->as<ompl::base::RealVectorStateSpace::StateType>()->values;
-                uniformJoints(si_->getStateSpace()->as<ompl::base::RealVectorStateSpace>()->getBounds(), rng_, r);
+                double d2 = 0.0;
+                for (std::size_t k = 0; k < n; ++k)
+                    d2 += (q[k] - s[k]) * (q[k] - s[k]);
+                if (d2 <= kSameState * kSameState)
+                    return false;
+            }
+            return true;
+        };
+        ompl::base::State *seed = si_->allocState();
+        double *r = values(seed);
+        bool found = false;
+        for (unsigned i = 0; i < attempts_ && !found; ++i)
+        {
+            const double *from = nullptr;  // the first sample: from the nearest known configuration
+            if (!samples_.empty() && i < attempts_ / 2)
+            {
+                // The nearest known configuration is now an earlier goal sample, which CLIK would return again.
+                const auto &base = samples_[rng_.uniformInt(0, static_cast<int>(samples_.size()) - 1)];
+                for (std::size_t k = 0; k < n; ++k)
+                    r[k] = std::clamp(base[k] + rng_.uniformReal(-kRestartSpread, kRestartSpread), bounds.low[k],
+                                      bounds.high[k]);
                 from = r;
             }
-            if (solver_->solve(position_, from, q) && si_->isValid(state))
-                break;
+            else if (i > 0 || !samples_.empty())
+            {
+                uniformJoints(bounds, rng_, r);
+                from = r;
+            }
+            if (!solver_->solve(position_, from, q))
+                continue;
+            si_->enforceBounds(state);
+            found = isSatisfied(state) && si_->isValid(state) && isNew();
         }
-        si_->freeState(near);
+        si_->freeState(seed);
+        ++drawn_;
+        if (!found)
+        {
+            ++failed_;
+            for (std::size_t k = 0; k < n; ++k)
+                q[k] = bounds.high[k] + 1.0;
+            return false;
+        }
+        if (samples_.size() < kKeptSamples)
+            samples_.emplace_back(q, q + n);
+        else
+            std::copy(q, q + n, samples_[nextReplaced_++ % kKeptSamples].begin());
+        return true;
+    }
+
+    void TipPositionGoal::sampleGoal(ompl::base::State *state) const
+    {
+        trySampleGoal(state);
     }
 
     unsigned int TipPositionGoal::maxSampleCount() const
     {
-        return std::numeric_limits<unsigned int>::max();
+        return maxSampleCount_;
+    }
+
+    std::array<std::uint64_t, 2> TipPositionGoal::sampleStatistics() const
+    {
+        std::lock_guard<std::mutex> lock(mutex_);
+        return {drawn_, failed_};
     }
 }  // namespace rmplan

@@ -10,7 +10,9 @@
 
 #include <array>
 #include <cstdint>
+#include <mutex>
 #include <optional>
+#include <vector>
 
 namespace rmplan
 {
@@ -19,6 +21,9 @@ namespace rmplan
     public:
         /// Metres of goal distance per radian of orientation error, when an orientation is required.
         static constexpr double kOrientationWeight = 0.1;
+        /// Default of maxSampleCount(): planners that take every goal sample up front (BIT*, AIT*, FMT*, the
+        /// informed samplers) get this many distinct goal states.
+        static constexpr unsigned kDefaultMaxSampleCount = 10;
 
         /// The goal region is satisfied where distanceGoal() < tolerance. With `orientation` (row-major rotation
         /// of the tip frame) the distance adds kOrientationWeight x the rotation angle to the position error.
@@ -28,10 +33,24 @@ namespace rmplan
                         std::optional<std::array<double, 9>> orientation = std::nullopt);
 
         double distanceGoal(const ompl::base::State *state) const override;
-        /// CLIK to the goal from the nearest known configuration, then from random ones; keeps the first valid
-        /// solution. After `attempts` failures it returns the last attempt (RRT* then rejects the motion to it).
+
+        /// A new goal state: CLIK to the goal position, the first time from the known configuration whose tip is
+        /// nearest, later from a random perturbation of an earlier goal sample (so each sample is another state on
+        /// the same IK branch), then from random configurations. A solution counts only when, after
+        /// SpaceInformation::enforceBounds, it satisfies the goal, is valid and differs from the earlier samples.
+        /// False after `attempts` failures; the state then lies outside the space bounds.
+        bool trySampleGoal(ompl::base::State *state) const;
+        /// trySampleGoal(). A failed sample lies outside the bounds, so PlannerInputStates::nextGoal (BIT*, AIT*,
+        /// FMT*, PRM*) and si->isValid reject it, and RRT*'s motion check never reaches it.
         void sampleGoal(ompl::base::State *state) const override;
+        /// Finite (kDefaultMaxSampleCount unless set): OMPL's planners loop over that many goal samples.
         unsigned int maxSampleCount() const override;
+        void setMaxSampleCount(unsigned int count)
+        {
+            maxSampleCount_ = count;
+        }
+        /// Goal samples drawn so far and how many of them failed.
+        std::array<std::uint64_t, 2> sampleStatistics() const;
 
         /// A local seed for the random restarts of sampleGoal (repeatable runs).
         void setLocalSeed(std::uint32_t seed)
@@ -43,12 +62,25 @@ namespace rmplan
         {
             return position_;
         }
+        double tolerance() const
+        {
+            return getThreshold();
+        }
+        const ClikSolverPtr &solver() const
+        {
+            return solver_;
+        }
 
     private:
         ClikSolverPtr solver_;
         std::array<double, 3> position_;
         std::optional<std::array<double, 9>> orientation_;
-        mutable ompl::RNG rng_;
         unsigned attempts_{10};
+        unsigned maxSampleCount_{kDefaultMaxSampleCount};
+        mutable std::mutex mutex_;  // planners may sample goals from several threads (PRM*)
+        mutable ompl::RNG rng_;
+        mutable std::vector<std::vector<double>> samples_;  // earlier goal samples (the most recent ones)
+        mutable std::size_t nextReplaced_{0};
+        mutable std::uint64_t drawn_{0}, failed_{0};
     };
 }  // namespace rmplan
