@@ -138,6 +138,10 @@ pub mod bridge {
         fn state_cost(self: &ObjectiveHandle, q: &[f64]) -> f64;
         /// Additive cost of the straight motion; +inf for states the model cannot evaluate.
         fn motion_cost(self: &ObjectiveHandle, a: &[f64], b: &[f64]) -> f64;
+        /// Admissible lower bound on the cost of any path from `a` to `b`; 0 where the model cannot evaluate.
+        fn motion_cost_heuristic(self: &ObjectiveHandle, a: &[f64], b: &[f64]) -> f64;
+        /// Admissible lower bound on the cost from `q` to the region "tip within `tolerance` of `goal`".
+        fn tip_cost_to_go(self: &ObjectiveHandle, q: &[f64], goal: [f64; 3], tolerance: f64) -> f64;
 
         type ClikHandle;
         fn new_clik(robot: &RobotHandle, config: &ClikConfig) -> Result<Box<ClikHandle>>;
@@ -314,6 +318,11 @@ impl RobotHandle {
     }
 }
 
+/// Whether two points on the chain are the same (to rounding).
+fn same_point(a: &BodyPoint, b: &BodyPoint) -> bool {
+    a.body == b.body && (a.local - b.local).norm() <= 1e-12
+}
+
 fn point_of(model: &RobotModel, link: &str, point: [f64; 3]) -> Result<BodyPoint> {
     if link.is_empty() {
         let mut tip = model.tip_point();
@@ -357,12 +366,15 @@ pub fn clik_settings(model: &RobotModel, c: &bridge::ClikConfig) -> Result<ClikS
 
 pub struct ObjectiveHandle {
     objective: RmObjective,
+    /// RM is evaluated at the tip, so the tip's travel bounds the cost from below.
+    at_tip: bool,
 }
 
 fn new_objective(robot: &RobotHandle, config: &bridge::ObjectiveConfig) -> Result<Box<ObjectiveHandle>> {
     no_panic_result(|| {
         let settings = objective_settings(&robot.model, config)?;
-        Ok(Box::new(ObjectiveHandle { objective: RmObjective::new(robot.model.clone(), settings)? }))
+        let at_tip = same_point(&settings.point, &robot.model.tip_point());
+        Ok(Box::new(ObjectiveHandle { objective: RmObjective::new(robot.model.clone(), settings)?, at_tip }))
     })
 }
 
@@ -373,6 +385,31 @@ impl ObjectiveHandle {
 
     fn motion_cost(&self, a: &[f64], b: &[f64]) -> f64 {
         no_panic(|| f64::INFINITY, || self.objective.motion_cost(a, b).unwrap_or(f64::INFINITY))
+    }
+
+    /// `β · (|x_b − x_a| + w_q |q_b − q_a|)`: every edge costs `d · (β + (1 − β) r̄)` with `r̄ ≥ 0`, and the
+    /// edges' `d` add up to at least the straight-line `d` (triangle inequality, in both terms).
+    fn motion_cost_heuristic(&self, a: &[f64], b: &[f64]) -> f64 {
+        let bound = || -> Result<f64> {
+            let (ta, tb) = (self.objective.state_terms(a)?, self.objective.state_terms(b)?);
+            let s = self.objective.settings();
+            let joint = a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt();
+            Ok(s.beta * ((tb.position - ta.position).norm() + s.joint_weight * joint))
+        };
+        no_panic(|| 0.0, || bound().unwrap_or(0.0))
+    }
+
+    /// `β · max(0, |x_tip − goal| − tolerance)` when RM is evaluated at the tip (the tip must travel at least
+    /// that far to enter the region); 0, the trivial bound, when it is evaluated elsewhere.
+    fn tip_cost_to_go(&self, q: &[f64], goal: [f64; 3], tolerance: f64) -> f64 {
+        if !self.at_tip {
+            return 0.0;
+        }
+        let bound = || -> Result<f64> {
+            let gap = (self.objective.state_terms(q)?.position - Vector3::from(goal)).norm() - tolerance;
+            Ok(self.objective.settings().beta * gap.max(0.0))
+        };
+        no_panic(|| 0.0, || bound().unwrap_or(0.0))
     }
 }
 

@@ -34,6 +34,11 @@ namespace rmplan
     /// with r = RM / rmReference (or rmReference / RM when maximising). Per-state terms are cached in Rust,
     /// so the many motionCost calls of RRT* cost two hash look-ups each. States the model cannot evaluate cost
     /// infinity. The state space must be a rmplan::JointStateSpace (or any RealVectorStateSpace over the joints).
+    ///
+    /// Heuristics for the informed planners (BIT*, ABIT*, AIT*, Informed RRT*): r >= 0, so beta x d is a lower
+    /// bound on the cost of any path between two states (motionCostHeuristic), and with RM evaluated at the tip,
+    /// beta x the tip's distance beyond the tolerance bounds the cost to a rmplan::TipPositionGoal of the same
+    /// Robot (the cost-to-go heuristic, installed by the constructor; 0 for other goals).
     class ReflectedMassObjective : public ompl::base::OptimizationObjective
     {
     public:
@@ -44,6 +49,12 @@ namespace rmplan
         /// Cost density beta + (1 - beta) r(q) (per metre travelled).
         ompl::base::Cost stateCost(const ompl::base::State *s) const override;
         ompl::base::Cost motionCost(const ompl::base::State *s1, const ompl::base::State *s2) const override;
+        /// beta x (|x_b - x_a| + jointWeight x |q_b - q_a|): admissible.
+        ompl::base::Cost motionCostHeuristic(const ompl::base::State *s1, const ompl::base::State *s2) const override;
+        /// Rejection sampling on these heuristics over the space's own sampler (the CLIK sampler when its allocator
+        /// is set; OMPL's default rejection sampler would draw uniform joint values instead).
+        ompl::base::InformedSamplerPtr allocInformedStateSampler(const ompl::base::ProblemDefinitionPtr &probDefn,
+                                                                 unsigned int maxNumberCalls) const override;
 
         const ObjectiveOptions &options() const
         {
