@@ -15,6 +15,24 @@ namespace rmplan
         impl_ = std::make_unique<Impl>(Impl{std::move(handle)});
     }
 
+    namespace
+    {
+        ClikOptions following(const Robot &robot, const ObjectiveOptions &objective, ClikOptions options)
+        {
+            if (!callRust([&] { return robot.impl().handle->is_tip_point(objective.link, objective.point); }))
+                throw std::runtime_error("ClikSolver: the objective evaluates RM away from the tip, but the CLIK "
+                                         "nullspace term descends the tip's RM; give ClikOptions instead");
+            options.direction = objective.direction;
+            options.maximize = objective.maximize;
+            return options;
+        }
+    }  // namespace
+
+    ClikSolver::ClikSolver(RobotPtr robot, const ObjectiveOptions &objective, ClikOptions options)
+      : ClikSolver(robot, following(*robot, objective, std::move(options)))
+    {
+    }
+
     ClikSolver::~ClikSolver() = default;
 
     bool ClikSolver::solve(const std::array<double, 3> &target, const double *near, double *q) const

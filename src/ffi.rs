@@ -131,6 +131,8 @@ pub mod bridge {
         /// "", from NAME.collision.json beside the URDF if present, else the URDF's primitive collision elements.
         /// Fails when the scene has obstacles but the robot has no collision shapes (nothing could be checked).
         fn load_scene(self: &RobotHandle, scene_file: &str, collision_file: &str) -> Result<SceneSpec>;
+        /// Whether `point` in the frame of `link` ("": the tip link) is the tip frame origin.
+        fn is_tip_point(self: &RobotHandle, link: &str, point: [f64; 3]) -> Result<bool>;
 
         type ObjectiveHandle;
         fn new_objective(robot: &RobotHandle, config: &ObjectiveConfig) -> Result<Box<ObjectiveHandle>>;
@@ -315,6 +317,10 @@ impl RobotHandle {
             }
             Ok(spec)
         })
+    }
+
+    fn is_tip_point(&self, link: &str, point: [f64; 3]) -> Result<bool> {
+        no_panic_result(|| Ok(same_point(&point_of(&self.model, link, point)?, &self.model.tip_point())))
     }
 }
 

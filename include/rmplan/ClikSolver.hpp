@@ -11,6 +11,8 @@
 
 namespace rmplan
 {
+    struct ObjectiveOptions;  // rmplan/ReflectedMassObjective.hpp
+
     struct ClikOptions
     {
         /// RM descent in the nullspace of J_v (false: plain CLIK, the paper's RRT* baseline).
@@ -34,6 +36,11 @@ namespace rmplan
     {
     public:
         ClikSolver(RobotPtr robot, ClikOptions options = {});
+        /// A solver whose nullspace term follows the objective: `objective`'s direction and maximize replace
+        /// those of `options`, so the RM setting is written once. The nullspace term descends the tip's RM, so the
+        /// objective must evaluate RM at the tip (link "" and point 0, or the tip link); otherwise
+        /// std::runtime_error.
+        ClikSolver(RobotPtr robot, const ObjectiveOptions &objective, ClikOptions options = {});
         ~ClikSolver();
 
         /// Steer the tip to `target` from `near` (nullptr: the nearest known configuration); writes dof() values

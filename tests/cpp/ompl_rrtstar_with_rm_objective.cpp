@@ -78,8 +78,8 @@ int main()
     }
 
     auto space = std::make_shared<rmplan::JointStateSpace>(robot);
-    rmplan::ClikOptions clik;  // nullspace RM descent along x
-    auto solver = std::make_shared<rmplan::ClikSolver>(robot, clik);
+    rmplan::ObjectiveOptions rm;  // RM along x, minimised: the objective and the CLIK nullspace term
+    auto solver = std::make_shared<rmplan::ClikSolver>(robot, rm);
     solver->addSeed(start.data());
     space->setStateSamplerAllocator(
         rmplan::clikStateSamplerAllocator(solver, rmplan::WorkspaceBox{{0.0, -0.15, 0.08}, {0.70, 0.35, 0.58}}));
@@ -111,7 +111,7 @@ int main()
     pdef->addStartState(s);
     auto goal = std::make_shared<rmplan::TipPositionGoal>(si, solver, std::array<double, 3>{0.55, 0.0, 0.234}, 0.005);
     pdef->setGoal(goal);
-    auto objective = std::make_shared<rmplan::ReflectedMassObjective>(si, robot, rmplan::ObjectiveOptions{});
+    auto objective = std::make_shared<rmplan::ReflectedMassObjective>(si, robot, rm);
     pdef->setOptimizationObjective(objective);
     CHECK(objective->motionCost(s.get(), s.get()).value() == 0.0);
     CHECK(std::isfinite(objective->stateCost(s.get()).value()));

@@ -31,7 +31,8 @@ int main()
     const std::string root = RMPLAN_ROOT;
     auto robot = rmplan::Robot::load(root + "/robots/ur5.urdf");
     auto space = std::make_shared<rmplan::JointStateSpace>(robot);
-    auto solver = std::make_shared<rmplan::ClikSolver>(robot);
+    const rmplan::ObjectiveOptions rm;  // one RM setting for the objective and the CLIK nullspace term
+    auto solver = std::make_shared<rmplan::ClikSolver>(robot, rm);
     const std::vector<double> start = {1.383, -0.933, -1.989, -1.790, 1.571, -0.188};
     solver->addSeed(start.data());
     space->setStateSamplerAllocator(
@@ -62,7 +63,7 @@ int main()
     pdef->addStartState(s);
     auto goal = std::make_shared<rmplan::TipPositionGoal>(si, solver, goalPosition, 0.005);
     pdef->setGoal(goal);
-    auto objective = std::make_shared<rmplan::ReflectedMassObjective>(si, robot);
+    auto objective = std::make_shared<rmplan::ReflectedMassObjective>(si, robot, rm);
     pdef->setOptimizationObjective(objective);
 
     auto planner = std::make_shared<rmplan::RRTstarRM>(si);
