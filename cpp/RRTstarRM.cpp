@@ -28,7 +28,7 @@ namespace rmplan
         const std::size_t n = si_->getStateDimension();
         for (const auto &w : waypoints)
             if (w.size() != n)
-                throw std::invalid_argument("RRTstarRM::addSeedPath: every waypoint needs " + std::to_string(n) +
+                throw std::runtime_error("RRTstarRM::addSeedPath: every waypoint needs " + std::to_string(n) +
                                             " values");
         if (!waypoints.empty())
             pendingSeeds_.push_back(waypoints);

@@ -36,7 +36,7 @@ namespace rmplan
             const int needed = type == ShapeType::Box ? 3 : type == ShapeType::Sphere ? 1 : 2;
             for (int i = 0; i < needed; ++i)
                 if (!(d[i] > 0.0) || !std::isfinite(d[i]))
-                    throw std::invalid_argument("scene object '" + name + "': dimensions must be positive");
+                    throw std::runtime_error("scene object '" + name + "': dimensions must be positive");
             switch (type)
             {
                 case ShapeType::Box:
@@ -140,7 +140,7 @@ namespace rmplan
                              const std::array<double, 9> &rotation, const std::array<double, 3> &translation)
     {
         if (body >= robot_->dof())
-            throw std::invalid_argument("Scene::addBodyShape: body index out of range");
+            throw std::runtime_error("Scene::addBodyShape: body index out of range");
         Eigen::Isometry3d inBody = Eigen::Isometry3d::Identity();
         inBody.linear() << rotation[0], rotation[1], rotation[2], rotation[3], rotation[4], rotation[5], rotation[6],
             rotation[7], rotation[8];

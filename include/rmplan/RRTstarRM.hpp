@@ -18,7 +18,7 @@ namespace rmplan
 
         /// A joint-space path (each waypoint dof() values). Inserted at the next solve(): it hangs off the start
         /// state nearest to its first waypoint; the prefix whose motions are valid is kept, and a waypoint in the
-        /// goal region becomes a solution.
+        /// goal region becomes a solution. Throws std::runtime_error when a waypoint has not dof() values.
         void addSeedPath(const std::vector<std::vector<double>> &waypoints);
 
         ompl::base::PlannerStatus solve(const ompl::base::PlannerTerminationCondition &ptc) override;

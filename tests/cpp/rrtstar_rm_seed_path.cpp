@@ -72,7 +72,7 @@ int main()
         planner->addSeedPath({{1.0, 2.0}});
         CHECK(false);
     }
-    catch (const std::invalid_argument &)
+    catch (const std::runtime_error &)
     {
     }
     planner->addSeedPath(seed);
