@@ -1,24 +1,18 @@
 #!/usr/bin/env bash
-# Build and run the C++ integration tests (tests/cpp/*.cpp): standalone programs that include only
-# include/rmplan/*.hpp and OMPL and link the built library target/release/librmplan.a.
+# Build and run the C++ integration tests (tests/cpp/): standalone programs that include only
+# include/rmplan/*.hpp and OMPL, built with CMake against rmplan's CMake package (cmake/) and run by ctest;
+# then one of them again, built from the pkg-config file (pkgconfig/rmplan.pc).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 root="$(pwd)"
 [ -f target/release/librmplan.a ] || cargo build --release --locked --lib
-mkdir -p target/cpp
-passed=0
-failed=0
-for src in tests/cpp/*.cpp; do
-  name="$(basename "$src" .cpp)"
-  g++ -std=c++17 -O2 -Iinclude -I/usr/include/ompl-1.5 -I/usr/include/eigen3 -DRMPLAN_ROOT="\"$root\"" \
-    "$src" target/release/librmplan.a -lompl -lfcl -lpthread -ldl -lm -o "target/cpp/$name"
-  if "target/cpp/$name"; then
-    echo "cpp test $name ... ok"
-    passed=$((passed + 1))
-  else
-    echo "cpp test $name ... FAILED"
-    failed=$((failed + 1))
-  fi
-done
-echo "cpp: $passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+cmake -S tests/cpp -B target/cpp -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH="$root" >/dev/null
+cmake --build target/cpp -j "$(nproc)"
+ctest --test-dir target/cpp --output-on-failure
+
+export PKG_CONFIG_PATH="$root/pkgconfig"
+# shellcheck disable=SC2046  # pkg-config's flags are meant to be split
+g++ $(pkg-config --cflags rmplan) -O2 -DRMPLAN_ROOT="\"$root\"" tests/cpp/plugin_checks.cpp \
+  $(pkg-config --libs rmplan) -o target/cpp/plugin_checks_pkg_config
+target/cpp/plugin_checks_pkg_config >/dev/null
+echo "cpp: plugin_checks built with pkg-config ... ok"

@@ -4,7 +4,7 @@
 # reachable, so this script checks for it rather than installing it.
 set -euo pipefail
 
-packages=(build-essential pkg-config libompl-dev libfcl-dev libeigen3-dev fonts-dejavu-core)
+packages=(build-essential pkg-config cmake libompl-dev libfcl-dev libeigen3-dev fonts-dejavu-core)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
