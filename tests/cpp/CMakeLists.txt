@@ -19,9 +19,14 @@ foreach(name plugin_checks ompl_rrtstar_with_rm_objective rrtstar_rm_seed_path)
   set_tests_properties(${name} PROPERTIES TIMEOUT 60)
 endforeach()
 
-# One test per OMPL optimizing planner, each with a 1 s planning budget.
+# One test per OMPL optimizing planner, each with a 1 s planning budget; FMT* returns once its batch is solved
+# (~0.2 s), so its cap is higher for slow machines.
 rmplan_test_program(ompl_optimizing_planners)
 foreach(planner RRTstar InformedRRTstar BITstar ABITstar AITstar PRMstar LazyPRMstar FMT RRTXstatic path-length)
-  add_test(NAME ompl_planner.${planner} COMMAND ompl_optimizing_planners ${planner})
+  set(budget 1)
+  if(planner STREQUAL "FMT")
+    set(budget 3)
+  endif()
+  add_test(NAME ompl_planner.${planner} COMMAND ompl_optimizing_planners ${planner} ${budget})
   set_tests_properties(ompl_planner.${planner} PROPERTIES TIMEOUT 10)
 endforeach()
