@@ -36,7 +36,7 @@ namespace rmplan
             const int needed = type == ShapeType::Box ? 3 : type == ShapeType::Sphere ? 1 : 2;
             for (int i = 0; i < needed; ++i)
                 if (!(d[i] > 0.0) || !std::isfinite(d[i]))
-                    throw std::invalid_argument("scene object '" + name + "': dimensions must be positive");
+                    throw std::runtime_error("scene object '" + name + "': dimensions must be positive");
             switch (type)
             {
                 case ShapeType::Box:
@@ -140,7 +140,7 @@ namespace rmplan
                              const std::array<double, 9> &rotation, const std::array<double, 3> &translation)
     {
         if (body >= robot_->dof())
-            throw std::invalid_argument("Scene::addBodyShape: body index out of range");
+            throw std::runtime_error("Scene::addBodyShape: body index out of range");
         Eigen::Isometry3d inBody = Eigen::Isometry3d::Identity();
         inBody.linear() << rotation[0], rotation[1], rotation[2], rotation[3], rotation[4], rotation[5], rotation[6],
             rotation[7], rotation[8];
@@ -178,8 +178,16 @@ namespace rmplan
         }
     }  // namespace
 
+    void Scene::requireRobotShapes() const
+    {
+        if (impl_->shapes.empty() && !impl_->obstacles.empty())
+            throw std::runtime_error("Scene: the robot has no collision shapes, so its obstacles cannot be checked "
+                                     "(give a collision file or add them with addBodyShape)");
+    }
+
     std::string Scene::firstContact(const double *q) const
     {
+        requireRobotShapes();
         const bool self = !impl_->selfPairs.empty();
         if (impl_->shapes.empty() || (impl_->obstacles.empty() && !self))
             return "";
@@ -227,6 +235,11 @@ namespace rmplan
         return names;
     }
 
+    std::size_t Scene::obstacleCount() const
+    {
+        return impl_->obstacles.size();
+    }
+
     std::size_t Scene::robotShapeCount() const
     {
         return impl_->shapes.size();
@@ -235,12 +248,14 @@ namespace rmplan
     SceneValidityChecker::SceneValidityChecker(const ompl::base::SpaceInformationPtr &si, ScenePtr scene)
       : StateValidityChecker(si), scene_(std::move(scene))
     {
+        scene_->requireRobotShapes();
     }
 
     bool SceneValidityChecker::isValid(const ompl::base::State *state) const
     {
         if (!si_->satisfiesBounds(state))
             return false;
+        scene_->requireRobotShapes();  // a set-up error, not an invalid state: let it reach the caller
         try
         {
             return !scene_->inCollision(state->as<ompl::base::RealVectorStateSpace::StateType>()->values);

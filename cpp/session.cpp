@@ -17,8 +17,6 @@
 #include <ompl/util/RandomNumbers.h>
 
 #include <chrono>
-#include <cstdio>
-#include <cstdlib>
 #include <cstdint>
 #include <cmath>
 #include <sstream>
@@ -105,13 +103,6 @@ namespace rmplan
                         else
                             score = kUnreached;
                     }
-                    if (std::getenv("RMPLAN_DEBUG"))
-                    {
-                        std::fprintf(stderr, "candidate %zu score %.3f q", c, score);
-                        for (std::size_t k = 0; k < n; ++k)
-                            std::fprintf(stderr, " %.3f", candidate[k]);
-                        std::fprintf(stderr, "\n");
-                    }
                     if (score < bestScore)
                     {
                         bestScore = score;
@@ -152,9 +143,6 @@ namespace rmplan
             s.space = std::make_shared<JointStateSpace>(s.robot);
 
             s.solver = std::make_shared<ClikSolver>(s.robot, fromBridge(request.clik));
-            if (!request.uniform_sampler)
-                s.space->setStateSamplerAllocator(clikStateSamplerAllocator(
-                    s.solver, WorkspaceBox{request.workspace_min, request.workspace_max}, seed + 1));
 
             s.si = std::make_shared<ob::SpaceInformation>(s.space);
             s.si->setStateValidityChecker(std::make_shared<SceneValidityChecker>(s.si, s.scene));
@@ -177,6 +165,10 @@ namespace rmplan
             ob::ScopedState<> start(s.space);
             s.startIndex = chooseStart(*s.space, *s.si, *s.scene, *s.solver, request, start);
             s.solver->addSeed(JointStateSpace::values(start.get()));
+            // Only now: SpaceInformation::setup() draws states, which must not seed CLIK before the start does.
+            if (!request.uniform_sampler)
+                s.space->setStateSamplerAllocator(clikStateSamplerAllocator(
+                    s.solver, WorkspaceBox{request.workspace_min, request.workspace_max}, seed + 1));
 
             s.goal = std::make_shared<TipPositionGoal>(s.si, s.solver, request.goal_position, request.goal_tolerance);
             s.goal->setLocalSeed(seed + 2);

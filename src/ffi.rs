@@ -139,7 +139,10 @@ pub mod bridge {
         fn reflected_mass(self: &RobotHandle, q: &[f64], direction: [f64; 3]) -> Result<f64>;
         /// Obstacles from `scene_file` ("" for none) and the robot's geometry from `collision_file`, or when that is
         /// "", from NAME.collision.json beside the URDF if present, else the URDF's primitive collision elements.
+        /// Fails when the scene has obstacles but the robot has no collision shapes (nothing could be checked).
         fn load_scene(self: &RobotHandle, scene_file: &str, collision_file: &str) -> Result<SceneSpec>;
+        /// Whether `point` in the frame of `link` ("": the tip link) is the tip frame origin.
+        fn is_tip_point(self: &RobotHandle, link: &str, point: [f64; 3]) -> Result<bool>;
 
         type ObjectiveHandle;
         fn new_objective(robot: &RobotHandle, config: &ObjectiveConfig) -> Result<Box<ObjectiveHandle>>;
@@ -147,6 +150,10 @@ pub mod bridge {
         fn state_cost(self: &ObjectiveHandle, q: &[f64]) -> f64;
         /// Additive cost of the straight motion; +inf for states the model cannot evaluate.
         fn motion_cost(self: &ObjectiveHandle, a: &[f64], b: &[f64]) -> f64;
+        /// Admissible lower bound on the cost of any path from `a` to `b`; 0 where the model cannot evaluate.
+        fn motion_cost_heuristic(self: &ObjectiveHandle, a: &[f64], b: &[f64]) -> f64;
+        /// Admissible lower bound on the cost from `q` to the region "tip within `tolerance` of `goal`".
+        fn tip_cost_to_go(self: &ObjectiveHandle, q: &[f64], goal: [f64; 3], tolerance: f64) -> f64;
 
         type ClikHandle;
         fn new_clik(robot: &RobotHandle, config: &ClikConfig) -> Result<Box<ClikHandle>>;
@@ -302,7 +309,14 @@ impl RobotHandle {
                 }
             }
             let collision = (!collision_file.is_empty()).then(|| Path::new(collision_file));
-            for s in robot_shapes(&self.urdf, collision, &self.model)? {
+            let shapes = robot_shapes(&self.urdf, collision, &self.model)?;
+            if shapes.is_empty() && !spec.objects.is_empty() {
+                return Err(Error::Invalid(format!(
+                    "the robot has no collision shapes, so the obstacles of {scene_file} cannot be checked \
+                     (give a collision file, or a URDF with primitive collision elements)"
+                )));
+            }
+            for s in shapes {
                 let pose = pose_values(&s.rotation, &s.translation);
                 spec.robot_shapes.push(bridge::RobotShapeSpec {
                     body: s.body,
@@ -315,6 +329,15 @@ impl RobotHandle {
             Ok(spec)
         })
     }
+
+    fn is_tip_point(&self, link: &str, point: [f64; 3]) -> Result<bool> {
+        no_panic_result(|| Ok(same_point(&point_of(&self.model, link, point)?, &self.model.tip_point())))
+    }
+}
+
+/// Whether two points on the chain are the same (to rounding).
+fn same_point(a: &BodyPoint, b: &BodyPoint) -> bool {
+    a.body == b.body && (a.local - b.local).norm() <= 1e-12
 }
 
 fn point_of(model: &RobotModel, link: &str, point: [f64; 3]) -> Result<BodyPoint> {
@@ -360,12 +383,15 @@ pub fn clik_settings(model: &RobotModel, c: &bridge::ClikConfig) -> Result<ClikS
 
 pub struct ObjectiveHandle {
     objective: RmObjective,
+    /// RM is evaluated at the tip, so the tip's travel bounds the cost from below.
+    at_tip: bool,
 }
 
 fn new_objective(robot: &RobotHandle, config: &bridge::ObjectiveConfig) -> Result<Box<ObjectiveHandle>> {
     no_panic_result(|| {
         let settings = objective_settings(&robot.model, config)?;
-        Ok(Box::new(ObjectiveHandle { objective: RmObjective::new(robot.model.clone(), settings)? }))
+        let at_tip = same_point(&settings.point, &robot.model.tip_point());
+        Ok(Box::new(ObjectiveHandle { objective: RmObjective::new(robot.model.clone(), settings)?, at_tip }))
     })
 }
 
@@ -376,6 +402,18 @@ impl ObjectiveHandle {
 
     fn motion_cost(&self, a: &[f64], b: &[f64]) -> f64 {
         no_panic(|| f64::INFINITY, || self.objective.motion_cost(a, b).unwrap_or(f64::INFINITY))
+    }
+
+    fn motion_cost_heuristic(&self, a: &[f64], b: &[f64]) -> f64 {
+        no_panic(|| 0.0, || self.objective.motion_cost_heuristic(a, b).unwrap_or(0.0))
+    }
+
+    /// See [`RmObjective::tip_cost_to_go`]; 0, the trivial bound, when RM is evaluated away from the tip.
+    fn tip_cost_to_go(&self, q: &[f64], goal: [f64; 3], tolerance: f64) -> f64 {
+        if !self.at_tip {
+            return 0.0;
+        }
+        no_panic(|| 0.0, || self.objective.tip_cost_to_go(q, &Vector3::from(goal), tolerance).unwrap_or(0.0))
     }
 }
 

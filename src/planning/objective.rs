@@ -355,6 +355,25 @@ impl RmObjective {
         Ok(distance * (beta + (1.0 - beta) * 0.5 * (ta.rm_term + tb.rm_term)))
     }
 
+    /// An admissible lower bound on the cost of any path `a → b`: `β · (|x_b − x_a| + w_q |q_b − q_a|)`. Every
+    /// edge costs `d · (β + (1 − β) r̄)` with `r̄ ≥ 0`, and the edges' `d` add up to at least the straight `d`
+    /// (triangle inequality in both terms).
+    pub fn motion_cost_heuristic(&self, a: &[f64], b: &[f64]) -> Result<f64> {
+        let mut ev = self.lock();
+        let ta = self.terms(&mut ev, a)?;
+        let tb = self.terms(&mut ev, b)?;
+        drop(ev);
+        let s = &self.settings;
+        Ok(s.beta * ((tb.position - ta.position).norm() + s.joint_weight * self.model.joint_distance(a, b)))
+    }
+
+    /// An admissible lower bound on the cost from `q` to "evaluation point within `tolerance` of `goal`":
+    /// `β · max(0, |x − goal| − tolerance)`, the least the point must still travel.
+    pub fn tip_cost_to_go(&self, q: &[f64], goal: &Vector3<f64>, tolerance: f64) -> Result<f64> {
+        let gap = (self.state_terms(q)?.position - goal).norm() - tolerance;
+        Ok(self.settings.beta * gap.max(0.0))
+    }
+
     /// `(hits, misses)` of the state cache.
     pub fn cache_statistics(&self) -> (u64, u64) {
         let ev = self.lock();
