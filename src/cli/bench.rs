@@ -8,9 +8,11 @@ use nalgebra::Vector3;
 use rmplan::output::Outputs;
 use rmplan::planning::plan::{plan, ObjectiveKind, PlanSpec, Planner, Start};
 use rmplan::planning::plot::{plot_plan, PlotSeries};
-use rmplan::planning::task::{PAPER_DIRECTION, PAPER_GOAL, PAPER_START};
+use rmplan::planning::task::{bench_task_set, cube_pair_tasks, PAPER_DIRECTION, PAPER_GOAL, PAPER_START};
 use rmplan::{Error, Result};
 use serde_json::json;
+
+use super::bench_tasks::{objective_variants, planner_variants, run_task_set};
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
@@ -32,19 +34,34 @@ pub struct BenchArgs {
     /// Also write all figures as JSON.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
-    /// Also draw both planners' seed-1 plans (tip paths and RM per waypoint) into one PNG, like the paper's Fig. 3.
+    /// Also draw both planners' seed-1 plans (tip paths and RM per waypoint) into one PNG, like the paper's Fig. 3
+    /// (paper task only).
     #[arg(long, value_name = "FILE.png")]
     pub plot: Option<PathBuf>,
+    /// paper (the paper task and the objective's cost per iteration), set (twelve UR5 cube tasks along x, y and z
+    /// and two Panda tasks), or cube (all 182 ordered cube pairs on the UR5 along --direction).
+    #[arg(long, value_name = "paper|set|cube", default_value = "paper")]
+    pub tasks: String,
+    /// With --tasks set|cube: planners (rrtstar against rrtstar-rm) or objective (the rrtstar planner with path
+    /// length against the RM objective, minimising and maximising).
+    #[arg(long, value_name = "planners|objective", default_value = "planners")]
+    pub compare: String,
+    /// RM direction of --tasks cube: x, y or z.
+    #[arg(long, value_name = "x|y|z", default_value = "x")]
+    pub direction: String,
+    /// With --tasks set|cube: an iteration budget per run (still capped by --time) instead of the time budget.
+    #[arg(long, value_name = "N")]
+    pub iterations: Option<u64>,
 }
 
-struct Stats {
-    mean: f64,
-    std: f64,
-    min: f64,
-    max: f64,
+pub struct Stats {
+    pub mean: f64,
+    pub std: f64,
+    pub min: f64,
+    pub max: f64,
 }
 
-fn stats(values: &[f64]) -> Stats {
+pub fn stats(values: &[f64]) -> Stats {
     let n = values.len() as f64;
     let mean = values.iter().sum::<f64>() / n;
     let var = values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1.0).max(1.0);
@@ -84,7 +101,36 @@ fn check_args(args: &BenchArgs) -> Result<()> {
             args.objective_iterations
         )));
     }
+    if args.iterations == Some(0) {
+        return Err(Error::Invalid("--iterations must be at least 1".into()));
+    }
+    if !matches!(args.compare.as_str(), "planners" | "objective") {
+        return Err(Error::Invalid(format!("--compare takes planners or objective, got '{}'", args.compare)));
+    }
+    if !matches!(args.direction.as_str(), "x" | "y" | "z") {
+        return Err(Error::Invalid(format!("--direction takes x, y or z, got '{}'", args.direction)));
+    }
+    if !matches!(args.tasks.as_str(), "paper" | "set" | "cube") {
+        return Err(Error::Invalid(format!("--tasks takes paper, set or cube, got '{}'", args.tasks)));
+    }
+    if args.tasks != "paper" && args.plot.is_some() {
+        return Err(Error::Invalid("--plot draws the paper task only (--tasks paper)".into()));
+    }
     PlanSpec::check_time_limit(args.time)
+}
+
+fn run_tasks(args: &BenchArgs, mut outputs: Outputs) -> Result<()> {
+    let tasks = match args.tasks.as_str() {
+        "set" => bench_task_set(),
+        _ => cube_pair_tasks(args.direction.chars().next().unwrap_or('x')),
+    };
+    let variants = if args.compare == "objective" { objective_variants() } else { planner_variants() };
+    let report = run_task_set(&tasks, &variants, args.seeds, args.time, args.iterations)?;
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&report).map_err(|e| Error::Invalid(e.to_string()))?;
+        outputs.stage(path, (text + "\n").as_bytes())?;
+    }
+    outputs.commit()
 }
 
 pub fn run(args: &BenchArgs) -> Result<()> {
@@ -95,6 +141,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     }
     if let Some(png) = &args.plot {
         outputs.declare(png, "png")?;
+    }
+    if args.tasks != "paper" {
+        return run_tasks(args, outputs);
     }
     let mut report = serde_json::Map::new();
     let mut cumulative_means = Vec::new();

@@ -3,6 +3,7 @@
 
 mod args;
 mod bench;
+mod bench_tasks;
 mod info;
 mod iso;
 mod plan;

@@ -66,6 +66,86 @@ pub const PAPER_START: [f64; 6] = [1.383, -0.933, -1.989, -1.790, 1.571, -0.188]
 pub const PAPER_GOAL: [f64; 3] = [0.55, 0.0, 0.234];
 pub const PAPER_DIRECTION: [f64; 3] = [1.0, 0.0, 0.0];
 
+/// A benchmark task: a robot, a start and goal tip position (ISO cube points) and the RM direction, in a scene.
+/// Paths are relative to the repository root.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BenchTask {
+    pub name: String,
+    pub urdf: &'static str,
+    pub tip: Option<&'static str>,
+    pub scene: &'static str,
+    pub from: &'static str,
+    pub to: &'static str,
+    pub direction: [f64; 3],
+}
+
+const UR5: &str = "robots/ur5.urdf";
+const UR5_SCENE: &str = "robots/ur5_paper_scene.json";
+const PANDA: &str = "robots/panda_collision.urdf";
+const PANDA_SCENE: &str = "robots/panda_scene.json";
+
+fn axis(name: char) -> [f64; 3] {
+    match name {
+        'x' => [1.0, 0.0, 0.0],
+        'y' => [0.0, 1.0, 0.0],
+        _ => [0.0, 0.0, 1.0],
+    }
+}
+
+/// The held-out task set of `rmplan bench --tasks set`: twelve ISO cube pairs on the UR5 in the paper's scene,
+/// four per RM direction (x, y, z), covering diagonals, edges, face-to-face and top-to-bottom moves and the pairs
+/// that were hard before (C2 → C8 along z, C10 → C14 along y, C6 → C2 along y), and two on the Panda.
+pub fn bench_task_set() -> Vec<BenchTask> {
+    let ur5 = [
+        ("C10", "C14", 'x'),
+        ("C5", "C3", 'x'),
+        ("C13", "C9", 'x'),
+        ("C1", "C7", 'x'),
+        ("C10", "C14", 'y'),
+        ("C6", "C2", 'y'),
+        ("C5", "C12", 'y'),
+        ("C3", "C5", 'y'),
+        ("C2", "C8", 'z'),
+        ("C6", "C4", 'z'),
+        ("C13", "C11", 'z'),
+        ("C4", "C6", 'z'),
+    ];
+    let panda = [("C10", "C14", 'y'), ("C2", "C8", 'z')];
+    let task = |robot: &str, urdf, tip, scene, (from, to, u): (&'static str, &'static str, char)| BenchTask {
+        name: format!("{robot} {from}->{to} u={u}"),
+        urdf,
+        tip,
+        scene,
+        from,
+        to,
+        direction: axis(u),
+    };
+    ur5.into_iter()
+        .map(|t| task("UR5", UR5, None, UR5_SCENE, t))
+        .chain(panda.into_iter().map(|t| task("Panda", PANDA, Some("panda_hand_tcp"), PANDA_SCENE, t)))
+        .collect()
+}
+
+/// Every ordered pair of the 14 ISO cube points on the UR5 in the paper's scene, along `u` (182 tasks).
+pub fn cube_pair_tasks(u: char) -> Vec<BenchTask> {
+    const NAMES: [&str; 14] = ["C1", "C2", "C3", "C4", "C5", "C6", "C7", "C8", "C9", "C10", "C11", "C12", "C13", "C14"];
+    let mut tasks = Vec::new();
+    for from in NAMES {
+        for to in NAMES.iter().filter(|&&t| t != from) {
+            tasks.push(BenchTask {
+                name: format!("UR5 {from}->{to} u={u}"),
+                urdf: UR5,
+                tip: None,
+                scene: UR5_SCENE,
+                from,
+                to,
+                direction: axis(u),
+            });
+        }
+    }
+    tasks
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -83,5 +163,17 @@ mod tests {
         assert!(iso_cube_point("C15").is_none() && iso_cube_point("X1").is_none());
         assert_eq!(parse_point("0.5, -0.1,0.2").unwrap(), Vector3::new(0.5, -0.1, 0.2));
         assert!(parse_point("0.5,0.1").is_err() && parse_point("C0").is_err() && parse_point("nan,0,0").is_err());
+    }
+
+    #[test]
+    fn task_sets_are_well_formed() {
+        let set = bench_task_set();
+        assert_eq!(set.len(), 14);
+        for u in ['x', 'y', 'z'] {
+            assert_eq!(set.iter().filter(|t| t.urdf == UR5 && t.direction == axis(u)).count(), 4);
+        }
+        let pairs = cube_pair_tasks('x');
+        assert_eq!(pairs.len(), 182);
+        assert!(pairs.iter().chain(&set).all(|t| t.from != t.to && iso_cube_point(t.to).is_some()));
     }
 }

@@ -1,0 +1,146 @@
+//! `rmplan bench --tasks set|cube`: planners (or objectives) compared over a set of tasks, several seeds each.
+//! Unsolved runs are counted, not fatal; the summary says on how many tasks the second variant beats the first.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+use rmplan::planning::objective::RmSense;
+use rmplan::planning::plan::{plan, PlanSpec, Planner, Start};
+use rmplan::planning::task::{parse_point, BenchTask};
+use rmplan::Result;
+use serde_json::json;
+
+use super::bench::{stats, Stats};
+
+/// One way of planning a task.
+pub struct Variant {
+    pub label: &'static str,
+    pub planner: Planner,
+    pub beta: Option<f64>,
+    pub sense: RmSense,
+}
+
+/// rrtstar against rrtstar-rm, both with their defaults.
+pub fn planner_variants() -> Vec<Variant> {
+    vec![
+        Variant { label: "rrtstar", planner: Planner::RrtStar, beta: None, sense: RmSense::Minimize },
+        Variant { label: "rrtstar-rm", planner: Planner::RrtStarRm, beta: None, sense: RmSense::Minimize },
+    ]
+}
+
+/// The objective alone: the rrtstar planner (plain CLIK sampler, no nullspace term) with path length (beta = 1)
+/// against the RM objective at its default beta, minimising and maximising.
+pub fn objective_variants() -> Vec<Variant> {
+    let beta = Some(rmplan::planning::objective::ObjectiveSettings::DEFAULT_BETA);
+    vec![
+        Variant { label: "path length", planner: Planner::RrtStar, beta: Some(1.0), sense: RmSense::Minimize },
+        Variant { label: "RM objective, minimise", planner: Planner::RrtStar, beta, sense: RmSense::Minimize },
+        Variant { label: "RM objective, maximise", planner: Planner::RrtStar, beta, sense: RmSense::Maximize },
+    ]
+}
+
+/// A repository file: relative to the working directory, else to the source tree rmplan was built from.
+fn repo_file(path: &str) -> PathBuf {
+    let local = PathBuf::from(path);
+    if local.exists() {
+        local
+    } else {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+    }
+}
+
+fn task_spec(task: &BenchTask, variant: &Variant, seed: u64, time: f64, iterations: Option<u64>) -> Result<PlanSpec> {
+    let mut spec = PlanSpec::new(
+        repo_file(task.urdf),
+        Start::TipPosition(parse_point(task.from)?),
+        parse_point(task.to)?,
+        Vector3::from(task.direction),
+    );
+    spec.tip = task.tip.map(str::to_string);
+    spec.scene = Some(repo_file(task.scene));
+    spec.planner = variant.planner;
+    spec.beta = variant.beta;
+    spec.sense = variant.sense;
+    spec.seed = seed;
+    spec.time_limit = time;
+    spec.max_iterations = iterations;
+    Ok(spec)
+}
+
+/// Plan every task with every variant for seeds 1..=`seeds`; print a table and return the JSON report.
+pub fn run_task_set(
+    tasks: &[BenchTask],
+    variants: &[Variant],
+    seeds: u64,
+    time: f64,
+    iterations: Option<u64>,
+) -> Result<serde_json::Value> {
+    let budget = match iterations {
+        Some(i) => format!("{i} iterations (at most {time} s)"),
+        None => format!("{time} s"),
+    };
+    println!("{} tasks, seeds 1..={seeds}, {budget} per run; cumulative RM over 48 waypoints (kg)", tasks.len());
+    println!("| task | variant | solved | cumulative RM mean ± std (min, max) | std/mean | max RM mean |");
+    println!("|---|---|---|---|---|---|");
+    let mut report = Vec::new();
+    let (mut runs, mut solved) = (vec![0u64; variants.len()], vec![0u64; variants.len()]);
+    let mut wins = 0;
+    let mut worst_spread = vec![0.0f64; variants.len()];
+    for task in tasks {
+        let mut means = Vec::new();
+        let mut task_report = serde_json::Map::new();
+        for (v, variant) in variants.iter().enumerate() {
+            let (mut cumulative, mut peaks, mut errors) = (Vec::new(), Vec::new(), Vec::new());
+            for seed in 1..=seeds {
+                runs[v] += 1;
+                match task_spec(task, variant, seed, time, iterations).and_then(|spec| plan(&spec)) {
+                    Ok(p) => {
+                        solved[v] += 1;
+                        cumulative.push(p.cumulative_rm);
+                        peaks.push(p.max_rm);
+                    }
+                    Err(e) => errors.push(format!("seed {seed}: {e}")),
+                }
+            }
+            let line = if cumulative.is_empty() {
+                means.push(f64::NAN);
+                format!("| {} | {} | 0/{seeds} | – | – | – |", task.name, variant.label)
+            } else {
+                let Stats { mean, std, min, max } = stats(&cumulative);
+                let spread = std / mean;
+                worst_spread[v] = worst_spread[v].max(spread);
+                means.push(mean);
+                format!(
+                    "| {} | {} | {}/{seeds} | {mean:.2} ± {std:.2} ({min:.2}, {max:.2}) | {:.1}% | {:.3} |",
+                    task.name,
+                    variant.label,
+                    cumulative.len(),
+                    100.0 * spread,
+                    stats(&peaks).mean
+                )
+            };
+            println!("{line}");
+            task_report
+                .insert(variant.label.into(), json!({"cumulative_rm": cumulative, "max_rm": peaks, "errors": errors}));
+        }
+        // For the minimising variants: does the second beat the first on this task's mean?
+        if means.len() >= 2 && means[1] < means[0] {
+            wins += 1;
+        }
+        report.push(json!({"task": task.name, "results": task_report}));
+    }
+    for (v, variant) in variants.iter().enumerate() {
+        println!(
+            "{}: solved {}/{} runs ({:.1}%), largest std/mean on a task {:.1}%",
+            variant.label,
+            solved[v],
+            runs[v],
+            100.0 * solved[v] as f64 / runs[v] as f64,
+            100.0 * worst_spread[v]
+        );
+    }
+    if variants.len() >= 2 {
+        println!("{} has the lower mean cumulative RM on {wins} of {} tasks", variants[1].label, tasks.len());
+    }
+    Ok(json!({"tasks": report, "solved": solved, "runs": runs, "second_wins": wins}))
+}
