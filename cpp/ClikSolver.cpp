@@ -35,11 +35,11 @@ namespace rmplan
 
     ClikSolver::~ClikSolver() = default;
 
-    bool ClikSolver::solve(const std::array<double, 3> &target, const double *near, double *q) const
+    bool ClikSolver::solve(const std::array<double, 3> &target, const double *near, double *q, bool descend) const
     {
         const std::size_t n = robot_->dof();
         const bool solved = impl_->handle->solve_towards(target, near ? slice(near, n) : rust::Slice<const double>(),
-                                                         rust::Slice<double>(q, n), !filter_);
+                                                         rust::Slice<double>(q, n), !filter_, descend);
         if (solved && filter_ && filter_(q))
             impl_->handle->add_seed(slice(q, n));
         return solved;

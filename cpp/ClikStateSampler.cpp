@@ -37,7 +37,13 @@ namespace rmplan
             std::array<double, 3> target;
             for (int a = 0; a < 3; ++a)
                 target[a] = rng_.uniformReal(box_.min[a], box_.max[a]);
-            if (solver_->solve(target, nullptr, q))
+            // Early on, only one sample in kEarlyDescentEvery descends RM in the nullspace: the descent carries
+            // samples away from their seeds, towards RM minima the tree cannot reach yet, and plain samples grow it
+            // everywhere first. (The 182 cube tasks in the paper scene, seed 1: with descent on every sample and no
+            // travel limit 8 went unsolved, on every other sample 3, with this schedule none.)
+            const bool descend = drawn_ >= kEarlySamples || drawn_ % kEarlyDescentEvery == kEarlyDescentEvery - 1;
+            ++drawn_;
+            if (solver_->solve(target, nullptr, q, descend))
             {
                 // CLIK leaves continuous joints unwrapped; the space wraps them (and the limits hold already).
                 space_->enforceBounds(state);

@@ -98,7 +98,11 @@ namespace rmplan
                 uniformJoints(bounds, rng_, r);
                 from = r;
             }
-            if (!solver_->solve(position_, from, q))
+            // Goal samples alternate between the solver's nullspace RM descent and plain CLIK: descended goal
+            // states alone can all lie where the tree cannot reach them (cube tasks ending at C2 or C13 in the
+            // paper scene went unsolved), plain ones alone leave RM at the goal to chance.
+            const bool descend = drawn_ % 2 == 1;
+            if (!solver_->solve(position_, from, q, descend))
                 continue;
             si_->enforceBounds(state);
             found = isSatisfied(state) && si_->isValid(state) && isNew();

@@ -55,13 +55,17 @@ namespace rmplan
 
     inline ffi::ClikConfig toBridge(const ClikOptions &o)
     {
-        return ffi::ClikConfig{o.nullspace, o.direction, o.maximize, o.step, o.tolerance, o.maxIterations,
-                               o.orientation.has_value(), o.orientation.value_or(std::array<double, 9>{})};
+        return ffi::ClikConfig{o.nullspace,     o.direction,
+                               o.maximize,      o.step,
+                               o.nullspaceTravel, o.tolerance,
+                               o.maxIterations, o.orientation.has_value(),
+                               o.orientation.value_or(std::array<double, 9>{})};
     }
 
     inline ClikOptions fromBridge(const ffi::ClikConfig &c)
     {
-        ClikOptions o{c.nullspace, c.direction, c.maximize, c.step, c.tolerance, c.max_iterations, std::nullopt};
+        ClikOptions o{c.nullspace, c.direction,      c.maximize,       c.step,
+                      c.max_travel, c.tolerance, c.max_iterations, std::nullopt};
         if (c.has_orientation)
             o.orientation = c.orientation;
         return o;

@@ -42,6 +42,8 @@ pub mod bridge {
         direction: [f64; 3],
         maximize: bool,
         step: f64,
+        /// Largest total nullspace motion of one solve (rad).
+        max_travel: f64,
         tolerance: f64,
         max_iterations: u32,
         has_orientation: bool,
@@ -158,9 +160,16 @@ pub mod bridge {
         type ClikHandle;
         fn new_clik(robot: &RobotHandle, config: &ClikConfig) -> Result<Box<ClikHandle>>;
         fn add_seed(self: &ClikHandle, q: &[f64]) -> Result<()>;
-        /// CLIK to `target` from `near` (or, when `near` is empty, from the nearest known configuration); with
-        /// `remember`, a solution joins the known configurations.
-        fn solve_towards(self: &ClikHandle, target: [f64; 3], near: &[f64], out: &mut [f64], remember: bool) -> bool;
+        /// CLIK to `target` from `near` (or, when `near` is empty, from the nearest known configuration), with the
+        /// nullspace term when `descend`; with `remember`, a solution joins the known configurations.
+        fn solve_towards(
+            self: &ClikHandle,
+            target: [f64; 3],
+            near: &[f64],
+            out: &mut [f64],
+            remember: bool,
+            descend: bool,
+        ) -> bool;
         /// `[attempts, successes]`.
         fn statistics(self: &ClikHandle) -> [u64; 2];
     }
@@ -316,6 +325,19 @@ impl RobotHandle {
                      (give a collision file, or a URDF with primitive collision elements)"
                 )));
             }
+            // A moving body without shapes would pass through the obstacles unnoticed (meshes are not used).
+            let bare: Vec<&str> = (0..self.model.dof())
+                .filter(|&b| !shapes.iter().any(|s| s.body == b))
+                .map(|b| self.model.joints()[b].name.as_str())
+                .collect();
+            if !bare.is_empty() && !spec.objects.is_empty() {
+                return Err(Error::Invalid(format!(
+                    "the robot has no collision shapes on the bodies moved by joints {}, so they cannot be checked \
+                     against the obstacles of {scene_file} (meshes are not used: give a collision file, or a URDF \
+                     with primitive collision elements on every moving link)",
+                    bare.join(", ")
+                )));
+            }
             for s in shapes {
                 let pose = pose_values(&s.rotation, &s.translation);
                 spec.robot_shapes.push(bridge::RobotShapeSpec {
@@ -374,8 +396,13 @@ pub fn clik_settings(model: &RobotModel, c: &bridge::ClikConfig) -> Result<ClikS
     }
     if c.nullspace {
         let sense = if c.maximize { RmSense::Maximize } else { RmSense::Minimize };
-        s.nullspace =
-            Some(NullspaceSettings { direction: unit_direction(c.direction)?, sense, step: c.step, max_step: 0.1 });
+        s.nullspace = Some(NullspaceSettings {
+            direction: unit_direction(c.direction)?,
+            sense,
+            step: c.step,
+            max_step: 0.1,
+            max_travel: c.max_travel,
+        });
     }
     s.validate(model)?;
     Ok(s)
@@ -433,12 +460,12 @@ impl ClikHandle {
         no_panic_result(|| self.sampler.add_seed(q))
     }
 
-    fn solve_towards(&self, target: [f64; 3], near: &[f64], out: &mut [f64], remember: bool) -> bool {
+    fn solve_towards(&self, target: [f64; 3], near: &[f64], out: &mut [f64], remember: bool, descend: bool) -> bool {
         no_panic(
             || false,
             || {
                 let near = (!near.is_empty()).then_some(near);
-                self.sampler.sample(&Vector3::from(target), near, out, remember)
+                self.sampler.sample(&Vector3::from(target), near, out, remember, descend)
             },
         )
     }

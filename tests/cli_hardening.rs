@@ -288,3 +288,67 @@ fn ik_starts_are_collision_free_and_independent_of_the_seed() {
         assert_eq!(firsts[0], firsts[1], "{point}: the same start for every seed");
     }
 }
+
+#[test]
+fn robots_without_collision_geometry_do_not_plan_through_obstacles() {
+    let dir = scratch("no-geometry");
+    let out = dir.join("p.json");
+    // The plain Panda URDF has mesh collision elements and boxes on the fingers only, and no collision file.
+    assert_error(
+        &[
+            "plan",
+            "--robot",
+            &repo("robots/panda.urdf"),
+            "--tip",
+            "panda_hand_tcp",
+            "--from",
+            "C10",
+            "--to",
+            "C14",
+            "--direction",
+            "0,1,0",
+            "--scene",
+            &repo("robots/panda_scene.json"),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "no collision shapes on the bodies moved by joints panda_joint1,",
+    );
+    // An empty capsule list is no geometry either.
+    let empty = dir.join("empty.collision.json");
+    std::fs::write(&empty, r#"{"capsules": []}"#).unwrap();
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    assert_error(
+        &paper_plan(&ur5, &scene, out.to_str().unwrap(), &["--collision", empty.to_str().unwrap()]),
+        "no collision shapes",
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn bench_task_sets_run_and_report_every_task() {
+    let dir = scratch("bench");
+    let json = dir.join("set.json");
+    let o = rmplan(&[
+        "bench",
+        "--tasks",
+        "set",
+        "--seeds",
+        "1",
+        "--iterations",
+        "60",
+        "--time",
+        "30",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(stdout.lines().filter(|l| l.starts_with("| UR5") || l.starts_with("| Panda")).count(), 28, "{stdout}");
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["tasks"].as_array().unwrap().len(), 14);
+    assert_eq!(v["runs"], serde_json::json!([14, 14]));
+    assert_error(&["bench", "--tasks", "nope"], "--tasks");
+    assert_error(&["bench", "--tasks", "set", "--compare", "nope"], "--compare");
+    assert_error(&["bench", "--tasks", "set", "--plot", "x.png"], "paper task only");
+}

@@ -104,7 +104,11 @@ fn rrtstar_rm_lowers_rm_against_the_baseline() {
     for (i, planner) in ["rrtstar", "rrtstar-rm"].iter().enumerate() {
         for seed in ["1", "2", "3"] {
             let out = out_file(&format!("cmp-{planner}-{seed}.json"));
-            let v = run_plan(&plan_args(&ur5, &scene, out.to_str().unwrap(), planner, seed), &out);
+            let mut args = plan_args(&ur5, &scene, out.to_str().unwrap(), planner, seed);
+            // The nullspace descent acts in one CLIK solve of three: give the tree time to use it.
+            let iterations = args.iter().position(|a| *a == "--iterations").unwrap();
+            args[iterations + 1] = "1000";
+            let v = run_plan(&args, &out);
             assert_eq!(v["beta"].as_f64().unwrap(), if i == 0 { 1.0 } else { 0.5 });
             totals[i] += v["cumulative_rm"].as_f64().unwrap();
         }

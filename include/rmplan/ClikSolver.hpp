@@ -23,6 +23,9 @@ namespace rmplan
         bool maximize = false;
         /// Gradient step alpha of the nullspace term.
         double step = 0.5;
+        /// Largest total nullspace motion of one solve (rad): the descent improves the seed's neighbourhood instead
+        /// of carrying the arm to a far-off RM minimum that a planner's tree cannot follow.
+        double nullspaceTravel = 0.5;
         /// Position tolerance (m).
         double tolerance = 1e-4;
         unsigned maxIterations = 200;
@@ -46,7 +49,8 @@ namespace rmplan
 
         /// Steer the tip to `target` from `near` (nullptr: the nearest known configuration); writes dof() values
         /// into `q`. False when CLIK does not converge.
-        bool solve(const std::array<double, 3> &target, const double *near, double *q) const;
+        /// With `descend` false the nullspace term is left out of this solve (plain CLIK).
+        bool solve(const std::array<double, 3> &target, const double *near, double *q, bool descend = true) const;
         /// Remember a configuration to solve from (e.g. the start state).
         void addSeed(const double *q);
         /// Remember only the solutions that pass `filter` (e.g. validity in the planning scene), so that later

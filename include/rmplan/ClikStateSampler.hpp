@@ -21,7 +21,9 @@ namespace rmplan
     };
 
     /// OMPL state sampler: sampleUniform draws a tip position uniformly in the workspace box and solves for it
-    /// with the CLIK solver. After `attempts` failed solves it falls back to a uniform joint sample.
+    /// with the CLIK solver. Of its first kEarlySamples solves only one in kEarlyDescentEvery uses the solver's
+    /// nullspace RM descent (the others are plain CLIK, which grow the tree before the descent pulls it to low RM);
+    /// every later solve uses it. After `attempts` failed solves it falls back to a uniform joint sample.
     /// sampleUniformNear and sampleGaussian perturb the joints (uniformly / normally) within the bounds, wrapping
     /// the continuous joints of a rmplan::JointStateSpace.
     /// The space must be a RealVectorStateSpace over the robot's joints (e.g. rmplan::JointStateSpace).
@@ -42,6 +44,9 @@ namespace rmplan
             return fallbacks_;
         }
 
+        static constexpr std::uint64_t kEarlySamples = 600;
+        static constexpr std::uint64_t kEarlyDescentEvery = 3;
+
     private:
         bool wraps(std::size_t k) const;  // joint k is continuous in a rmplan::JointStateSpace
 
@@ -49,6 +54,7 @@ namespace rmplan
         WorkspaceBox box_;
         unsigned attempts_;
         std::uint64_t fallbacks_{0};
+        std::uint64_t drawn_{0};
     };
 
     /// For StateSpace::setStateSamplerAllocator. With `seed`, every sampler it makes draws the same numbers.

@@ -38,7 +38,9 @@ namespace rmplan
         /// nearest, later from a random perturbation of an earlier goal sample (so each sample is another state on
         /// the same IK branch), then from random configurations. A solution counts only when, after
         /// SpaceInformation::enforceBounds, it satisfies the goal, is valid and differs from the earlier samples.
-        /// False after `attempts` failures; the state then lies outside the space bounds.
+        /// Every other sample uses the solver's nullspace RM descent, the others plain CLIK (descended goal states
+        /// alone can all lie where the tree cannot reach them). False after `attempts` failures; the state then
+        /// lies outside the space bounds.
         bool trySampleGoal(ompl::base::State *state) const;
         /// trySampleGoal(). A failed sample lies outside the bounds, so PlannerInputStates::nextGoal (BIT*, AIT*,
         /// FMT*, PRM*) and si->isValid reject it, and RRT*'s motion check never reaches it.

@@ -12,7 +12,9 @@ use rmplan::planning::task::{bench_task_set, cube_pair_tasks, PAPER_DIRECTION, P
 use rmplan::{Error, Result};
 use serde_json::json;
 
-use super::bench_tasks::{objective_variants, planner_variants, run_task_set};
+use rmplan::planning::objective::RmNormalization;
+
+use super::bench_tasks::{objective_variants, planner_variants, run_task_set, RunSettings};
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
@@ -49,6 +51,13 @@ pub struct BenchArgs {
     /// RM direction of --tasks cube: x, y or z.
     #[arg(long, value_name = "x|y|z", default_value = "x")]
     pub direction: String,
+    /// With --tasks set|cube: the RM objective's beta (rrtstar-rm's, or with --compare objective the RM
+    /// objective's).
+    #[arg(long, value_name = "B", default_value_t = rmplan::planning::objective::ObjectiveSettings::DEFAULT_BETA)]
+    pub beta: f64,
+    /// With --tasks set|cube: the RM normalisation of the RM objective, auto (from the robot) or paper (RM / 1 kg).
+    #[arg(long, value_name = "auto|paper", default_value = "auto")]
+    pub rm_normalization: String,
     /// With --tasks set|cube: an iteration budget per run (still capped by --time) instead of the time budget.
     #[arg(long, value_name = "N")]
     pub iterations: Option<u64>,
@@ -101,11 +110,17 @@ fn check_args(args: &BenchArgs) -> Result<()> {
             args.objective_iterations
         )));
     }
+    if !(0.0..=1.0).contains(&args.beta) {
+        return Err(Error::Invalid(format!("--beta must be in [0, 1], got {}", args.beta)));
+    }
     if args.iterations == Some(0) {
         return Err(Error::Invalid("--iterations must be at least 1".into()));
     }
     if !matches!(args.compare.as_str(), "planners" | "objective") {
         return Err(Error::Invalid(format!("--compare takes planners or objective, got '{}'", args.compare)));
+    }
+    if !matches!(args.rm_normalization.as_str(), "auto" | "paper") {
+        return Err(Error::Invalid(format!("--rm-normalization takes auto or paper, got '{}'", args.rm_normalization)));
     }
     if !matches!(args.direction.as_str(), "x" | "y" | "z") {
         return Err(Error::Invalid(format!("--direction takes x, y or z, got '{}'", args.direction)));
@@ -124,8 +139,14 @@ fn run_tasks(args: &BenchArgs, mut outputs: Outputs) -> Result<()> {
         "set" => bench_task_set(),
         _ => cube_pair_tasks(args.direction.chars().next().unwrap_or('x')),
     };
-    let variants = if args.compare == "objective" { objective_variants() } else { planner_variants() };
-    let report = run_task_set(&tasks, &variants, args.seeds, args.time, args.iterations)?;
+    let variants =
+        if args.compare == "objective" { objective_variants(args.beta) } else { planner_variants(args.beta) };
+    let normalization = match args.rm_normalization.as_str() {
+        "auto" => None,
+        _ => Some(RmNormalization::PAPER),
+    };
+    let settings = RunSettings { seeds: args.seeds, time: args.time, iterations: args.iterations, normalization };
+    let report = run_task_set(&tasks, &variants, &settings)?;
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report).map_err(|e| Error::Invalid(e.to_string()))?;
         outputs.stage(path, (text + "\n").as_bytes())?;

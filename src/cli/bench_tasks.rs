@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
-use rmplan::planning::objective::RmSense;
+use rmplan::planning::objective::{RmNormalization, RmSense};
 use rmplan::planning::plan::{plan, PlanSpec, Planner, Start};
 use rmplan::planning::task::{parse_point, BenchTask};
 use rmplan::Result;
@@ -20,18 +20,27 @@ pub struct Variant {
     pub sense: RmSense,
 }
 
-/// rrtstar against rrtstar-rm, both with their defaults.
-pub fn planner_variants() -> Vec<Variant> {
+/// Settings shared by every run of a task-set benchmark.
+pub struct RunSettings {
+    pub seeds: u64,
+    pub time: f64,
+    pub iterations: Option<u64>,
+    /// `None`: estimated from the robot.
+    pub normalization: Option<RmNormalization>,
+}
+
+/// rrtstar (beta = 1) against rrtstar-rm at `beta`.
+pub fn planner_variants(beta: f64) -> Vec<Variant> {
     vec![
         Variant { label: "rrtstar", planner: Planner::RrtStar, beta: None, sense: RmSense::Minimize },
-        Variant { label: "rrtstar-rm", planner: Planner::RrtStarRm, beta: None, sense: RmSense::Minimize },
+        Variant { label: "rrtstar-rm", planner: Planner::RrtStarRm, beta: Some(beta), sense: RmSense::Minimize },
     ]
 }
 
 /// The objective alone: the rrtstar planner (plain CLIK sampler, no nullspace term) with path length (beta = 1)
-/// against the RM objective at its default beta, minimising and maximising.
-pub fn objective_variants() -> Vec<Variant> {
-    let beta = Some(rmplan::planning::objective::ObjectiveSettings::DEFAULT_BETA);
+/// against the RM objective at `beta`, minimising and maximising.
+pub fn objective_variants(beta: f64) -> Vec<Variant> {
+    let beta = Some(beta);
     vec![
         Variant { label: "path length", planner: Planner::RrtStar, beta: Some(1.0), sense: RmSense::Minimize },
         Variant { label: "RM objective, minimise", planner: Planner::RrtStar, beta, sense: RmSense::Minimize },
@@ -49,7 +58,7 @@ fn repo_file(path: &str) -> PathBuf {
     }
 }
 
-fn task_spec(task: &BenchTask, variant: &Variant, seed: u64, time: f64, iterations: Option<u64>) -> Result<PlanSpec> {
+fn task_spec(task: &BenchTask, variant: &Variant, seed: u64, settings: &RunSettings) -> Result<PlanSpec> {
     let mut spec = PlanSpec::new(
         repo_file(task.urdf),
         Start::TipPosition(parse_point(task.from)?),
@@ -62,19 +71,15 @@ fn task_spec(task: &BenchTask, variant: &Variant, seed: u64, time: f64, iteratio
     spec.beta = variant.beta;
     spec.sense = variant.sense;
     spec.seed = seed;
-    spec.time_limit = time;
-    spec.max_iterations = iterations;
+    spec.time_limit = settings.time;
+    spec.max_iterations = settings.iterations;
+    spec.rm_normalization = settings.normalization;
     Ok(spec)
 }
 
 /// Plan every task with every variant for seeds 1..=`seeds`; print a table and return the JSON report.
-pub fn run_task_set(
-    tasks: &[BenchTask],
-    variants: &[Variant],
-    seeds: u64,
-    time: f64,
-    iterations: Option<u64>,
-) -> Result<serde_json::Value> {
+pub fn run_task_set(tasks: &[BenchTask], variants: &[Variant], settings: &RunSettings) -> Result<serde_json::Value> {
+    let RunSettings { seeds, time, iterations, .. } = *settings;
     let budget = match iterations {
         Some(i) => format!("{i} iterations (at most {time} s)"),
         None => format!("{time} s"),
@@ -93,7 +98,7 @@ pub fn run_task_set(
             let (mut cumulative, mut peaks, mut errors) = (Vec::new(), Vec::new(), Vec::new());
             for seed in 1..=seeds {
                 runs[v] += 1;
-                match task_spec(task, variant, seed, time, iterations).and_then(|spec| plan(&spec)) {
+                match task_spec(task, variant, seed, settings).and_then(|spec| plan(&spec)) {
                     Ok(p) => {
                         solved[v] += 1;
                         cumulative.push(p.cumulative_rm);

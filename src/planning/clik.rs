@@ -26,6 +26,13 @@ pub struct NullspaceSettings {
     pub step: f64,
     /// Largest nullspace step per iteration (rad).
     pub max_step: f64,
+    /// Largest total nullspace motion of one solve (rad): the descent improves the seed's neighbourhood rather
+    /// than carrying the arm to a far-off local minimum, where a planner's tree cannot follow.
+    pub max_travel: f64,
+}
+
+impl NullspaceSettings {
+    pub const DEFAULT_MAX_TRAVEL: f64 = 0.5;
 }
 
 #[derive(Clone, Debug)]
@@ -65,7 +72,13 @@ impl ClikSettings {
     }
 
     pub fn with_nullspace(mut self, direction: Vector3<f64>, sense: RmSense) -> ClikSettings {
-        self.nullspace = Some(NullspaceSettings { direction, sense, step: 0.5, max_step: 0.1 });
+        self.nullspace = Some(NullspaceSettings {
+            direction,
+            sense,
+            step: 0.5,
+            max_step: 0.1,
+            max_travel: NullspaceSettings::DEFAULT_MAX_TRAVEL,
+        });
         self
     }
 
@@ -80,6 +93,9 @@ impl ClikSettings {
         if let Some(ns) = &self.nullspace {
             if !(ns.step.is_finite() && ns.step >= 0.0 && ns.max_step > 0.0) {
                 return Err(Error::Invalid("nullspace step must be >= 0".into()));
+            }
+            if ns.max_travel.is_nan() || ns.max_travel <= 0.0 {
+                return Err(Error::Invalid(format!("nullspace travel must be > 0, got {}", ns.max_travel)));
             }
         }
         Ok(())
@@ -154,8 +170,10 @@ pub fn solve(
     // Nullspace descent for at most `max_iterations`, then plain task iterations to settle the position (the
     // nullspace steps disturb it at second order).
     let settle = 50;
+    let mut travel = 0.0;
     for iteration in 0..settings.max_iterations + settle {
-        let nullspace = settings.nullspace.as_ref().filter(|_| iteration < settings.max_iterations);
+        let nullspace =
+            settings.nullspace.as_ref().filter(|ns| iteration < settings.max_iterations && travel < ns.max_travel);
         forward_kinematics(model, &mut buffers.ws, q);
         let position = point_position(&buffers.ws, &settings.point);
         let mut error = [0.0; 6];
@@ -222,7 +240,8 @@ pub fn solve(
             for k in 0..n {
                 g0[k] -= (0..rows).map(|r| j[(r, k)] * z[r]).sum::<f64>();
             }
-            nullspace_norm = scale_to_norm(g0, ns.max_step);
+            nullspace_norm = scale_to_norm(g0, ns.max_step.min(ns.max_travel - travel));
+            travel += nullspace_norm;
             buffers.step.iter_mut().zip(g0.iter()).for_each(|(s, p)| *s += p);
         }
         let converged = position_error < settings.tolerance
@@ -254,6 +273,8 @@ struct SamplerState {
 pub struct ClikSampler {
     model: Arc<RobotModel>,
     settings: ClikSettings,
+    /// `settings` without the nullspace term, for the solves that do not descend (see [`ClikSampler::sample`]).
+    plain: ClikSettings,
     state: Mutex<SamplerState>,
 }
 
@@ -264,7 +285,8 @@ impl ClikSampler {
         settings.validate(&model)?;
         let buffers = ClikWorkspace::new(&model);
         let state = SamplerState { buffers, pool: Vec::new(), next_replaced: 0, attempts: 0, successes: 0 };
-        Ok(ClikSampler { model, settings, state: Mutex::new(state) })
+        let plain = ClikSettings { nullspace: None, ..settings.clone() };
+        Ok(ClikSampler { model, settings, plain, state: Mutex::new(state) })
     }
 
     pub fn settings(&self) -> &ClikSettings {
@@ -296,11 +318,19 @@ impl ClikSampler {
         Ok(())
     }
 
-    /// Solve for `target`, from `near` when given, else from the stored configuration nearest to the target.
+    /// Solve for `target`, from `near` when given, else from the stored configuration nearest to the target;
+    /// with the nullspace term of the settings when `descend` is set, plain CLIK otherwise.
     /// Successful solutions join the seed pool when `remember` is set (callers that check validity first pass
     /// false and [`ClikSampler::add_seed`] the valid ones, so the pool does not drift into collisions).
     /// Writes into `q`; false when CLIK did not converge.
-    pub fn sample(&self, target: &Vector3<f64>, near: Option<&[f64]>, q: &mut [f64], remember: bool) -> bool {
+    pub fn sample(
+        &self,
+        target: &Vector3<f64>,
+        near: Option<&[f64]>,
+        q: &mut [f64],
+        remember: bool,
+        descend: bool,
+    ) -> bool {
         let mut guard = self.lock();
         let state = &mut *guard;
         state.attempts += 1;
@@ -313,7 +343,8 @@ impl ClikSampler {
                 .map(|(_, q)| q.clone())
                 .unwrap_or_else(|| self.model.neutral_configuration()),
         };
-        if solve(&self.model, &mut state.buffers, &seed, target, &self.settings, q).is_none() {
+        let settings = if descend { &self.settings } else { &self.plain };
+        if solve(&self.model, &mut state.buffers, &seed, target, settings, q).is_none() {
             return false;
         }
         state.successes += 1;
@@ -350,8 +381,13 @@ mod tests {
         let model = ur5();
         let goal = Vector3::new(0.55, 0.0, 0.234);
         let plain = ClikSettings::new(&model);
-        let descent = ClikSettings::new(&model).with_nullspace(Vector3::x(), RmSense::Minimize);
-        let raise = ClikSettings::new(&model).with_nullspace(Vector3::x(), RmSense::Maximize);
+        let unlimited = |mut s: ClikSettings| {
+            s.nullspace.as_mut().unwrap().max_travel = f64::INFINITY;
+            s
+        };
+        let descent = unlimited(ClikSettings::new(&model).with_nullspace(Vector3::x(), RmSense::Minimize));
+        let raise = unlimited(ClikSettings::new(&model).with_nullspace(Vector3::x(), RmSense::Maximize));
+        let local = ClikSettings::new(&model).with_nullspace(Vector3::x(), RmSense::Minimize);
         let mut buffers = ClikWorkspace::new(&model);
         let mut ws = Workspace::new(&model);
         let tip = model.tip_point();
@@ -359,7 +395,7 @@ mod tests {
             reflected_mass(&model, ws, q, &Vector3::x(), &tip, &RmOptions::default()).unwrap().value
         };
         let mut results = Vec::new();
-        for settings in [&plain, &descent, &raise] {
+        for settings in [&plain, &descent, &raise, &local] {
             let mut q = [0.0; 6];
             let sol = solve(&model, &mut buffers, &START, &goal, settings, &mut q).expect("converges");
             assert!(sol.position_error < 1e-4);
@@ -367,9 +403,11 @@ mod tests {
             assert!((point_position(&ws, &tip) - goal).norm() < 1e-4);
             results.push(rm_of(&mut ws, &q));
         }
-        let (plain_rm, low_rm, high_rm) = (results[0], results[1], results[2]);
+        let (plain_rm, low_rm, high_rm, local_rm) = (results[0], results[1], results[2], results[3]);
         assert!(low_rm < 0.8 * plain_rm, "nullspace descent must lower RM: {low_rm} vs plain {plain_rm}");
         assert!(high_rm > plain_rm, "ascent raises it: {high_rm} vs {plain_rm}");
+        // The default descent stops after 0.5 rad of nullspace motion: lower than plain, not as low as unlimited.
+        assert!(local_rm < plain_rm && local_rm > low_rm, "{local_rm} between {low_rm} and {plain_rm}");
     }
 
     #[test]
@@ -396,10 +434,10 @@ mod tests {
         let sampler = ClikSampler::new(model.clone(), ClikSettings::new(&model)).unwrap();
         sampler.add_seed(&START).unwrap();
         let mut q = [0.0; 6];
-        assert!(!sampler.sample(&Vector3::new(3.0, 0.0, 0.0), None, &mut q, true));
+        assert!(!sampler.sample(&Vector3::new(3.0, 0.0, 0.0), None, &mut q, true, true));
         // Far beyond reach: no overflow into NaN joint values.
-        assert!(!sampler.sample(&Vector3::new(1e308, 0.0, -1e308), None, &mut q, true));
-        assert!(sampler.sample(&Vector3::new(0.4, 0.1, 0.3), None, &mut q, true));
+        assert!(!sampler.sample(&Vector3::new(1e308, 0.0, -1e308), None, &mut q, true, true));
+        assert!(sampler.sample(&Vector3::new(0.4, 0.1, 0.3), None, &mut q, true, true));
         assert_eq!(sampler.statistics(), (3, 1));
         assert!(sampler.add_seed(&[0.0; 3]).is_err());
     }

@@ -434,6 +434,41 @@ mod tests {
     }
 
     #[test]
+    fn normalisation_spans_the_robot_and_paper_is_plain_kg() {
+        let o = objective(RmSense::Minimize, 0.5);
+        let n = o.normalization();
+        // UR5 along x over its joint space: 1st percentile ≈ 0.44 kg, median ≈ 1.0 kg.
+        assert!((0.40..0.47).contains(&n.offset) && (0.5..0.65).contains(&n.scale), "{n:?}");
+        let rm = o.state_terms(&A).unwrap().rm;
+        assert!((o.state_terms(&A).unwrap().rm_term - (rm - n.offset).max(0.0) / n.scale).abs() < 1e-15);
+        assert_eq!(RmNormalization::PAPER.term(0.8, RmSense::Minimize), 0.8);
+        assert_eq!(RmNormalization::PAPER.term(0.8, RmSense::Maximize), 1.25);
+        // Below the offset the term is 0, never negative; maximising ranks states the other way round.
+        assert_eq!(n.term(0.1, RmSense::Minimize), 0.0);
+        let max = objective(RmSense::Maximize, 0.5);
+        let m = max.normalization();
+        assert!(m.term(2.0, RmSense::Maximize) < m.term(0.5, RmSense::Maximize));
+        // Deterministic.
+        assert_eq!(objective(RmSense::Minimize, 0.5).normalization(), n);
+        let model = o.model();
+        let bad = RmNormalization { offset: 0.0, scale: 0.0 };
+        let mut settings = ObjectiveSettings::new(model, Vector3::x());
+        settings.normalization = Some(bad);
+        assert!(settings.validate(model).is_err());
+    }
+
+    #[test]
+    fn heuristics_bound_the_cost_from_below() {
+        let o = objective(RmSense::Minimize, 0.5);
+        let path = o.motion_cost(&A, &B).unwrap() + o.motion_cost(&B, &C).unwrap();
+        assert!(o.motion_cost_heuristic(&A, &C).unwrap() <= path);
+        assert!(o.motion_cost_heuristic(&A, &B).unwrap() <= o.motion_cost(&A, &B).unwrap());
+        let goal = o.state_terms(&C).unwrap().position;
+        assert!(o.tip_cost_to_go(&A, &goal, 0.005).unwrap() <= path);
+        assert_eq!(o.tip_cost_to_go(&C, &goal, 0.005).unwrap(), 0.0);
+    }
+
+    #[test]
     fn repeated_states_hit_the_cache() {
         let o = objective(RmSense::Minimize, 0.5);
         for _ in 0..10 {

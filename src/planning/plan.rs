@@ -16,7 +16,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::ffi::bridge;
 use crate::kinematics::{forward_kinematics, point_position};
-use crate::planning::clik::{self, ClikSettings, ClikWorkspace};
+use crate::planning::clik::{self, ClikSettings, ClikWorkspace, NullspaceSettings};
 use crate::planning::objective::{ObjectiveSettings, RmNormalization, RmSense};
 use crate::planning::postprocess::{smooth_and_time, Shape, TimingLimits};
 use crate::reflected_mass::{reflected_mass, RmOptions};
@@ -366,6 +366,7 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
             direction: array3(&spec.direction),
             maximize,
             step: nullspace_step,
+            max_travel: clik.nullspace.as_ref().map_or(NullspaceSettings::DEFAULT_MAX_TRAVEL, |ns| ns.max_travel),
             tolerance: clik.tolerance,
             max_iterations: clik.max_iterations as u32,
             has_orientation: false,

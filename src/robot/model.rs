@@ -259,6 +259,39 @@ mod tests {
     use super::*;
 
     #[test]
+    fn continuous_joints_wrap_and_revolute_turns_fold() {
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/robots/ur5.urdf")).unwrap().replacen(
+            "<joint name=\"shoulder_pan_joint\" type=\"revolute\">",
+            "<joint name=\"shoulder_pan_joint\" type=\"continuous\">",
+            1,
+        );
+        let model = RobotModel::from_urdf_str(&text, &crate::ChainSpec::default()).unwrap();
+        let tau = std::f64::consts::TAU;
+        // Continuous: the short way round; revolute: plain differences.
+        assert!((model.joint_difference(0, 3.0, -3.0) - (tau - 6.0)).abs() < 1e-12);
+        assert_eq!(model.joint_difference(1, 3.0, -3.0), -6.0);
+        let a = [3.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let b = [-3.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        assert!((model.joint_distance(&a, &b) - (tau - 6.0)).abs() < 1e-12);
+        // Unwrapping starts at the start as given and never jumps.
+        let mut path = vec![
+            vec![-2.283, 0.0, 0.0, 0.0, 0.0, 0.0],
+            vec![-3.1, 0.1, 0.0, 0.0, 0.0, 0.0],
+            vec![3.1, 0.2, 0.0, 0.0, 0.0, 0.0],
+        ];
+        model.unwrap_path(&[4.0, 0.0, 0.0, 0.0, 0.0, 0.0], &mut path);
+        assert!(
+            (path[0][0] - 4.0).abs() < 1e-3 && path[1][0] > path[0][0] - 1.0 && (path[2][0] - path[1][0]).abs() < 0.1
+        );
+        assert_eq!(path[2][1], 0.2);
+        // Whole turns of revolute joints fold towards zero where the ±2π limits allow; the elbow (±π) keeps its value.
+        let mut q = [0.5, 4.108, 3.0, -5.0, 0.0, 6.0];
+        model.fold_turns(&mut q);
+        assert!((q[1] - (4.108 - tau)).abs() < 1e-12 && q[2] == 3.0 && (q[3] - (tau - 5.0)).abs() < 1e-12);
+        assert!((q[5] - (6.0 - tau)).abs() < 1e-12);
+    }
+
+    #[test]
     fn z_axis_fast_path_equals_rodrigues() {
         let origin_rotation = *nalgebra::Rotation3::from_euler_angles(0.3, -0.7, 1.9).matrix();
         let joint = Joint {

@@ -52,13 +52,14 @@ int main()
 
     // The nullspace term really acts: the same targets, solved from the same seed, with and without it.
     {
-        rmplan::ClikOptions plainOptions;
+        rmplan::ClikOptions plainOptions, farOptions;
         plainOptions.nullspace = false;
-        rmplan::ClikSolver withDescent(robot), plain(robot, plainOptions);
+        farOptions.nullspaceTravel = 100.0;  // descend to the nullspace's RM minimum
+        rmplan::ClikSolver withDescent(robot, farOptions), local(robot), plain(robot, plainOptions);
         ompl::RNG rng(11);
-        double rmDescent = 0.0, rmPlain = 0.0;
+        double rmDescent = 0.0, rmPlain = 0.0, rmLocal = 0.0;
         int both = 0;
-        std::vector<double> qa(6), qb(6);
+        std::vector<double> qa(6), qb(6), qc(6);
         for (int i = 0; i < 40; ++i)
         {
             const std::array<double, 3> target{rng.uniformReal(0.2, 0.6), rng.uniformReal(-0.1, 0.3),
@@ -68,13 +69,22 @@ int main()
                 CHECK(std::abs(robot->tipPosition(qa.data())[0] - target[0]) < 1e-3);
                 rmDescent += robot->reflectedMass(qa.data(), {1.0, 0.0, 0.0});
                 rmPlain += robot->reflectedMass(qb.data(), {1.0, 0.0, 0.0});
+                CHECK(local.solve(target, start.data(), qc.data()));
+                rmLocal += robot->reflectedMass(qc.data(), {1.0, 0.0, 0.0});
+                // Without descent this solve is plain CLIK.
+                CHECK(local.solve(target, start.data(), qc.data(), false));
+                CHECK(std::abs(robot->reflectedMass(qc.data(), {1.0, 0.0, 0.0}) -
+                               robot->reflectedMass(qb.data(), {1.0, 0.0, 0.0})) < 1e-9);
                 ++both;
             }
         }
         CHECK(both >= 30);
         CHECK(rmDescent < 0.8 * rmPlain);
-        std::printf("CLIK over %d targets: mean RM_x %.4f kg with nullspace descent, %.4f kg without\n", both,
-                    rmDescent / both, rmPlain / both);
+        // The default descent stops after 0.5 rad of nullspace motion: lower than plain, not as low.
+        CHECK(rmLocal < rmPlain && rmLocal > rmDescent);
+        std::printf("CLIK over %d targets: mean RM_x %.4f kg with full nullspace descent, %.4f kg with the default "
+                    "0.5 rad of it, %.4f kg without\n",
+                    both, rmDescent / both, rmLocal / both, rmPlain / both);
     }
 
     auto space = std::make_shared<rmplan::JointStateSpace>(robot);
