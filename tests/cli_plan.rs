@@ -109,7 +109,7 @@ fn rrtstar_rm_lowers_rm_against_the_baseline() {
             let iterations = args.iter().position(|a| *a == "--iterations").unwrap();
             args[iterations + 1] = "1000";
             let v = run_plan(&args, &out);
-            assert_eq!(v["beta"].as_f64().unwrap(), if i == 0 { 1.0 } else { 0.5 });
+            assert_eq!(v["beta"].as_f64().unwrap(), if i == 0 { 1.0 } else { 0.2 });
             totals[i] += v["cumulative_rm"].as_f64().unwrap();
         }
     }

@@ -16,8 +16,9 @@ namespace rmplan
     {
         /// Collision direction in base axes (normalised).
         std::array<double, 3> direction{{1.0, 0.0, 0.0}};
-        /// Weight of the travelled distance; 1 - beta weights the RM term. 1 is pure path length.
-        double beta = 0.5;
+        /// Weight of the travelled distance; 1 - beta weights the RM term. 1 is pure path length; the paper uses 0.5
+        /// (with autoNormalization = false, rmOffset = 0, rmScale = 1).
+        double beta = 0.2;
         /// Maximise RM instead (cost uses the directional mobility 1/RM: non-negative and additive).
         bool maximize = false;
         /// Joint-space weight of the travelled distance (m per rad), so nullspace moves are not free.

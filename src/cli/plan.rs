@@ -37,13 +37,13 @@ pub struct PlanArgs {
     /// RM direction X,Y,Z in base axes.
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = parse_vector3)]
     pub direction: [f64; 3],
-    /// rrtstar (paper baseline: beta = 1, plain CLIK) or rrtstar-rm (beta = 0.5, nullspace RM descent).
+    /// rrtstar (paper baseline: beta = 1, plain CLIK) or rrtstar-rm (beta = 0.2, nullspace RM descent).
     #[arg(long, value_name = "PLANNER", default_value = "rrtstar-rm")]
     pub planner: String,
     /// Maximise RM instead of minimising it.
     #[arg(long)]
     pub maximize: bool,
-    /// Weight of the travelled distance against RM (default: 0.5 for rrtstar-rm, 1 for rrtstar).
+    /// Weight of the travelled distance against RM (default: 0.2 for rrtstar-rm, 1 for rrtstar; the paper: 0.5).
     #[arg(long, value_name = "B", allow_hyphen_values = true)]
     pub beta: Option<f64>,
     /// How RM enters the cost: auto (from the robot's RM range along the direction), paper (RM / 1 kg), or

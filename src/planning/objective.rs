@@ -46,7 +46,7 @@ pub enum RmSense {
 pub struct ObjectiveSettings {
     /// Unit collision direction in base axes.
     pub direction: Vector3<f64>,
-    /// Weight of the distance term (paper: 0.5); 1 is pure path length.
+    /// Weight of the distance term (default 0.2, paper 0.5); 1 is pure path length.
     pub beta: f64,
     pub sense: RmSense,
     /// Where RM is evaluated (default: the tip).
@@ -141,7 +141,10 @@ fn term_quantity(rm: f64, sense: RmSense) -> f64 {
 }
 
 impl ObjectiveSettings {
-    pub const DEFAULT_BETA: f64 = 0.5;
+    /// 0.2: with the normalised RM term, the RM objective alone lowered (raised, when maximising) cumulative RM
+    /// more at 0.2 than at the paper's 0.5 on the held-out tasks, and so did RRT*-RM (BENCHMARKS.md, issue 6).
+    /// The paper's setting is beta 0.5 with [`RmNormalization::PAPER`].
+    pub const DEFAULT_BETA: f64 = 0.2;
     pub const DEFAULT_JOINT_WEIGHT: f64 = 0.05;
 
     pub fn new(model: &RobotModel, direction: Vector3<f64>) -> ObjectiveSettings {

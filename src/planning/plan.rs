@@ -4,7 +4,8 @@
 //! objective, the CLIK sampler and goal, and `rmplan::RRTstarRM`; then smooths and times the solution here and
 //! evaluates RM along it.
 //!
-//! Planners: `rrtstar-rm` (the paper's RRT*-RM: β = 0.5, CLIK with nullspace RM descent) and `rrtstar` (the
+//! Planners: `rrtstar-rm` (the paper's RRT*-RM: the RM cost, default β = 0.2 — the paper's 0.5 with `--beta`, CLIK
+//! with nullspace RM descent) and `rrtstar` (the
 //! paper's baseline: the same planner and post-processing with β = 1 and plain CLIK).
 
 use std::path::PathBuf;
@@ -90,7 +91,7 @@ pub struct PlanSpec {
     pub direction: Vector3<f64>,
     pub planner: Planner,
     pub sense: RmSense,
-    /// Distance weight; `None`: 0.5 for rrtstar-rm, 1 for rrtstar.
+    /// Distance weight; `None`: 0.2 for rrtstar-rm, 1 for rrtstar.
     pub beta: Option<f64>,
     /// How RM enters the cost; `None`: estimated from the robot (see `planning::objective`).
     pub rm_normalization: Option<RmNormalization>,
