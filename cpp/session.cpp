@@ -16,6 +16,7 @@
 #include <ompl/util/Console.h>
 #include <ompl/util/RandomNumbers.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <cmath>
@@ -41,6 +42,8 @@ namespace rmplan
             std::shared_ptr<RRTstarRM> planner;
             double timeLimit{1.0};
             std::uint64_t maxIterations{0};
+            std::uint32_t runs{1};
+            std::vector<std::vector<std::vector<double>>> seedPaths;
             std::size_t startIndex{kNoStart};
         };
 
@@ -129,6 +132,9 @@ namespace rmplan
             auto &s = *impl_;
             s.timeLimit = request.time_limit;
             s.maxIterations = request.max_iterations;
+            if (request.runs < 1)
+                throw std::runtime_error("the number of RRT* runs must be at least 1");
+            s.runs = request.runs;
             s.robot = Robot::load(std::string(request.urdf), std::string(request.base), std::string(request.tip));
             const std::size_t n = s.robot->dof();
             if (request.start_candidates.empty() || request.start_candidates.size() % n != 0)
@@ -202,6 +208,7 @@ namespace rmplan
                     waypoints.emplace_back(request.seed_paths.begin() + offset,
                                            request.seed_paths.begin() + offset + n);
                 s.planner->addSeedPath(waypoints);
+                s.seedPaths.push_back(std::move(waypoints));
             }
             if (offset != request.seed_paths.size())
                 throw std::runtime_error("seed paths are longer than their declared lengths");
@@ -222,47 +229,72 @@ namespace rmplan
                         firstSolution =
                             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
                 });
-            // An infinite time limit (Rust sends one for very long budgets, whose deadline would overflow OMPL's
-            // clock) leaves only the iteration budget.
-            ob::PlannerTerminationCondition ptc = std::isfinite(s.timeLimit)
-                                                      ? ob::timedPlannerTerminationCondition(s.timeLimit)
-                                                      : ob::plannerNonTerminatingCondition();
-            if (s.maxIterations > 0)
-            {
-                auto *planner = s.planner.get();
-                const std::uint64_t limit = s.maxIterations;
-                ptc = ob::plannerOrTerminationCondition(
-                    ptc, ob::PlannerTerminationCondition([planner, limit] { return planner->numIterations() >= limit; }));
-            }
-            const ob::PlannerStatus status = s.planner->solve(ptc);
-            const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-            s.pdef->setIntermediateSolutionCallback(nullptr);  // it refers to this call's locals
-
+            // Independent RRT* runs share the budget and the cheapest path wins: a run that commits early to a
+            // poor route does not recover with more iterations, another run usually does not make the same choice.
             PlanResult result{};
-            result.planning_time = elapsed;
-            result.first_solution_time = firstSolution;
-            result.iterations = s.planner->numIterations();
             result.start_index = s.startIndex;
-            ob::PlannerData data(s.si);
-            s.planner->getPlannerData(data);
-            result.tree_size = data.numVertices();
-            result.solved = status == ob::PlannerStatus::EXACT_SOLUTION || status == ob::PlannerStatus::APPROXIMATE_SOLUTION;
-            result.exact = status == ob::PlannerStatus::EXACT_SOLUTION;
             result.best_cost = std::numeric_limits<double>::infinity();
             result.goal_distance = std::numeric_limits<double>::infinity();
-            if (result.solved)
+            const std::size_t n = s.robot->dof();
+            const auto objective = s.pdef->getOptimizationObjective();
+            // An iteration budget is split exactly (N in total), never into runs of no iteration.
+            const std::uint64_t runs = s.maxIterations > 0 ? std::min<std::uint64_t>(s.runs, s.maxIterations) : s.runs;
+            for (std::uint64_t run = 0; run < runs; ++run)
             {
+                if (run > 0)
+                {
+                    s.planner->clear();
+                    s.pdef->clearSolutionPaths();
+                    for (const auto &seedPath : s.seedPaths)
+                        s.planner->addSeedPath(seedPath);
+                }
+                // An infinite time limit (Rust sends one for very long budgets, whose deadline would overflow
+                // OMPL's clock) leaves only the iteration budget.
+                ob::PlannerTerminationCondition ptc =
+                    std::isfinite(s.timeLimit) ? ob::timedPlannerTerminationCondition(s.timeLimit / runs)
+                                               : ob::plannerNonTerminatingCondition();
+                if (s.maxIterations > 0)
+                {
+                    auto *planner = s.planner.get();
+                    const std::uint64_t limit = s.maxIterations / runs + (run < s.maxIterations % runs ? 1 : 0);
+                    ptc = ob::plannerOrTerminationCondition(
+                        ptc,
+                        ob::PlannerTerminationCondition([planner, limit] { return planner->numIterations() >= limit; }));
+                }
+                const ob::PlannerStatus status = s.planner->solve(ptc);
+                result.iterations += s.planner->numIterations();
+                const bool solved =
+                    status == ob::PlannerStatus::EXACT_SOLUTION || status == ob::PlannerStatus::APPROXIMATE_SOLUTION;
+                if (!solved)
+                    continue;
+                const bool exact = status == ob::PlannerStatus::EXACT_SOLUTION;
                 auto path = s.pdef->getSolutionPath()->as<ompl::geometric::PathGeometric>();
-                const std::size_t n = s.robot->dof();
+                const double cost = path->cost(objective).value();
+                const double goalDistance = s.goal->distanceGoal(path->getStates().back());
+                // Exact beats approximate; among exact paths the cheaper, among approximate ones the closer.
+                const bool better = !result.solved || (exact && !result.exact) ||
+                                    (exact == result.exact && (exact ? cost < result.best_cost
+                                                                     : goalDistance < result.goal_distance));
+                if (!better)
+                    continue;
+                result.solved = true;
+                result.exact = exact;
+                result.best_cost = cost;
+                result.goal_distance = goalDistance;
+                result.path = rust::Vec<double>();
                 for (const ob::State *state : path->getStates())
                 {
                     const double *q = JointStateSpace::values(state);
                     for (std::size_t k = 0; k < n; ++k)
                         result.path.push_back(q[k]);
                 }
-                result.best_cost = path->cost(s.pdef->getOptimizationObjective()).value();
-                result.goal_distance = s.goal->distanceGoal(path->getStates().back());
+                ob::PlannerData data(s.si);
+                s.planner->getPlannerData(data);
+                result.tree_size = data.numVertices();
             }
+            result.planning_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            result.first_solution_time = firstSolution;
+            s.pdef->setIntermediateSolutionCallback(nullptr);  // it refers to this call's locals
             return result;
         }
 

@@ -107,6 +107,8 @@ pub mod bridge {
         path_length_objective: bool,
         /// Sample joint values uniformly (OMPL's default sampler) instead of with the CLIK sampler.
         uniform_sampler: bool,
+        /// Independent RRT* runs that share the budget (time and iterations); the cheapest path is kept.
+        runs: u32,
     }
 
     /// The raw OMPL solution (flattened states) and planner statistics.

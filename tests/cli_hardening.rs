@@ -120,6 +120,15 @@ fn sizes_and_budgets_are_bounded() {
     assert!(huge.status.success(), "{}", String::from_utf8_lossy(&huge.stderr));
     let v: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(v["iterations"], 300);
+    // Independent runs share the iteration budget exactly; their number is bounded.
+    for runs in ["1", "3"] {
+        let ok = rmplan(&paper_plan(&ur5, &scene, o, &["--runs", runs]));
+        assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+        let v: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        assert_eq!(v["iterations"], 300, "--runs {runs}");
+    }
+    assert_error(&paper_plan(&ur5, &scene, o, &["--runs", "0"]), "number of runs");
+    assert_error(&paper_plan(&ur5, &scene, o, &["--runs", "1000"]), "number of runs");
     // "no solution" names the budget that ran out.
     let mut args = paper_plan(&ur5, &scene, o, &[]);
     args[12] = "1";

@@ -57,6 +57,9 @@ pub struct PlanArgs {
     /// Planning time (s).
     #[arg(long, value_name = "S", default_value_t = PlanSpec::DEFAULT_TIME, allow_hyphen_values = true)]
     pub time: f64,
+    /// Independent RRT* runs that share the budget (--time and --iterations); the cheapest path is kept.
+    #[arg(long, value_name = "N", default_value_t = PlanSpec::DEFAULT_RUNS)]
+    pub runs: u32,
     /// Stop after N RRT* iterations (still capped by --time): with --seed, the same plan on every machine.
     #[arg(long, value_name = "N")]
     pub iterations: Option<u64>,
@@ -135,6 +138,7 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
         return Err(Error::Invalid("--iterations must be at least 1".into()));
     }
     spec.max_iterations = args.iterations;
+    spec.runs = args.runs;
     spec.waypoints = args.waypoints;
     spec.scene = args.scene.clone();
     spec.collision = args.collision.clone();

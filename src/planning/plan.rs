@@ -121,6 +121,8 @@ pub struct PlanSpec {
     pub seed_paths: Vec<JointTrajectory>,
     pub objective: ObjectiveKind,
     pub sampler: Sampler,
+    /// Independent RRT* runs sharing the budget; the cheapest path is kept.
+    pub runs: u32,
 }
 
 impl PlanSpec {
@@ -130,6 +132,10 @@ impl PlanSpec {
     pub const DEFAULT_WAYPOINTS: usize = 48;
     pub const DEFAULT_RANGE: f64 = 0.5;
     pub const DEFAULT_GOAL_BIAS: f64 = 0.05;
+    /// Two runs of half the budget each: on the paper task a half budget gives nearly the same RM, and a second
+    /// tree avoids the poor routes that one run sometimes commits to early (BENCHMARKS.md, issue 6).
+    pub const DEFAULT_RUNS: u32 = 2;
+    pub const MAX_RUNS: u32 = 64;
 
     pub fn new(urdf: impl Into<PathBuf>, start: Start, goal_position: Vector3<f64>, direction: Vector3<f64>) -> Self {
         PlanSpec {
@@ -157,6 +163,7 @@ impl PlanSpec {
             seed_paths: Vec::new(),
             objective: ObjectiveKind::ReflectedMass,
             sampler: Sampler::Clik,
+            runs: Self::DEFAULT_RUNS,
         }
     }
 }
@@ -243,6 +250,13 @@ impl PlanSpec {
                 "the number of waypoints must be between 2 and {}, got {}",
                 Self::MAX_WAYPOINTS,
                 self.waypoints
+            )));
+        }
+        if !(1..=Self::MAX_RUNS).contains(&self.runs) {
+            return Err(Error::Invalid(format!(
+                "the number of runs must be between 1 and {}, got {}",
+                Self::MAX_RUNS,
+                self.runs
             )));
         }
         if !(0.0..=1.0).contains(&self.goal_bias) {
@@ -387,6 +401,7 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
         seed_path_lengths: spec.seed_paths.iter().map(|p| p.positions.len() as u64).collect(),
         path_length_objective: spec.objective == ObjectiveKind::JointPathLength,
         uniform_sampler: spec.sampler == Sampler::Uniform,
+        runs: spec.runs,
     };
     let mut session = bridge::new_planning_session(&request).map_err(|e| Error::Invalid(e.what().to_string()))?;
     let result = session.pin_mut().solve().map_err(|e| Error::Invalid(e.what().to_string()))?;
