@@ -6,13 +6,12 @@ use std::path::PathBuf;
 use clap::Args;
 use nalgebra::Vector3;
 use rmplan::output::Outputs;
+use rmplan::planning::objective::RmNormalization;
 use rmplan::planning::plan::{plan, ObjectiveKind, PlanSpec, Planner, Start};
 use rmplan::planning::plot::{plot_plan, PlotSeries};
 use rmplan::planning::task::{bench_task_set, cube_pair_tasks, PAPER_DIRECTION, PAPER_GOAL, PAPER_START};
 use rmplan::{Error, Result};
 use serde_json::json;
-
-use rmplan::planning::objective::RmNormalization;
 
 use super::bench_tasks::{objective_variants, planner_variants, run_task_set, RunSettings};
 
@@ -42,21 +41,21 @@ pub struct BenchArgs {
     pub plot: Option<PathBuf>,
     /// paper (the paper task and the objective's cost per iteration), set (twelve UR5 cube tasks along x, y and z
     /// and two Panda tasks), or cube (all 182 ordered cube pairs on the UR5 along --direction).
-    #[arg(long, value_name = "paper|set|cube", default_value = "paper")]
+    #[arg(long, value_name = "paper|set|cube", default_value = "paper", value_parser = ["paper", "set", "cube"])]
     pub tasks: String,
     /// With --tasks set|cube: planners (rrtstar against rrtstar-rm) or objective (the rrtstar planner with path
     /// length against the RM objective, minimising and maximising).
-    #[arg(long, value_name = "planners|objective", default_value = "planners")]
+    #[arg(long, value_name = "planners|objective", default_value = "planners", value_parser = ["planners", "objective"])]
     pub compare: String,
     /// RM direction of --tasks cube: x, y or z.
-    #[arg(long, value_name = "x|y|z", default_value = "x")]
+    #[arg(long, value_name = "x|y|z", default_value = "x", value_parser = ["x", "y", "z"])]
     pub direction: String,
     /// With --tasks set|cube: the RM objective's beta (rrtstar-rm's, or with --compare objective the RM
     /// objective's).
     #[arg(long, value_name = "B", default_value_t = rmplan::planning::objective::ObjectiveSettings::DEFAULT_BETA)]
     pub beta: f64,
     /// With --tasks set|cube: the RM normalisation of the RM objective, auto (from the robot) or paper (RM / 1 kg).
-    #[arg(long, value_name = "auto|paper", default_value = "auto")]
+    #[arg(long, value_name = "auto|paper", default_value = "auto", value_parser = ["auto", "paper"])]
     pub rm_normalization: String,
     /// With --tasks set|cube: an iteration budget per run (still capped by --time) instead of the time budget.
     #[arg(long, value_name = "N")]
@@ -115,18 +114,6 @@ fn check_args(args: &BenchArgs) -> Result<()> {
     }
     if args.iterations == Some(0) {
         return Err(Error::Invalid("--iterations must be at least 1".into()));
-    }
-    if !matches!(args.compare.as_str(), "planners" | "objective") {
-        return Err(Error::Invalid(format!("--compare takes planners or objective, got '{}'", args.compare)));
-    }
-    if !matches!(args.rm_normalization.as_str(), "auto" | "paper") {
-        return Err(Error::Invalid(format!("--rm-normalization takes auto or paper, got '{}'", args.rm_normalization)));
-    }
-    if !matches!(args.direction.as_str(), "x" | "y" | "z") {
-        return Err(Error::Invalid(format!("--direction takes x, y or z, got '{}'", args.direction)));
-    }
-    if !matches!(args.tasks.as_str(), "paper" | "set" | "cube") {
-        return Err(Error::Invalid(format!("--tasks takes paper, set or cube, got '{}'", args.tasks)));
     }
     if args.tasks != "paper" && args.plot.is_some() {
         return Err(Error::Invalid("--plot draws the paper task only (--tasks paper)".into()));
