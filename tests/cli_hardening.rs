@@ -57,6 +57,14 @@ fn paper_plan<'a>(ur5: &'a str, scene: &'a str, out: &'a str, extra: &[&'a str])
     args
 }
 
+/// A plan between two ISO cube points with a small iteration budget.
+fn cube_plan<'a>(urdf: &'a str, scene: &'a str, from: &'a str, to: &'a str, u: &'a str, out: &'a str) -> Vec<&'a str> {
+    let args = ["plan", "--robot", urdf, "--from", from, "--to", to, "--direction", u, "--scene", scene];
+    let mut args = args.to_vec();
+    args.extend(["--iterations", "300", "--time", "30", "--out", out]);
+    args
+}
+
 #[test]
 fn failing_outputs_leave_existing_files_intact() {
     let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
@@ -238,25 +246,7 @@ fn continuous_joints_plan_over_their_whole_range() {
     }
     assert!(v["goal_error_m"].as_f64().unwrap() < 0.005);
     // An IK start from a cube point.
-    let from = rmplan(&[
-        "plan",
-        "--robot",
-        &urdf,
-        "--from",
-        "C10",
-        "--to",
-        "C14",
-        "--direction",
-        "1,0,0",
-        "--scene",
-        &scene,
-        "--iterations",
-        "300",
-        "--time",
-        "30",
-        "--out",
-        o,
-    ]);
+    let from = rmplan(&cube_plan(&urdf, &scene, "C10", "C14", "1,0,0", o));
     assert!(from.status.success(), "{}", String::from_utf8_lossy(&from.stderr));
 }
 
@@ -269,27 +259,9 @@ fn ik_starts_are_collision_free_and_independent_of_the_seed() {
         for seed in ["1", "2"] {
             let out = dir.join(format!("{point}-{seed}.json"));
             let o = out.to_str().unwrap();
-            let p = rmplan(&[
-                "plan",
-                "--robot",
-                &ur5,
-                "--from",
-                point,
-                "--to",
-                "C14",
-                "--direction",
-                "0,0,1",
-                "--scene",
-                &scene,
-                "--iterations",
-                "200",
-                "--time",
-                "30",
-                "--seed",
-                seed,
-                "--out",
-                o,
-            ]);
+            let mut args = cube_plan(&ur5, &scene, point, "C14", "0,0,1", o);
+            args.extend(["--seed", seed]);
+            let p = rmplan(&args);
             assert!(p.status.success(), "{point}: {}", String::from_utf8_lossy(&p.stderr));
             let v: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
             firsts.push(v["positions"][0].clone());
@@ -303,26 +275,10 @@ fn robots_without_collision_geometry_do_not_plan_through_obstacles() {
     let dir = scratch("no-geometry");
     let out = dir.join("p.json");
     // The plain Panda URDF has mesh collision elements and boxes on the fingers only, and no collision file.
-    assert_error(
-        &[
-            "plan",
-            "--robot",
-            &repo("robots/panda.urdf"),
-            "--tip",
-            "panda_hand_tcp",
-            "--from",
-            "C10",
-            "--to",
-            "C14",
-            "--direction",
-            "0,1,0",
-            "--scene",
-            &repo("robots/panda_scene.json"),
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        "no collision shapes on the bodies moved by joints panda_joint1,",
-    );
+    let (panda, panda_scene) = (repo("robots/panda.urdf"), repo("robots/panda_scene.json"));
+    let mut args = cube_plan(&panda, &panda_scene, "C10", "C14", "0,1,0", out.to_str().unwrap());
+    args.extend(["--tip", "panda_hand_tcp"]);
+    assert_error(&args, "no collision shapes on the bodies moved by joints panda_joint1,");
     // An empty capsule list is no geometry either.
     let empty = dir.join("empty.collision.json");
     std::fs::write(&empty, r#"{"capsules": []}"#).unwrap();
