@@ -205,7 +205,7 @@ fn plan_errors_are_one_line() {
     check(with("0,-1,0", "0.55,0,0.234", &[]), "expected 6 joint values");
     check(with(PAPER_START, "0.55,0,0.234", &["--iterations", "1"]), "no solution within 1 iterations");
     check(with(PAPER_START, "0.55,0,0.234", &["--planner", "prm"]), "unknown planner 'prm'");
-    check(with(PAPER_START, "0.55,0,0.234", &["--beta", "1.5"]), "--beta must be in [0, 1]");
+    check(with(PAPER_START, "0.55,0,0.234", &["--beta", "1.5"]), "beta must be in [0, 1], got 1.5");
     check(with(PAPER_START, "0.55,0,0.234", &["--time", "-1"]), "planning time must be a positive number");
     check(with(PAPER_START, "nan,0,0", &[]), "goal position must be finite");
     let mut missing_scene = with(PAPER_START, "0.55,0,0.234", &[]);

@@ -110,12 +110,7 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
     spec.goal_tolerance = args.goal_tolerance;
     spec.planner = Planner::parse(&args.planner)?;
     spec.sense = if args.maximize { RmSense::Maximize } else { RmSense::Minimize };
-    if let Some(beta) = args.beta {
-        if !(0.0..=1.0).contains(&beta) {
-            return Err(Error::Invalid(format!("--beta must be in [0, 1], got {beta}")));
-        }
-        spec.beta = Some(beta);
-    }
+    spec.beta = args.beta; // checked with the rest of the spec by `plan`
     spec.rm_normalization = match args.rm_normalization.as_str() {
         "auto" => None,
         "paper" => Some(RmNormalization::PAPER),
