@@ -1,35 +1,17 @@
 //! Adversarial command lines: every bad input is one line on stderr with exit code 2, no panic, no hang, no
 //! half-written or replaced file; flags that cannot act are refused; continuous joints plan over their real range.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
+use common::{assert_error, repo, rmplan, PAPER_START};
 use serde_json::Value;
-
-const PAPER_START: &str = "1.383,-0.933,-1.989,-1.790,1.571,-0.188";
-
-fn repo(path: &str) -> String {
-    format!("{}/{path}", env!("CARGO_MANIFEST_DIR"))
-}
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("rmplan-hardening-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir
-}
-
-fn rmplan(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rmplan")).args(args).output().expect("run rmplan")
-}
-
-fn assert_error(args: &[&str], needle: &str) -> Output {
-    let o = rmplan(args);
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "rmplan {args:?}: {stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "one line expected: {stderr}");
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    assert!(stderr.contains(needle), "expected '{needle}' in: {stderr}");
-    o
 }
 
 /// The paper task with a small iteration budget, writing to `out`; `extra` is appended.

@@ -1,23 +1,15 @@
 //! End-to-end tests of `rmplan plan`: the paper task through OMPL, the output format, repeatability, and the
 //! one-line errors. Runs use an iteration budget so they are quick and repeatable on any machine.
 
+mod common;
+
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
+use common::{assert_error, repo, rmplan, PAPER_START};
 use serde_json::Value;
-
-const PAPER_START: &str = "1.383,-0.933,-1.989,-1.790,1.571,-0.188";
-
-fn repo(path: &str) -> String {
-    format!("{}/{path}", env!("CARGO_MANIFEST_DIR"))
-}
 
 fn out_file(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("rmplan-plan-{}-{name}", std::process::id()))
-}
-
-fn rmplan(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rmplan")).args(args).output().expect("run rmplan")
 }
 
 fn plan_args<'a>(ur5: &'a str, scene: &'a str, out: &'a str, planner: &'a str, seed: &'a str) -> Vec<&'a str> {
@@ -54,14 +46,6 @@ fn run_plan(args: &[&str], out: &PathBuf) -> Value {
 
 fn numbers(v: &Value) -> Vec<f64> {
     v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
-}
-
-fn assert_error(args: &[&str], needle: &str) {
-    let o = rmplan(args);
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "rmplan {args:?}: {stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "one line expected: {stderr}");
-    assert!(stderr.contains(needle), "expected '{needle}' in: {stderr}");
 }
 
 #[test]

@@ -1,20 +1,12 @@
 //! End-to-end tests of `rmplan rm`, `rmplan iso15066` and `rmplan info`: machine-readable output and the
 //! one-line errors with exit code 2.
 
+mod common;
+
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
+use common::{repo, rmplan, PAPER_START as PAPER_Q};
 use serde_json::Value;
-
-const PAPER_Q: &str = "1.383,-0.933,-1.989,-1.790,1.571,-0.188";
-
-fn repo(path: &str) -> String {
-    format!("{}/{path}", env!("CARGO_MANIFEST_DIR"))
-}
-
-fn rmplan(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rmplan")).args(args).output().expect("run rmplan")
-}
 
 fn json_out(args: &[&str]) -> Value {
     let out = rmplan(args);
@@ -24,13 +16,7 @@ fn json_out(args: &[&str]) -> Value {
 
 /// A one-line error on stderr, nothing on stdout, exit code 2, no panic.
 fn assert_error(args: &[&str], needle: &str) {
-    let out = rmplan(args);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "rmplan {args:?}: stderr {stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "one line expected, got: {stderr}");
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    assert!(stderr.contains(needle), "expected '{needle}' in: {stderr}");
-    assert!(out.stdout.is_empty());
+    assert!(common::assert_error(args, needle).stdout.is_empty());
 }
 
 fn temp_file(name: &str, contents: &str) -> PathBuf {

@@ -1,0 +1,28 @@
+//! Helpers shared by the command-line tests.
+#![allow(dead_code)] // each test crate uses its own subset
+
+use std::process::{Command, Output};
+
+/// The paper task's start configuration.
+pub const PAPER_START: &str = "1.383,-0.933,-1.989,-1.790,1.571,-0.188";
+
+/// A path in the repository.
+pub fn repo(path: &str) -> String {
+    format!("{}/{path}", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Run the built `rmplan` binary.
+pub fn rmplan(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rmplan")).args(args).output().expect("run rmplan")
+}
+
+/// A one-line error on stderr containing `needle`, exit code 2, no panic.
+pub fn assert_error(args: &[&str], needle: &str) -> Output {
+    let o = rmplan(args);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "rmplan {args:?}: {stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one line expected: {stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(stderr.contains(needle), "expected '{needle}' in: {stderr}");
+    o
+}
