@@ -191,6 +191,19 @@ fn causes_get_their_own_messages() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("Usage: rmplan <COMMAND>"));
 }
 
+/// Average joint speeds between consecutive waypoints stay within the UR5's limit (π rad/s on every joint): the
+/// trajectory's speed limit holds between waypoints too, also across wrapped continuous joints.
+fn assert_within_ur5_speed(v: &Value) {
+    let positions: Vec<Vec<f64>> = serde_json::from_value(v["positions"].clone()).unwrap();
+    let times: Vec<f64> = serde_json::from_value(v["times"].clone()).unwrap();
+    for (k, (q, t)) in positions.windows(2).zip(times.windows(2)).enumerate() {
+        for (a, b) in q[0].iter().zip(&q[1]) {
+            let speed = (b - a).abs() / (t[1] - t[0]);
+            assert!(speed <= std::f64::consts::PI * (1.0 + 1e-9), "waypoint {k}: {speed} rad/s");
+        }
+    }
+}
+
 /// The UR5 with its base, first wrist and last wrist joints made continuous, and its capsules, in `dir`.
 fn continuous_ur5(dir: &Path) -> PathBuf {
     let mut text = std::fs::read_to_string(repo("robots/ur5.urdf")).unwrap();
@@ -227,6 +240,7 @@ fn continuous_joints_plan_over_their_whole_range() {
         assert!(step < 0.5, "no wrap-around jump: {step}");
     }
     assert!(v["goal_error_m"].as_f64().unwrap() < 0.005);
+    assert_within_ur5_speed(&v);
     // An IK start from a cube point.
     let from = rmplan(&cube_plan(&urdf, &scene, "C10", "C14", "1,0,0", o));
     assert!(from.status.success(), "{}", String::from_utf8_lossy(&from.stderr));
@@ -246,6 +260,7 @@ fn ik_starts_are_collision_free_and_independent_of_the_seed() {
             let p = rmplan(&args);
             assert!(p.status.success(), "{point}: {}", String::from_utf8_lossy(&p.stderr));
             let v: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+            assert_within_ur5_speed(&v);
             firsts.push(v["positions"][0].clone());
         }
         assert_eq!(firsts[0], firsts[1], "{point}: the same start for every seed");
