@@ -5,7 +5,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{assert_error, repo, rmplan, PAPER_START};
+use common::{assert_error, repo, rmplan};
 use serde_json::Value;
 
 fn scratch(name: &str) -> PathBuf {
@@ -14,29 +14,9 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// The paper task with a small iteration budget, writing to `out`; `extra` is appended.
+/// The paper task with a 300-iteration budget, writing to `out`; `extra` is appended.
 fn paper_plan<'a>(ur5: &'a str, scene: &'a str, out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
-    let mut args = vec![
-        "plan",
-        "--robot",
-        ur5,
-        "--start",
-        PAPER_START,
-        "--goal-position",
-        "0.55,0.0,0.234",
-        "--direction",
-        "1,0,0",
-        "--scene",
-        scene,
-        "--iterations",
-        "300",
-        "--time",
-        "30",
-        "--out",
-        out,
-    ];
-    args.extend_from_slice(extra);
-    args
+    common::paper_plan(ur5, scene, out, "300", extra)
 }
 
 /// A plan between two ISO cube points with a small iteration budget.

@@ -13,29 +13,7 @@ fn out_file(name: &str) -> PathBuf {
 }
 
 fn plan_args<'a>(ur5: &'a str, scene: &'a str, out: &'a str, planner: &'a str, seed: &'a str) -> Vec<&'a str> {
-    vec![
-        "plan",
-        "--robot",
-        ur5,
-        "--start",
-        PAPER_START,
-        "--goal-position",
-        "0.55,0.0,0.234",
-        "--direction",
-        "1,0,0",
-        "--planner",
-        planner,
-        "--scene",
-        scene,
-        "--seed",
-        seed,
-        "--iterations",
-        "400",
-        "--time",
-        "30",
-        "--out",
-        out,
-    ]
+    common::paper_plan(ur5, scene, out, "400", &["--planner", planner, "--seed", seed])
 }
 
 fn run_plan(args: &[&str], out: &PathBuf) -> Value {

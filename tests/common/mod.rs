@@ -26,3 +26,36 @@ pub fn assert_error(args: &[&str], needle: &str) -> Output {
     assert!(stderr.contains(needle), "expected '{needle}' in: {stderr}");
     o
 }
+
+/// `rmplan plan` on the paper task (start, goal tip (0.55, 0, 0.234), RM along x) in `scene`, with an iteration
+/// budget (and 30 s at most), writing to `out`; `extra` is appended. Values sit at fixed positions: the start at
+/// 4, the goal at 6, the iterations at 12, the time at 14.
+pub fn paper_plan<'a>(
+    ur5: &'a str,
+    scene: &'a str,
+    out: &'a str,
+    iterations: &'a str,
+    extra: &[&'a str],
+) -> Vec<&'a str> {
+    let mut args = vec![
+        "plan",
+        "--robot",
+        ur5,
+        "--start",
+        PAPER_START,
+        "--goal-position",
+        "0.55,0.0,0.234",
+        "--direction",
+        "1,0,0",
+        "--scene",
+        scene,
+        "--iterations",
+        iterations,
+        "--time",
+        "30",
+        "--out",
+        out,
+    ];
+    args.extend_from_slice(extra);
+    args
+}
