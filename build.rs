@@ -13,6 +13,7 @@ fn main() {
         "cpp/RRTstarRM.cpp",
         "cpp/Scene.cpp",
         "cpp/session.cpp",
+        "cpp/collision_checker.cpp",
     ];
     cxx_build::bridge("src/ffi.rs")
         .files(sources)

@@ -15,7 +15,7 @@ use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, tip_pose};
 use crate::planning::clik::{ClikSampler, ClikSettings, NullspaceSettings};
 use crate::planning::objective::{ObjectiveSettings, RmNormalization, RmObjective, RmSense};
-use crate::planning::scene::{robot_shapes, SceneFile, Shape};
+use crate::planning::scene::{robot_shapes, RobotShape, SceneFile, SceneObject, Shape};
 use crate::reflected_mass::{reflected_mass, unit_direction, RmOptions};
 use crate::robot::{BodyPoint, ChainSpec, RobotModel};
 use crate::workspace::Workspace;
@@ -73,6 +73,17 @@ pub mod bridge {
     struct SceneSpec {
         objects: Vec<SceneObjectSpec>,
         robot_shapes: Vec<RobotShapeSpec>,
+    }
+
+    /// A collision query for the Rust-side planners: the robot's shapes (as for planning) and these obstacles.
+    struct CheckerRequest {
+        urdf: String,
+        base: String,
+        tip: String,
+        collision_file: String,
+        objects: Vec<SceneObjectSpec>,
+        /// Empty: no self-collision check.
+        self_collision_reference: Vec<f64>,
     }
 
     /// One planning problem for the command line. Empty file names mean "none"; `seed_paths` holds the seed
@@ -184,6 +195,14 @@ pub mod bridge {
         fn solve(self: Pin<&mut PlanningSession>) -> Result<PlanResult>;
         /// Within limits and collision-free.
         fn is_valid(self: &PlanningSession, q: &[f64]) -> bool;
+
+        include!("rmplan/cpp/collision_checker.h");
+
+        type CollisionChecker;
+        fn new_collision_checker(request: &CheckerRequest) -> Result<UniquePtr<CollisionChecker>>;
+        /// Name of the first obstacle touched at `q` ("itself (...)" for a self-contact), "" when free.
+        fn first_contact(self: &CollisionChecker, q: &[f64]) -> Result<String>;
+        fn obstacle_count(self: &CollisionChecker) -> usize;
     }
 }
 
@@ -300,51 +319,19 @@ impl RobotHandle {
     fn load_scene(&self, scene_file: &str, collision_file: &str) -> Result<bridge::SceneSpec> {
         no_panic_result(|| {
             let mut spec = bridge::SceneSpec { objects: Vec::new(), robot_shapes: Vec::new() };
-            let code = |shape: Shape| match shape {
-                Shape::Box => 0,
-                Shape::Sphere => 1,
-                Shape::Cylinder => 2,
-                Shape::Capsule => 3,
-            };
             if !scene_file.is_empty() {
-                for o in SceneFile::read(Path::new(scene_file))?.objects {
-                    let dims = o.dimensions()?;
-                    let shape = code(o.shape);
-                    spec.objects.push(bridge::SceneObjectSpec {
-                        name: o.name,
-                        shape,
-                        dims,
-                        position: o.position,
-                        rpy: o.rpy,
-                    });
-                }
+                spec.objects = scene_objects(&SceneFile::read(Path::new(scene_file))?.objects)?;
             }
             let collision = (!collision_file.is_empty()).then(|| Path::new(collision_file));
             let shapes = robot_shapes(&self.urdf, collision, &self.model)?;
-            if shapes.is_empty() && !spec.objects.is_empty() {
-                return Err(Error::Invalid(format!(
-                    "the robot has no collision shapes, so the obstacles of {scene_file} cannot be checked \
-                     (give a collision file, or a URDF with primitive collision elements)"
-                )));
-            }
-            // A moving body without shapes would pass through the obstacles unnoticed (meshes are not used).
-            let bare: Vec<&str> = (0..self.model.dof())
-                .filter(|&b| !shapes.iter().any(|s| s.body == b))
-                .map(|b| self.model.joints()[b].name.as_str())
-                .collect();
-            if !bare.is_empty() && !spec.objects.is_empty() {
-                return Err(Error::Invalid(format!(
-                    "the robot has no collision shapes on the bodies moved by joints {}, so they cannot be checked \
-                     against the obstacles of {scene_file} (meshes are not used: give a collision file, or a URDF \
-                     with primitive collision elements on every moving link)",
-                    bare.join(", ")
-                )));
+            if !spec.objects.is_empty() {
+                require_shapes_on_every_body(&self.model, &shapes, scene_file)?;
             }
             for s in shapes {
                 let pose = pose_values(&s.rotation, &s.translation);
                 spec.robot_shapes.push(bridge::RobotShapeSpec {
                     body: s.body,
-                    shape: code(s.shape),
+                    shape: shape_code(s.shape),
                     dims: s.dims,
                     rotation: std::array::from_fn(|i| pose[i]),
                     translation: [pose[9], pose[10], pose[11]],
@@ -360,6 +347,55 @@ impl RobotHandle {
 }
 
 /// Whether two points on the chain are the same (to rounding).
+fn shape_code(shape: Shape) -> u8 {
+    match shape {
+        Shape::Box => 0,
+        Shape::Sphere => 1,
+        Shape::Cylinder => 2,
+        Shape::Capsule => 3,
+    }
+}
+
+/// Scene objects in their bridge form.
+pub fn scene_objects(objects: &[SceneObject]) -> Result<Vec<bridge::SceneObjectSpec>> {
+    objects
+        .iter()
+        .map(|o| {
+            Ok(bridge::SceneObjectSpec {
+                name: o.name.clone(),
+                shape: shape_code(o.shape),
+                dims: o.dimensions()?,
+                position: o.position,
+                rpy: o.rpy,
+            })
+        })
+        .collect()
+}
+
+/// With obstacles to check, every moving body needs a collision shape: a bare one would pass through the
+/// obstacles unnoticed (meshes are not used). `scene` names the obstacles' source in the message.
+pub fn require_shapes_on_every_body(model: &RobotModel, shapes: &[RobotShape], scene: &str) -> Result<()> {
+    if shapes.is_empty() {
+        return Err(Error::Invalid(format!(
+            "the robot has no collision shapes, so the obstacles of {scene} cannot be checked \
+             (give a collision file, or a URDF with primitive collision elements)"
+        )));
+    }
+    let bare: Vec<&str> = (0..model.dof())
+        .filter(|&b| !shapes.iter().any(|s| s.body == b))
+        .map(|b| model.joints()[b].name.as_str())
+        .collect();
+    if !bare.is_empty() {
+        return Err(Error::Invalid(format!(
+            "the robot has no collision shapes on the bodies moved by joints {}, so they cannot be checked \
+             against the obstacles of {scene} (meshes are not used: give a collision file, or a URDF \
+             with primitive collision elements on every moving link)",
+            bare.join(", ")
+        )));
+    }
+    Ok(())
+}
+
 fn same_point(a: &BodyPoint, b: &BodyPoint) -> bool {
     a.body == b.body && (a.local - b.local).norm() <= 1e-12
 }

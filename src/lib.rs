@@ -10,6 +10,7 @@
 
 pub mod batch;
 pub mod crba;
+pub mod diffusion;
 pub mod error;
 pub mod ffi;
 pub mod iso15066;

@@ -4,10 +4,12 @@
 mod args;
 mod bench;
 mod bench_tasks;
+mod dataset;
 mod info;
 mod iso;
 mod plan;
 mod rm;
+mod train;
 
 use clap::{Parser, Subcommand};
 
@@ -39,6 +41,10 @@ enum Command {
     Plan(plan::PlanArgs),
     /// Benchmark the paper task: rrtstar against rrtstar-rm over many seeds, and the objective's cost.
     Bench(bench::BenchArgs),
+    /// Training data for the diffusion planner: IK trajectories between ISO 9283 cube points.
+    Dataset(dataset::DatasetArgs),
+    /// Train the diffusion planner's model on a data set.
+    Train(train::TrainArgs),
 }
 
 /// Parse, run, and turn any error into one line on stderr.
@@ -66,6 +72,8 @@ pub fn run() -> i32 {
         Command::Info(a) => info::run(&a),
         Command::Plan(a) => plan::run(&a),
         Command::Bench(a) => bench::run(&a),
+        Command::Dataset(a) => dataset::run(&a),
+        Command::Train(a) => train::run(&a),
     };
     match result {
         Ok(()) => 0,

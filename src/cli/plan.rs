@@ -85,6 +85,16 @@ pub struct PlanArgs {
     /// A trajectory file whose positions seed the RRT* tree (repeat for several).
     #[arg(long, value_name = "FILE")]
     pub seed_path: Vec<PathBuf>,
+    /// Diffusion model for dm and dm-rm (default: NAME_diffusion.dm beside the URDF, shipped for the UR5).
+    #[arg(long, value_name = "MODEL")]
+    pub model: Option<PathBuf>,
+    /// Trajectories in the guided diffusion batch (dm, dm-rm).
+    #[arg(long, value_name = "B", default_value_t = rmplan::diffusion::planner::DEFAULT_BATCH)]
+    pub batch: usize,
+    /// Write every valid sample of the diffusion batch (JSON: joint names, and per sample its positions,
+    /// cumulative RM and goal error before and after the goal correction).
+    #[arg(long, value_name = "FILE")]
+    pub samples_out: Option<PathBuf>,
     /// Output trajectory JSON.
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
@@ -140,6 +150,8 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
     spec.self_collision = args.self_collision;
     spec.seed = args.seed;
     spec.range = args.range;
+    spec.model = args.model.clone();
+    spec.batch = args.batch;
     for path in &args.seed_path {
         spec.seed_paths.push(JointTrajectory::read(path)?);
     }
@@ -158,9 +170,20 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     if let Some(png) = &args.plot {
         outputs.declare(png, "png")?;
     }
+    if let Some(samples) = &args.samples_out {
+        outputs.declare(samples, "json")?;
+    }
     let spec = spec_from_args(args)?;
+    if args.samples_out.is_some() && !matches!(spec.planner, Planner::Dm | Planner::DmRm) {
+        return Err(Error::Invalid("--samples-out writes the diffusion batch: use it with dm or dm-rm".into()));
+    }
     let plan = plan(&spec)?;
     outputs.stage(&args.out, plan_json(&plan)?.as_bytes())?;
+    if let (Some(path), Some(report)) = (&args.samples_out, &plan.diffusion) {
+        let samples = serde_json::json!({ "joint_names": plan.joint_names, "samples": report.samples });
+        let text = serde_json::to_string(&samples).map_err(|e| Error::Invalid(e.to_string()))? + "\n";
+        outputs.stage(path, text.as_bytes())?;
+    }
     if let Some(png) = &args.plot {
         let series = [PlotSeries { label: plan.planner, tip_positions: &plan.tip_positions, rm: &plan.rm }];
         let title = format!(

@@ -8,3 +8,4 @@ pub mod plot;
 pub mod postprocess;
 pub mod scene;
 pub mod task;
+pub mod validity;

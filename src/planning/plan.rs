@@ -14,12 +14,15 @@ use std::sync::Arc;
 use nalgebra::Vector3;
 use serde::Serialize;
 
+use crate::diffusion::model::DiffusionModel;
+use crate::diffusion::planner::{default_model_path, plan_with_diffusion, DiffusionReport, DiffusionSettings};
 use crate::error::{Error, Result};
 use crate::ffi::bridge;
 use crate::kinematics::{forward_kinematics, point_position};
 use crate::planning::clik::{self, ClikSettings, ClikWorkspace, NullspaceSettings};
 use crate::planning::objective::{ObjectiveSettings, RmNormalization, RmSense};
 use crate::planning::postprocess::{smooth_and_time, Shape, TimingLimits};
+use crate::planning::validity::{CollisionChecker, ObstacleFilter};
 use crate::reflected_mass::{reflected_mass, RmOptions};
 use crate::robot::{ChainSpec, RobotModel};
 use crate::trajectory::JointTrajectory;
@@ -32,6 +35,12 @@ pub enum Planner {
     RrtStar,
     #[serde(rename = "rrtstar-rm")]
     RrtStarRm,
+    /// The diffusion model with start and goal guidance only (the paper's unguided DM).
+    #[serde(rename = "dm")]
+    Dm,
+    /// The diffusion model with RM guidance (the paper's DM-RM).
+    #[serde(rename = "dm-rm")]
+    DmRm,
 }
 
 impl Planner {
@@ -39,6 +48,8 @@ impl Planner {
         match self {
             Planner::RrtStar => "rrtstar",
             Planner::RrtStarRm => "rrtstar-rm",
+            Planner::Dm => "dm",
+            Planner::DmRm => "dm-rm",
         }
     }
 
@@ -46,7 +57,9 @@ impl Planner {
         match text {
             "rrtstar" => Ok(Planner::RrtStar),
             "rrtstar-rm" => Ok(Planner::RrtStarRm),
-            other => Err(Error::Invalid(format!("unknown planner '{other}' (choose rrtstar or rrtstar-rm)"))),
+            "dm" => Ok(Planner::Dm),
+            "dm-rm" => Ok(Planner::DmRm),
+            other => Err(Error::Invalid(format!("unknown planner '{other}' (choose rrtstar, rrtstar-rm, dm or dm-rm)"))),
         }
     }
 }
@@ -123,6 +136,10 @@ pub struct PlanSpec {
     pub sampler: Sampler,
     /// Independent RRT* runs sharing the budget; the cheapest path is kept.
     pub runs: u32,
+    /// Diffusion model of `dm`/`dm-rm`; `None`: `NAME_diffusion.dm` beside the URDF.
+    pub model: Option<PathBuf>,
+    /// Trajectories per guided diffusion batch.
+    pub batch: usize,
 }
 
 impl PlanSpec {
@@ -164,6 +181,8 @@ impl PlanSpec {
             objective: ObjectiveKind::ReflectedMass,
             sampler: Sampler::Clik,
             runs: Self::DEFAULT_RUNS,
+            model: None,
+            batch: crate::diffusion::planner::DEFAULT_BATCH,
         }
     }
 }
@@ -196,6 +215,9 @@ pub struct Plan {
     pub iterations: u64,
     pub tree_size: u64,
     pub path_cost: f64,
+    /// The diffusion planners' batch: valid samples, goal correction, batch time.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diffusion: Option<DiffusionReport>,
 }
 
 fn lcg(state: &mut u64) -> f64 {
@@ -259,6 +281,13 @@ impl PlanSpec {
                 self.runs
             )));
         }
+        if !(1..=crate::diffusion::sampling::MAX_BATCH).contains(&self.batch) {
+            return Err(Error::Invalid(format!(
+                "the diffusion batch must be between 1 and {}, got {}",
+                crate::diffusion::sampling::MAX_BATCH,
+                self.batch
+            )));
+        }
         if !(0.0..=1.0).contains(&self.goal_bias) {
             return Err(Error::Invalid("goal bias must be in [0, 1]".into()));
         }
@@ -267,6 +296,31 @@ impl PlanSpec {
         }
         if self.beta.is_some_and(|b| !(0.0..=1.0).contains(&b)) {
             return Err(Error::Invalid(format!("beta must be in [0, 1], got {}", self.beta.unwrap_or(f64::NAN))));
+        }
+        let diffusion = matches!(self.planner, Planner::Dm | Planner::DmRm);
+        let name = self.planner.name();
+        if diffusion {
+            // RRT*'s settings cannot act on a diffusion planner: refuse them rather than ignore them.
+            let ignored = [
+                (self.beta.is_some(), "--beta"),
+                (self.rm_normalization.is_some(), "--rm-normalization"),
+                (self.max_iterations.is_some(), "--iterations"),
+                (self.runs != Self::DEFAULT_RUNS, "--runs"),
+                (self.sampler != Sampler::Clik, "--sampler"),
+                (self.time_limit != Self::DEFAULT_TIME, "--time"),
+                (self.range != Self::DEFAULT_RANGE, "--range"),
+                (!self.seed_paths.is_empty(), "--seed-path"),
+            ];
+            if let Some((_, flag)) = ignored.iter().find(|(set, _)| *set) {
+                return Err(Error::Invalid(format!("{flag} is a setting of the RRT* planners, not of {name}")));
+            }
+            if self.planner == Planner::Dm && self.sense == RmSense::Maximize {
+                return Err(Error::Invalid(
+                    "maximising has no effect with the dm planner (no RM guidance): use --planner dm-rm".into(),
+                ));
+            }
+        } else if self.model.is_some() || self.batch != crate::diffusion::planner::DEFAULT_BATCH {
+            return Err(Error::Invalid(format!("--model and --batch are settings of dm and dm-rm, not of {name}")));
         }
         if self.sense == RmSense::Maximize && self.planner == Planner::RrtStar && self.beta.unwrap_or(1.0) == 1.0 {
             return Err(Error::Invalid(
@@ -312,8 +366,7 @@ pub fn start_candidates(model: &RobotModel, target: &Vector3<f64>, count: usize)
 pub fn plan(spec: &PlanSpec) -> Result<Plan> {
     let model =
         Arc::new(RobotModel::from_urdf_file(&spec.urdf, &ChainSpec::new(spec.base.as_deref(), spec.tip.as_deref()))?);
-    let n = model.dof();
-    let mut clik = ClikSettings::new(&model);
+    let clik = ClikSettings::new(&model);
     spec.validate(clik.tolerance)?;
     let candidates = match &spec.start {
         Start::Configuration(q) => {
@@ -334,6 +387,27 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
             found
         }
     };
+    match spec.planner {
+        Planner::RrtStar | Planner::RrtStarRm => plan_rrt(spec, model, clik, candidates),
+        Planner::Dm | Planner::DmRm => plan_diffusion(spec, model, candidates),
+    }
+}
+
+/// What a planner stage hands to post-processing beside its path.
+struct Solved {
+    path_nodes: Vec<Vec<f64>>,
+    planning_time_s: f64,
+    first_solution_time_s: Option<f64>,
+    beta: f64,
+    iterations: u64,
+    tree_size: u64,
+    path_cost: f64,
+    diffusion: Option<DiffusionReport>,
+}
+
+/// RRT* (rrtstar, rrtstar-rm) in the C++ OMPL session.
+fn plan_rrt(spec: &PlanSpec, model: Arc<RobotModel>, mut clik: ClikSettings, candidates: Vec<Vec<f64>>) -> Result<Plan> {
+    let n = model.dof();
     let mut ws = Workspace::new(&model);
     forward_kinematics(&model, &mut ws, &candidates[0]);
     let tip = model.tip_point();
@@ -341,7 +415,7 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
 
     let (rm_planner, default_beta) = match spec.planner {
         Planner::RrtStarRm => (true, ObjectiveSettings::DEFAULT_BETA),
-        Planner::RrtStar => (false, 1.0),
+        _ => (false, 1.0),
     };
     let beta = spec.beta.unwrap_or(default_beta);
     let collision = spec.collision.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
@@ -423,18 +497,107 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
     let start = &candidates[result.start_index.min(candidates.len() - 1)];
     model.unwrap_path(start, &mut path_nodes);
 
+    let solved = Solved {
+        path_nodes,
+        planning_time_s: result.planning_time,
+        first_solution_time_s: (result.first_solution_time >= 0.0).then_some(result.first_solution_time),
+        beta,
+        iterations: result.iterations,
+        tree_size: result.tree_size,
+        path_cost: result.best_cost,
+        diffusion: None,
+    };
+    finish(spec, &model, solved, &mut |q: &[f64]| session.is_valid(q))
+}
+
+/// DM and DM-RM: one guided batch of the diffusion model, checked in the same FCL scene.
+fn plan_diffusion(spec: &PlanSpec, model: Arc<RobotModel>, candidates: Vec<Vec<f64>>) -> Result<Plan> {
+    let t0 = std::time::Instant::now();
+    if !spec.seed_paths.is_empty() {
+        return Err(Error::Invalid("seed paths seed RRT*: the dm and dm-rm planners take none".into()));
+    }
+    let model_path = match &spec.model {
+        Some(path) => path.clone(),
+        None => default_model_path(&spec.urdf).ok_or_else(|| {
+            Error::Invalid(format!(
+                "no diffusion model: give --model, or train one (rmplan train) as {}_diffusion.dm beside {}",
+                spec.urdf.file_stem().and_then(|s| s.to_str()).unwrap_or("NAME"),
+                spec.urdf.display()
+            ))
+        })?,
+    };
+    let device = burn::tensor::Device::flex();
+    let dm = DiffusionModel::read(&model_path, &device)?;
+    dm.check_robot(&model)?;
+    let checker = CollisionChecker::new(
+        &model,
+        &spec.urdf,
+        (spec.base.as_deref(), spec.tip.as_deref()),
+        spec.scene.as_deref(),
+        &ObstacleFilter::All,
+        spec.collision.as_deref(),
+        spec.self_collision.then(|| model.neutral_configuration()),
+    )?;
+    // The start: the first candidate that is collision-free, preferring one inside the data's joint range.
+    let norm = &dm.info.normalization;
+    let outside = |q: &[f64]| q.iter().enumerate().map(|(k, v)| norm.to_unit(k, *v).abs()).fold(0.0, f64::max);
+    let mut free = Vec::new();
+    for q in &candidates {
+        if checker.contact(q)?.is_none() {
+            free.push(q);
+        }
+    }
+    let Some(start) = free.iter().min_by(|a, b| (outside(a) > 1.0).cmp(&(outside(b) > 1.0))).copied() else {
+        return Err(Error::Invalid(if candidates.len() == 1 {
+            "start configuration is in collision".into()
+        } else {
+            format!("none of the {} IK solutions for the start position is collision-free", candidates.len())
+        }));
+    };
+    let rm = (spec.planner == Planner::DmRm).then_some((spec.direction, spec.sense));
+    let mut settings = DiffusionSettings::new(rm, spec.goal_tolerance, spec.seed);
+    settings.batch = spec.batch;
+    let outcome = plan_with_diffusion(
+        &model,
+        &dm,
+        &model_path,
+        start,
+        &spec.goal_position,
+        &spec.direction,
+        spec.sense,
+        &checker,
+        &settings,
+        &device,
+    )?;
+    let solved = Solved {
+        path_nodes: outcome.path,
+        planning_time_s: t0.elapsed().as_secs_f64(),
+        first_solution_time_s: None,
+        beta: 0.0,
+        iterations: 0,
+        tree_size: 0,
+        path_cost: f64::NAN,
+        diffusion: Some(outcome.report),
+    };
+    let mut is_valid = |q: &[f64]| model.within_limits(q) && matches!(checker.contact(q), Ok(None));
+    finish(spec, &model, solved, &mut is_valid)
+}
+
+/// Smooth, time and evaluate a planner's joint path (every planner's common post-processing).
+fn finish(spec: &PlanSpec, model: &RobotModel, solved: Solved, is_valid: &mut dyn FnMut(&[f64]) -> bool) -> Result<Plan> {
     let lower: Vec<f64> = model.joints().iter().map(|j| j.lower).collect();
     let upper: Vec<f64> = model.joints().iter().map(|j| j.upper).collect();
-    let timing = timing_limits(&model);
-    let mut is_valid = |q: &[f64]| session.is_valid(q);
+    let timing = timing_limits(model);
     let (trajectory, shape) =
-        smooth_and_time(&path_nodes, &lower, &upper, &timing, spec.waypoints, 0.02, &mut is_valid)?;
+        smooth_and_time(&solved.path_nodes, &lower, &upper, &timing, spec.waypoints, 0.02, is_valid)?;
 
+    let mut ws = Workspace::new(model);
+    let tip = model.tip_point();
     let options = RmOptions::default();
     let mut rm = Vec::with_capacity(trajectory.positions.len());
     let mut tip_positions = Vec::with_capacity(trajectory.positions.len());
     for q in &trajectory.positions {
-        rm.push(reflected_mass(&model, &mut ws, q, &spec.direction, &tip, &options)?.value);
+        rm.push(reflected_mass(model, &mut ws, q, &spec.direction, &tip, &options)?.value);
         let p = point_position(&ws, &tip);
         tip_positions.push([p.x, p.y, p.z]);
     }
@@ -450,22 +613,23 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
         rm,
         cumulative_rm,
         goal_error_m,
-        planning_time_s: result.planning_time,
-        first_solution_time_s: (result.first_solution_time >= 0.0).then_some(result.first_solution_time),
+        planning_time_s: solved.planning_time_s,
+        first_solution_time_s: solved.first_solution_time_s,
         planner: spec.planner.name(),
         tip_positions,
         direction: array3(&spec.direction),
-        maximize,
-        beta,
+        maximize: spec.sense == RmSense::Maximize,
+        beta: solved.beta,
         seed: spec.seed,
         shape: match shape {
             Shape::CubicSpline => "cubic-spline",
             Shape::Linear => "linear",
         },
-        path_nodes,
-        iterations: result.iterations,
-        tree_size: result.tree_size,
-        path_cost: result.best_cost,
+        path_nodes: solved.path_nodes,
+        iterations: solved.iterations,
+        tree_size: solved.tree_size,
+        path_cost: solved.path_cost,
+        diffusion: solved.diffusion,
     })
 }
 

@@ -360,3 +360,85 @@ mod tests {
         }
     }
 }
+
+/// One line of [`plot_lines`].
+#[derive(Clone, Copy, Debug)]
+pub struct Curve<'a> {
+    pub label: &'a str,
+    pub points: &'a [(f64, f64)],
+}
+
+/// A plain x–y line chart (e.g. a training loss curve) as a PNG of 900×500; `log_y` for a logarithmic y axis
+/// (every y must then be positive).
+pub fn plot_lines(
+    path: &Path,
+    title: &str,
+    (x_label, y_label): (&str, &str),
+    series: &[Curve],
+    log_y: bool,
+) -> Result<(), Error> {
+    let png = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    if !png {
+        return Err(Error::Invalid(format!("the figure file {} must end in .png", path.display())));
+    }
+    let points = || series.iter().flat_map(|s| s.points.iter());
+    if points().next().is_none() || points().any(|(x, y)| !x.is_finite() || !y.is_finite() || (log_y && *y <= 0.0)) {
+        return Err(Error::Invalid("nothing to plot, or a non-finite (or, on a log axis, non-positive) value".into()));
+    }
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for (x, y) in points() {
+        (x0, x1, y0, y1) = (x0.min(*x), x1.max(*x), y0.min(*y), y1.max(*y));
+    }
+    if x1 <= x0 {
+        x1 = x0 + 1.0;
+    }
+    if y1 <= y0 {
+        y1 = y0 * 1.1 + 1e-9;
+    }
+    let text = font_available();
+    let io = |e: String| Error::Io { path: path.to_path_buf(), reason: format!("cannot write the figure: {e}") };
+    std::fs::File::create(path).map_err(|e| io(e.to_string()))?;
+    let root = BitMapBackend::new(path, (900, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| io(e.to_string()))?;
+    let draw = |root: &Area| -> DrawResult {
+        let mut builder = ChartBuilder::on(root);
+        builder.margin(15);
+        if text {
+            builder.caption(title, (FONT_FAMILY, 22)).x_label_area_size(40).y_label_area_size(70);
+        }
+        if log_y {
+            let mut chart = builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale())?;
+            if text {
+                chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw()?;
+            }
+            for (i, s) in series.iter().enumerate() {
+                let colour = PALETTE[i % PALETTE.len()];
+                let line = chart.draw_series(LineSeries::new(s.points.iter().copied(), colour.stroke_width(2)))?;
+                if text {
+                    line.label(s.label).legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour));
+                }
+            }
+            if text {
+                chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+            }
+        } else {
+            let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1)?;
+            if text {
+                chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw()?;
+            }
+            for (i, s) in series.iter().enumerate() {
+                let colour = PALETTE[i % PALETTE.len()];
+                let line = chart.draw_series(LineSeries::new(s.points.iter().copied(), colour.stroke_width(2)))?;
+                if text {
+                    line.label(s.label).legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour));
+                }
+            }
+            if text {
+                chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+            }
+        }
+        Ok(())
+    };
+    draw(&root).map_err(|e| io(e.to_string()))?;
+    root.present().map_err(|e| io(e.to_string()))
+}

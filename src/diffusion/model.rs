@@ -1,0 +1,246 @@
+//! A trained diffusion model: the network, its schedule, the per-joint normalisation and the robot it was trained
+//! for, in one file.
+//!
+//! # File format (`.dm`)
+//! `RMPLAN-DM1\n`, then a little-endian u64 byte count and that many bytes of JSON ([`ModelInfo`]), then a u64
+//! byte count and the network's weights as a burnpack record (burn's own format). Trajectories are normalised per
+//! joint to [−1, 1] over the training data's range: `q = offset + scale · x`.
+
+use std::path::Path;
+
+use burn::module::Module;
+use burn::store::ModuleRecord;
+use burn::tensor::{Bytes, Device};
+use serde::{Deserialize, Serialize};
+
+use crate::diffusion::dataset::TrajectoryDataset;
+use crate::diffusion::network::{TemporalUNet, UNetConfig};
+use crate::diffusion::schedule::NoiseSchedule;
+use crate::error::{Error, Result};
+use crate::robot::RobotModel;
+
+pub const MAGIC: &[u8] = b"RMPLAN-DM1\n";
+pub const DEFAULT_STEPS: usize = 25;
+/// Smallest normalisation half-range (rad or m): a joint that never moves in the data is not divided by zero.
+const MIN_SCALE: f64 = 1e-3;
+
+/// `q = offset + scale · x` per joint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Normalization {
+    pub offset: Vec<f64>,
+    pub scale: Vec<f64>,
+}
+
+impl Normalization {
+    /// Each joint's data range onto [−1, 1].
+    pub fn from_data(data: &TrajectoryDataset) -> Normalization {
+        let n = data.info.dof();
+        let mut lo = vec![f64::INFINITY; n];
+        let mut hi = vec![f64::NEG_INFINITY; n];
+        for waypoint in data.trajectories.chunks_exact(n) {
+            for k in 0..n {
+                lo[k] = lo[k].min(waypoint[k] as f64);
+                hi[k] = hi[k].max(waypoint[k] as f64);
+            }
+        }
+        Normalization {
+            offset: lo.iter().zip(&hi).map(|(a, b)| 0.5 * (a + b)).collect(),
+            scale: lo.iter().zip(&hi).map(|(a, b)| (0.5 * (b - a)).max(MIN_SCALE)).collect(),
+        }
+    }
+
+    pub fn to_unit(&self, k: usize, q: f64) -> f64 {
+        (q - self.offset[k]) / self.scale[k]
+    }
+
+    pub fn to_joint(&self, k: usize, x: f64) -> f64 {
+        self.offset[k] + self.scale[k] * x
+    }
+}
+
+/// How the model was trained (for the record; not used by sampling).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrainingRecord {
+    pub steps: u64,
+    pub batch: usize,
+    pub learning_rate: f64,
+    pub seed: u64,
+    pub ema_decay: f64,
+    pub final_loss: f64,
+    pub seconds: f64,
+    pub data: String,
+    pub data_count: usize,
+}
+
+/// The JSON header of a model file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelInfo {
+    pub robot: String,
+    pub base: String,
+    pub tip: String,
+    pub joint_names: Vec<String>,
+    pub horizon: usize,
+    pub diffusion_steps: usize,
+    pub network: UNetConfig,
+    pub normalization: Normalization,
+    pub training: TrainingRecord,
+}
+
+#[derive(Debug)]
+pub struct DiffusionModel {
+    pub info: ModelInfo,
+    pub network: TemporalUNet,
+    pub schedule: NoiseSchedule,
+}
+
+impl DiffusionModel {
+    /// A fresh (untrained) model for this data.
+    pub fn new(data: &TrajectoryDataset, network: UNetConfig, device: &Device) -> Result<DiffusionModel> {
+        network.validate().map_err(Error::Invalid)?;
+        if network.dof != data.info.dof() {
+            return Err(Error::Invalid(format!("network for {} joints, data has {}", network.dof, data.info.dof())));
+        }
+        if data.info.horizon % network.horizon_divisor() != 0 {
+            return Err(Error::Invalid(format!(
+                "the horizon ({}) must be a multiple of {}",
+                data.info.horizon,
+                network.horizon_divisor()
+            )));
+        }
+        let info = ModelInfo {
+            robot: data.info.robot.clone(),
+            base: data.info.base.clone(),
+            tip: data.info.tip.clone(),
+            joint_names: data.info.joint_names.clone(),
+            horizon: data.info.horizon,
+            diffusion_steps: DEFAULT_STEPS,
+            normalization: Normalization::from_data(data),
+            network: network.clone(),
+            training: TrainingRecord::default(),
+        };
+        Ok(DiffusionModel { network: network.init(device), schedule: NoiseSchedule::cosine(DEFAULT_STEPS), info })
+    }
+
+    pub fn dof(&self) -> usize {
+        self.info.joint_names.len()
+    }
+
+    pub fn to_bytes(&self) -> Result<Vec<u8>> {
+        let header = serde_json::to_vec(&self.info).map_err(|e| Error::Invalid(format!("model header: {e}")))?;
+        let weights = self
+            .network
+            .clone()
+            .into_record()
+            .into_bytes()
+            .map_err(|e| Error::Invalid(format!("model weights: {e}")))?;
+        let mut bytes = Vec::with_capacity(MAGIC.len() + 16 + header.len() + weights.len());
+        bytes.extend_from_slice(MAGIC);
+        bytes.extend_from_slice(&(header.len() as u64).to_le_bytes());
+        bytes.extend_from_slice(&header);
+        bytes.extend_from_slice(&(weights.len() as u64).to_le_bytes());
+        bytes.extend_from_slice(&weights);
+        Ok(bytes)
+    }
+
+    pub fn read(path: &Path, device: &Device) -> Result<DiffusionModel> {
+        let bytes = std::fs::read(path).map_err(|e| Error::Io { path: path.to_path_buf(), reason: e.to_string() })?;
+        Self::from_bytes(&bytes, device).map_err(|reason| Error::Io {
+            path: path.to_path_buf(),
+            reason: format!("not a usable rmplan diffusion model: {reason}"),
+        })
+    }
+
+    pub fn from_bytes(bytes: &[u8], device: &Device) -> std::result::Result<DiffusionModel, String> {
+        let rest = bytes.strip_prefix(MAGIC).ok_or("it does not start with RMPLAN-DM1")?;
+        let (header, rest) = take_block(rest, "header")?;
+        let info: ModelInfo = serde_json::from_slice(header).map_err(|e| format!("bad header: {e}"))?;
+        let (weights, rest) = take_block(rest, "weights")?;
+        if !rest.is_empty() {
+            return Err(format!("{} bytes after the weights", rest.len()));
+        }
+        info.network.validate()?;
+        let n = info.joint_names.len();
+        let norm = &info.normalization;
+        let consistent = info.network.dof == n
+            && norm.offset.len() == n
+            && norm.scale.len() == n
+            && norm.offset.iter().chain(&norm.scale).all(|v| v.is_finite())
+            && norm.scale.iter().all(|s| *s > 0.0)
+            && info.horizon >= 2
+            && info.horizon % info.network.horizon_divisor() == 0
+            && (1..=1000).contains(&info.diffusion_steps);
+        if !consistent {
+            return Err("the header's joint count, normalisation, horizon or step count are inconsistent".into());
+        }
+        let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(weights.to_vec()))
+            .map_err(|e| format!("bad weights: {e}"))?;
+        let network = info
+            .network
+            .init(device)
+            .try_load_record(record)
+            .map_err(|e| format!("the weights do not fit the network: {e}"))?;
+        Ok(DiffusionModel { schedule: NoiseSchedule::cosine(info.diffusion_steps), network, info })
+    }
+
+    /// The model must be for this chain: same joints in the same order.
+    pub fn check_robot(&self, model: &RobotModel) -> Result<()> {
+        if self.info.joint_names != model.joint_names() {
+            return Err(Error::Invalid(format!(
+                "the diffusion model was trained for {} with joints [{}], not for this chain [{}]",
+                self.info.robot,
+                self.info.joint_names.join(", "),
+                model.joint_names().join(", ")
+            )));
+        }
+        Ok(())
+    }
+}
+
+fn take_block<'a>(bytes: &'a [u8], what: &str) -> std::result::Result<(&'a [u8], &'a [u8]), String> {
+    let truncated = || format!("truncated ({what})");
+    let len: [u8; 8] = bytes.get(..8).ok_or_else(truncated)?.try_into().expect("8 bytes");
+    let len = usize::try_from(u64::from_le_bytes(len)).map_err(|_| truncated())?;
+    let end = 8usize.checked_add(len).ok_or_else(truncated)?;
+    let block = bytes.get(8..end).ok_or_else(truncated)?;
+    Ok((block, &bytes[end..]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diffusion::training::tests::{tiny_data, tiny_network};
+
+    #[test]
+    fn file_round_trip_and_bad_files() {
+        let device = Device::flex();
+        let data = tiny_data(4, 16, 3);
+        let model = DiffusionModel::new(&data, tiny_network(3), &device).unwrap();
+        let bytes = model.to_bytes().unwrap();
+        let back = DiffusionModel::from_bytes(&bytes, &device).unwrap();
+        assert_eq!(back.info, model.info);
+        assert_eq!(back.schedule, model.schedule);
+        // Same weights: the same output.
+        let x = burn::tensor::Tensor::<3>::ones([1, 16, 3], &device);
+        let (a, b) = (model.network.forward(x.clone(), &[3]), back.network.forward(x, &[3]));
+        let diff: f32 = (a - b).abs().max().into_scalar::<f32>();
+        assert!(diff < 1e-6);
+        for cut in [0, 5, 20, bytes.len() / 2, bytes.len() - 1] {
+            let error = DiffusionModel::from_bytes(&bytes[..cut], &device).err().unwrap();
+            assert!(error.contains("truncated") || error.contains("RMPLAN-DM1") || error.contains("bad"), "{error}");
+        }
+        assert!(DiffusionModel::from_bytes(b"RMPLAN-DM1\n\x02\0\0\0\0\0\0\0{}", &device).is_err());
+        let mut longer = bytes.clone();
+        longer.push(0);
+        assert!(DiffusionModel::from_bytes(&longer, &device).unwrap_err().contains("after the weights"));
+        // A header that does not fit the weights (another network size).
+        let mut other = model.info.clone();
+        other.network.dim = 16;
+        let header = serde_json::to_vec(&other).unwrap();
+        let weights_at = MAGIC.len() + 8 + serde_json::to_vec(&model.info).unwrap().len();
+        let mut swapped = MAGIC.to_vec();
+        swapped.extend((header.len() as u64).to_le_bytes());
+        swapped.extend(&header);
+        swapped.extend(&bytes[weights_at..]);
+        assert!(DiffusionModel::from_bytes(&swapped, &device).unwrap_err().contains("do not fit"));
+    }
+}

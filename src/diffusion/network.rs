@@ -1,0 +1,258 @@
+//! The noise predictor ε_θ(τ_t, t): the temporal U-Net of Janner et al. 2022 (Diffuser), which the source paper
+//! uses. 1-D convolutions over the horizon (kernel 5), group norm, Mish, a sinusoidal step embedding added in
+//! every residual block, two down-samplings (stride-2 convolutions) and two up-samplings (transposed
+//! convolutions) with skip connections.
+//!
+//! Layout: trajectories are `[batch, horizon, dof]` outside and `[batch, channels, horizon]` inside.
+
+use burn::module::Module;
+use burn::nn::conv::{Conv1d, Conv1dConfig, ConvTranspose1d, ConvTranspose1dConfig};
+use burn::nn::{GroupNorm, GroupNormConfig, Linear, LinearConfig, PaddingConfig1d};
+use burn::tensor::{Device, Tensor};
+use serde::{Deserialize, Serialize};
+
+/// Sizes of the network (stored in the model file).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct UNetConfig {
+    /// Joints per waypoint (input and output channels).
+    pub dof: usize,
+    /// Channels of the first level; level k has `dim · multipliers[k]`.
+    pub dim: usize,
+    pub multipliers: Vec<usize>,
+    pub kernel: usize,
+    pub groups: usize,
+}
+
+impl UNetConfig {
+    /// ~1 M parameters: trains in about an hour on two CPU cores (BENCHMARKS.md).
+    pub fn standard(dof: usize) -> UNetConfig {
+        UNetConfig { dof, dim: 32, multipliers: vec![1, 2, 4], kernel: 5, groups: 8 }
+    }
+
+    /// The horizon must halve evenly at every down-sampling.
+    pub fn horizon_divisor(&self) -> usize {
+        1 << (self.multipliers.len() - 1)
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        if self.dof == 0 || self.dim == 0 || self.multipliers.len() < 2 || self.kernel % 2 == 0 {
+            return Err("network: dof, dim > 0, two levels or more and an odd kernel".into());
+        }
+        if self.multipliers.iter().any(|&m| m == 0 || (self.dim * m) % self.groups != 0) {
+            return Err(format!("network: channel counts must be multiples of {} groups", self.groups));
+        }
+        Ok(())
+    }
+
+    pub fn init(&self, device: &Device) -> TemporalUNet {
+        TemporalUNet::new(self, device)
+    }
+}
+
+/// Mish, x · tanh(softplus(x)), in the exp-only form x · n / (n + 2), n = e (e + 2), e = exp(min(x, 20)): the same
+/// function (tanh(ln(1 + e)) = ((1+e)² − 1) / ((1+e)² + 1)), several times faster on the CPU backend.
+pub fn mish<const D: usize>(x: Tensor<D>) -> Tensor<D> {
+    let e = x.clone().clamp_max(20.0).exp();
+    let n = e.clone() * (e + 2.0);
+    x * n.clone() / (n + 2.0)
+}
+
+/// Conv1d (same padding) → GroupNorm → Mish.
+#[derive(Module, Debug)]
+pub struct ConvBlock {
+    conv: Conv1d,
+    norm: GroupNorm,
+}
+
+impl ConvBlock {
+    fn new(channels_in: usize, channels_out: usize, config: &UNetConfig, device: &Device) -> ConvBlock {
+        ConvBlock {
+            conv: Conv1dConfig::new(channels_in, channels_out, config.kernel)
+                .with_padding(PaddingConfig1d::Explicit(config.kernel / 2, config.kernel / 2))
+                .init(device),
+            norm: GroupNormConfig::new(config.groups, channels_out).init(device),
+        }
+    }
+
+    fn forward(&self, x: Tensor<3>) -> Tensor<3> {
+        mish(self.norm.forward(self.conv.forward(x)))
+    }
+}
+
+/// Two conv blocks, the step embedding added between them, and a residual 1×1 convolution.
+#[derive(Module, Debug)]
+pub struct ResidualBlock {
+    first: ConvBlock,
+    second: ConvBlock,
+    time: Linear,
+    residual: Option<Conv1d>,
+}
+
+impl ResidualBlock {
+    fn new(channels_in: usize, channels_out: usize, config: &UNetConfig, device: &Device) -> ResidualBlock {
+        ResidualBlock {
+            first: ConvBlock::new(channels_in, channels_out, config, device),
+            second: ConvBlock::new(channels_out, channels_out, config, device),
+            time: LinearConfig::new(config.dim, channels_out).init(device),
+            residual: (channels_in != channels_out).then(|| Conv1dConfig::new(channels_in, channels_out, 1).init(device)),
+        }
+    }
+
+    /// `x`: `[batch, channels_in, length]`, `t`: the step embedding `[batch, dim]`.
+    fn forward(&self, x: Tensor<3>, t: Tensor<2>) -> Tensor<3> {
+        let shift: Tensor<3> = self.time.forward(mish(t)).unsqueeze_dim(2);
+        let h = self.second.forward(self.first.forward(x.clone()) + shift);
+        let skip = match &self.residual {
+            Some(conv) => conv.forward(x),
+            None => x,
+        };
+        h + skip
+    }
+}
+
+#[derive(Module, Debug)]
+pub struct DownLevel {
+    first: ResidualBlock,
+    second: ResidualBlock,
+    down: Option<Conv1d>,
+}
+
+#[derive(Module, Debug)]
+pub struct UpLevel {
+    first: ResidualBlock,
+    second: ResidualBlock,
+    up: ConvTranspose1d,
+}
+
+#[derive(Module, Debug)]
+pub struct TemporalUNet {
+    time_in: Linear,
+    time_out: Linear,
+    downs: Vec<DownLevel>,
+    mid_first: ResidualBlock,
+    mid_second: ResidualBlock,
+    ups: Vec<UpLevel>,
+    final_block: ConvBlock,
+    final_conv: Conv1d,
+    dim: usize,
+}
+
+impl TemporalUNet {
+    fn new(config: &UNetConfig, device: &Device) -> TemporalUNet {
+        let mut channels = vec![config.dof];
+        channels.extend(config.multipliers.iter().map(|m| config.dim * m));
+        let pairs: Vec<(usize, usize)> = channels.windows(2).map(|w| (w[0], w[1])).collect();
+        let levels = pairs.len();
+        let downs = pairs
+            .iter()
+            .enumerate()
+            .map(|(k, &(cin, cout))| DownLevel {
+                first: ResidualBlock::new(cin, cout, config, device),
+                second: ResidualBlock::new(cout, cout, config, device),
+                down: (k + 1 < levels).then(|| {
+                    Conv1dConfig::new(cout, cout, 3)
+                        .with_stride(2)
+                        .with_padding(PaddingConfig1d::Explicit(1, 1))
+                        .init(device)
+                }),
+            })
+            .collect();
+        let deepest = *channels.last().expect("levels");
+        let ups = pairs[1..]
+            .iter()
+            .rev()
+            .map(|&(cin, cout)| UpLevel {
+                first: ResidualBlock::new(2 * cout, cin, config, device),
+                second: ResidualBlock::new(cin, cin, config, device),
+                up: ConvTranspose1dConfig::new([cin, cin], 4).with_stride(2).with_padding(1).init(device),
+            })
+            .collect();
+        TemporalUNet {
+            time_in: LinearConfig::new(config.dim, 4 * config.dim).init(device),
+            time_out: LinearConfig::new(4 * config.dim, config.dim).init(device),
+            downs,
+            mid_first: ResidualBlock::new(deepest, deepest, config, device),
+            mid_second: ResidualBlock::new(deepest, deepest, config, device),
+            ups,
+            final_block: ConvBlock::new(config.dim, config.dim, config, device),
+            final_conv: Conv1dConfig::new(config.dim, config.dof, 1).init(device),
+            dim: config.dim,
+        }
+    }
+
+    /// Sinusoidal embedding of the diffusion steps `[batch]` → `[batch, dim]`.
+    fn step_embedding(&self, steps: &[usize], device: &Device) -> Tensor<2> {
+        let half = self.dim / 2;
+        let scale = (10_000f64).ln() / (half as f64 - 1.0).max(1.0);
+        let mut values = Vec::with_capacity(steps.len() * self.dim);
+        for &t in steps {
+            let (mut sin, mut cos) = (Vec::with_capacity(half), Vec::with_capacity(half));
+            for k in 0..half {
+                let angle = t as f64 * (-(k as f64) * scale).exp();
+                sin.push(angle.sin() as f32);
+                cos.push(angle.cos() as f32);
+            }
+            values.extend(sin);
+            values.extend(cos);
+        }
+        Tensor::<1>::from_floats(values.as_slice(), device).reshape([steps.len(), self.dim])
+    }
+
+    /// ε̂ for noisy trajectories `x` `[batch, horizon, dof]` at diffusion steps `steps` (one per trajectory).
+    pub fn forward(&self, x: Tensor<3>, steps: &[usize]) -> Tensor<3> {
+        let device = x.device();
+        let t = self.step_embedding(steps, &device);
+        let t = self.time_out.forward(mish(self.time_in.forward(t)));
+        let mut h = x.swap_dims(1, 2);
+        let mut skips = Vec::with_capacity(self.downs.len());
+        for level in &self.downs {
+            h = level.first.forward(h, t.clone());
+            h = level.second.forward(h, t.clone());
+            skips.push(h.clone());
+            if let Some(down) = &level.down {
+                h = down.forward(h);
+            }
+        }
+        h = self.mid_first.forward(h, t.clone());
+        h = self.mid_second.forward(h, t.clone());
+        for level in &self.ups {
+            let skip = skips.pop().expect("one skip per level");
+            h = Tensor::cat(vec![h, skip], 1);
+            h = level.first.forward(h, t.clone());
+            h = level.second.forward(h, t.clone());
+            h = level.up.forward(h);
+        }
+        self.final_conv.forward(self.final_block.forward(h)).swap_dims(1, 2)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn output_has_the_input_shape_and_parameter_count_is_about_a_million() {
+        let device = Device::flex();
+        let net = UNetConfig::standard(6).init(&device);
+        let x = Tensor::<3>::zeros([3, 48, 6], &device);
+        let y = net.forward(x, &[1, 10, 25]);
+        assert_eq!(y.dims(), [3, 48, 6]);
+        let params = net.num_params();
+        assert!((700_000..1_500_000).contains(&params), "{params} parameters");
+        // Another joint count and horizon.
+        let net7 = UNetConfig::standard(7).init(&device);
+        assert_eq!(net7.forward(Tensor::<3>::zeros([2, 16, 7], &device), &[3, 4]).dims(), [2, 16, 7]);
+    }
+
+    #[test]
+    fn mish_matches_its_definition() {
+        let device = Device::flex();
+        let xs = [-30.0f32, -3.0, -0.5, 0.0, 0.7, 4.0, 25.0];
+        let y: Vec<f32> = mish(Tensor::<1>::from_floats(xs, &device)).into_data().try_to_vec().unwrap();
+        for (x, y) in xs.iter().zip(&y) {
+            let x = *x as f64;
+            let expected = x * (x.exp().ln_1p()).tanh();
+            assert!((*y as f64 - expected).abs() < 1e-5 * (1.0 + expected.abs()), "mish({x}) = {y}, expected {expected}");
+        }
+    }
+}

@@ -1,0 +1,232 @@
+//! The diffusion planners `dm` and `dm-rm` as a stage of the planning pipeline: one guided batch → the valid
+//! samples → a short CLIK correction of the last waypoints onto the goal → the best sample as the joint path.
+//!
+//! * Valid: every waypoint within the joint limits, no joint jumping more than [`MAX_JOINT_STEP`] between
+//!   waypoints (twice the data set's bound: a jump is not a motion the model learnt), and every waypoint and the
+//!   motion between consecutive ones collision-free (the FCL scene of the other planners, same resolution).
+//! * Goal correction: plain CLIK (for `dm-rm`, with the nullspace RM term) moves the last waypoint onto the goal
+//!   from where the sample ended; the change is blended into the last [`CORRECTION_WAYPOINTS`] waypoints with a
+//!   smoothstep weight, so the trajectory stays smooth, and the result is checked again.
+//! * Best: `dm` (the paper's unguided baseline) keeps the sample closest to the goal; `dm-rm` the one with the
+//!   lowest (or, maximising, highest) cumulative RM among those within the goal tolerance after correction.
+
+use std::path::{Path, PathBuf};
+
+use burn::tensor::Device;
+use nalgebra::Vector3;
+use serde::Serialize;
+
+use crate::diffusion::model::DiffusionModel;
+use crate::diffusion::sampling::{sample, GuidanceSettings, RmGuidance, SampleRequest};
+use crate::error::{Error, Result};
+use crate::kinematics::{forward_kinematics, point_position};
+use crate::planning::clik::{self, ClikSettings, ClikWorkspace};
+use crate::planning::objective::RmSense;
+use crate::planning::validity::CollisionChecker;
+use crate::reflected_mass::{reflected_mass, RmOptions};
+use crate::robot::RobotModel;
+use crate::workspace::Workspace;
+
+/// Largest joint change between consecutive waypoints of a valid sample (rad or m).
+pub const MAX_JOINT_STEP: f64 = 0.6;
+/// Waypoints at the end of a sample that the goal correction moves.
+pub const CORRECTION_WAYPOINTS: usize = 12;
+pub const DEFAULT_BATCH: usize = 64;
+
+/// The shipped model beside a URDF: `NAME_diffusion.dm` beside `NAME.urdf`.
+pub fn default_model_path(urdf: &Path) -> Option<PathBuf> {
+    let stem = urdf.file_stem()?.to_str()?;
+    let path = urdf.with_file_name(format!("{stem}_diffusion.dm"));
+    path.is_file().then_some(path)
+}
+
+#[derive(Clone, Debug)]
+pub struct DiffusionSettings {
+    pub guidance: GuidanceSettings,
+    pub batch: usize,
+    pub seed: u64,
+    pub goal_tolerance: f64,
+}
+
+impl DiffusionSettings {
+    /// `rm`: `None` for `dm`, the direction and sense for `dm-rm`.
+    pub fn new(rm: Option<(Vector3<f64>, RmSense)>, goal_tolerance: f64, seed: u64) -> DiffusionSettings {
+        let rm = rm.map(|(direction, sense)| RmGuidance {
+            direction,
+            sense,
+            weight: GuidanceSettings::DEFAULT_RM_WEIGHT,
+            near_goal_nullspace: true,
+        });
+        DiffusionSettings { guidance: GuidanceSettings::new(rm), batch: DEFAULT_BATCH, seed, goal_tolerance }
+    }
+}
+
+/// One valid sample, as evaluated.
+#[derive(Clone, Debug, Serialize)]
+pub struct EvaluatedSample {
+    pub positions: Vec<Vec<f64>>,
+    pub cumulative_rm: f64,
+    /// Before and after the goal correction.
+    pub goal_error_before_m: f64,
+    pub goal_error_m: f64,
+}
+
+/// What the diffusion stage reports beside the path.
+#[derive(Clone, Debug, Serialize)]
+pub struct DiffusionReport {
+    pub model: String,
+    pub batch: usize,
+    pub valid_samples: usize,
+    /// Samples dropped: in collision, outside the limits or jumping, missing the goal after correction.
+    pub rejected_collision: usize,
+    pub rejected_limits: usize,
+    pub rejected_goal: usize,
+    pub goal_error_before_correction_m: f64,
+    pub goal_error_after_correction_m: f64,
+    /// Time of the guided batch (network and gradients), s.
+    pub batch_time_s: f64,
+    #[serde(skip)]
+    pub samples: Vec<EvaluatedSample>,
+}
+
+pub struct DiffusionOutcome {
+    pub path: Vec<Vec<f64>>,
+    pub report: DiffusionReport,
+}
+
+enum Verdict {
+    Valid,
+    Limits,
+    Collision,
+}
+
+fn check_sample(robot: &RobotModel, checker: &CollisionChecker, path: &[Vec<f64>]) -> Result<Verdict> {
+    if path.iter().any(|q| !robot.within_limits(q) || q.iter().any(|v| !v.is_finite())) {
+        return Ok(Verdict::Limits);
+    }
+    if path.windows(2).any(|w| w[0].iter().zip(&w[1]).any(|(a, b)| (a - b).abs() > MAX_JOINT_STEP)) {
+        return Ok(Verdict::Limits);
+    }
+    Ok(if checker.path_contact(path)?.is_some() { Verdict::Collision } else { Verdict::Valid })
+}
+
+fn tip_error(robot: &RobotModel, ws: &mut Workspace, q: &[f64], goal: &Vector3<f64>) -> f64 {
+    forward_kinematics(robot, ws, q);
+    (point_position(ws, &robot.tip_point()) - goal).norm()
+}
+
+/// Move the last waypoint onto the goal and blend the change into the last waypoints; `None` if CLIK fails.
+fn correct_goal(
+    robot: &RobotModel,
+    path: &[Vec<f64>],
+    goal: &Vector3<f64>,
+    clik_settings: &ClikSettings,
+    buffers: &mut ClikWorkspace,
+) -> Option<Vec<Vec<f64>>> {
+    let h = path.len();
+    let last = &path[h - 1];
+    let mut target = vec![0.0; robot.dof()];
+    clik::solve(robot, buffers, last, goal, clik_settings, &mut target)?;
+    let delta: Vec<f64> = target.iter().zip(last).map(|(a, b)| a - b).collect();
+    let span = CORRECTION_WAYPOINTS.min(h - 1);
+    let from = h - 1 - span;
+    let mut corrected = path.to_vec();
+    for (i, q) in corrected.iter_mut().enumerate().skip(from + 1) {
+        let s = (i - from) as f64 / span as f64;
+        let w = s * s * (3.0 - 2.0 * s);
+        q.iter_mut().zip(&delta).for_each(|(v, d)| *v += w * d);
+    }
+    Some(corrected)
+}
+
+/// Sample, filter, correct and choose. `direction` is the evaluation direction of RM (the guidance's for
+/// `dm-rm`; for `dm` the plan's direction, used only to report RM).
+#[allow(clippy::too_many_arguments)]
+pub fn plan_with_diffusion(
+    robot: &RobotModel,
+    model: &DiffusionModel,
+    model_path: &Path,
+    start: &[f64],
+    goal: &Vector3<f64>,
+    direction: &Vector3<f64>,
+    sense: RmSense,
+    checker: &CollisionChecker,
+    settings: &DiffusionSettings,
+    device: &Device,
+) -> Result<DiffusionOutcome> {
+    let request =
+        SampleRequest { start, goal: *goal, batch: settings.batch, seed: settings.seed, guidance: &settings.guidance };
+    let batch = sample(model, robot, &request, device)?;
+    let mut ws = Workspace::new(robot);
+    let mut buffers = ClikWorkspace::new(robot);
+    let mut clik_settings = ClikSettings::new(robot);
+    let rm_guided = settings.guidance.rm.is_some();
+    if rm_guided {
+        clik_settings = clik_settings.with_nullspace(*direction, sense);
+    }
+    let options = RmOptions::default();
+    let tip = robot.tip_point();
+    let (mut rejected_collision, mut rejected_limits, mut rejected_goal) = (0, 0, 0);
+    let mut samples = Vec::new();
+    for mut path in batch.trajectories {
+        // Whole turns of the start carry through the sample (the model saw starts folded into [−π, π]).
+        robot.unwrap_path(start, &mut path);
+        match check_sample(robot, checker, &path)? {
+            Verdict::Limits => {
+                rejected_limits += 1;
+                continue;
+            }
+            Verdict::Collision => {
+                rejected_collision += 1;
+                continue;
+            }
+            Verdict::Valid => {}
+        }
+        let before = tip_error(robot, &mut ws, path.last().expect("horizon >= 2"), goal);
+        let corrected = correct_goal(robot, &path, goal, &clik_settings, &mut buffers)
+            .filter(|c| matches!(check_sample(robot, checker, c), Ok(Verdict::Valid)));
+        let Some(path) = corrected.or_else(|| (before <= settings.goal_tolerance).then_some(path)) else {
+            rejected_goal += 1;
+            continue;
+        };
+        let after = tip_error(robot, &mut ws, path.last().expect("horizon >= 2"), goal);
+        if after > settings.goal_tolerance {
+            rejected_goal += 1;
+            continue;
+        }
+        let mut cumulative_rm = 0.0;
+        for q in &path {
+            cumulative_rm += reflected_mass(robot, &mut ws, q, direction, &tip, &options)?.value;
+        }
+        samples.push(EvaluatedSample { positions: path, cumulative_rm, goal_error_before_m: before, goal_error_m: after });
+    }
+    let best = if rm_guided {
+        let key = |s: &EvaluatedSample| match sense {
+            RmSense::Minimize => s.cumulative_rm,
+            RmSense::Maximize => -s.cumulative_rm,
+        };
+        samples.iter().min_by(|a, b| key(a).total_cmp(&key(b)))
+    } else {
+        samples.iter().min_by(|a, b| a.goal_error_before_m.total_cmp(&b.goal_error_before_m))
+    };
+    let Some(best) = best.cloned() else {
+        return Err(Error::Invalid(format!(
+            "none of the {} diffusion samples is valid ({rejected_collision} in collision, {rejected_limits} outside \
+             the joint limits or jumping, {rejected_goal} not within {} m of the goal after correction)",
+            settings.batch, settings.goal_tolerance
+        )));
+    };
+    let report = DiffusionReport {
+        model: model_path.display().to_string(),
+        batch: settings.batch,
+        valid_samples: samples.len(),
+        rejected_collision,
+        rejected_limits,
+        rejected_goal,
+        goal_error_before_correction_m: best.goal_error_before_m,
+        goal_error_after_correction_m: best.goal_error_m,
+        batch_time_s: batch.seconds,
+        samples,
+    };
+    Ok(DiffusionOutcome { path: best.positions, report })
+}

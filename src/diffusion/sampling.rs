@@ -1,0 +1,294 @@
+//! Guided denoising (the source paper's Algorithm 1): a batch of noise trajectories, the start configuration
+//! imposed at every step, and the reverse mean shifted by `g = −λ₁ ∇J_RM − λ₂ ∇J_goal`.
+//!
+//! * `J_RM = Σ_i m_u(θ_i)` over the waypoints after the start (minus that for maximising), its gradient from the
+//!   core's closed-form `∂m_u/∂θ`.
+//! * `J_goal = Σ_{i ≥ H−h} γ₁ ρ(‖x_goal − f(θ_i)‖) (+ γ₂ ‖Log(R_i R_goalᵀ)‖ with a goal orientation)`, its gradient
+//!   from the kinematic Jacobian; ρ is the distance, made quadratic within [`GOAL_SMOOTHING`] of the goal (a
+//!   Huber norm) so the pull does not chatter once the goal is reached.
+//! * On the last h waypoints the RM gradient is projected onto the nullspace of the tip's position Jacobian:
+//!   RM keeps improving there without pulling the tip off the goal (the paper's DM-RM loses its RM gains near the
+//!   goal, where its goal term dominates).
+//! * Both gradients are taken at the step's prediction of the clean trajectory, x̂₀ (clipped to the data range),
+//!   rather than at the noisy τ_t, whose early-step RM gradient is that of noise; each waypoint's shift is
+//!   clipped to [`GuidanceSettings::max_shift`] (model units).
+//!
+//! Gradients are computed per trajectory on rayon threads; the network runs on burn's flex CPU backend.
+
+use std::time::Instant;
+
+use burn::tensor::{Device, Tensor};
+use nalgebra::{DMatrix, Matrix3, Rotation3, Vector3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
+
+use crate::diffusion::model::DiffusionModel;
+use crate::error::{Error, Result};
+use crate::kinematics::{forward_kinematics, point_jacobian, point_position, tip_pose};
+use crate::planning::objective::RmSense;
+use crate::reflected_mass::{reflected_mass_gradient, RmOptions};
+use crate::robot::RobotModel;
+use crate::workspace::Workspace;
+
+/// Distance (m) below which the goal pull falls off linearly (Huber).
+pub const GOAL_SMOOTHING: f64 = 0.02;
+pub const MAX_BATCH: usize = 4096;
+
+/// RM guidance.
+#[derive(Clone, Debug)]
+pub struct RmGuidance {
+    pub direction: Vector3<f64>,
+    pub sense: RmSense,
+    /// λ₁ (model units per kg/rad).
+    pub weight: f64,
+    /// Keep descending RM on the last h waypoints, in the nullspace of the goal.
+    pub near_goal_nullspace: bool,
+}
+
+#[derive(Clone, Debug)]
+pub struct GuidanceSettings {
+    /// `None`: start and goal guidance only (the paper's unguided DM).
+    pub rm: Option<RmGuidance>,
+    /// λ₂ · γ₁ (model units per metre of goal distance gradient).
+    pub goal_weight: f64,
+    /// γ₂ / γ₁, with a goal orientation.
+    pub orientation_weight: f64,
+    pub goal_orientation: Option<Matrix3<f64>>,
+    /// h: the waypoints the goal term acts on.
+    pub goal_waypoints: usize,
+    /// Largest shift of one waypoint per denoising step (model units).
+    pub max_shift: f64,
+}
+
+impl GuidanceSettings {
+    pub const DEFAULT_GOAL_WEIGHT: f64 = 0.5;
+    pub const DEFAULT_RM_WEIGHT: f64 = 0.02;
+    pub const DEFAULT_GOAL_WAYPOINTS: usize = 5;
+
+    pub fn new(rm: Option<RmGuidance>) -> GuidanceSettings {
+        GuidanceSettings {
+            rm,
+            goal_weight: Self::DEFAULT_GOAL_WEIGHT,
+            orientation_weight: 0.1,
+            goal_orientation: None,
+            goal_waypoints: Self::DEFAULT_GOAL_WAYPOINTS,
+            max_shift: 0.1,
+        }
+    }
+}
+
+/// One guided batch.
+pub struct SampleRequest<'a> {
+    pub start: &'a [f64],
+    pub goal: Vector3<f64>,
+    pub batch: usize,
+    pub seed: u64,
+    pub guidance: &'a GuidanceSettings,
+}
+
+/// The batch's trajectories in joint space (`batch` × `horizon` × `dof`), and the time the sampling took.
+pub struct SampleBatch {
+    pub trajectories: Vec<Vec<Vec<f64>>>,
+    pub seconds: f64,
+}
+
+struct GuidanceBuffers {
+    ws: Workspace,
+    jacobian: DMatrix<f64>,
+    gradient: Vec<f64>,
+    q: Vec<f64>,
+    g: Vec<f64>,
+}
+
+/// Guidance shift for one trajectory `x0` (model units, `horizon × dof`), written into `shift`.
+#[allow(clippy::too_many_arguments)]
+fn guidance_shift(
+    robot: &RobotModel,
+    model: &DiffusionModel,
+    settings: &GuidanceSettings,
+    goal: &Vector3<f64>,
+    x0: &[f32],
+    shift: &mut [f32],
+    buffers: &mut GuidanceBuffers,
+) {
+    let n = robot.dof();
+    let h = x0.len() / n;
+    let norm = &model.info.normalization;
+    let tip = robot.tip_point();
+    let options = RmOptions::default();
+    let goal_from = h.saturating_sub(settings.goal_waypoints).max(1);
+    shift[..n].iter_mut().for_each(|s| *s = 0.0); // the start is imposed
+    for i in 1..h {
+        for k in 0..n {
+            buffers.q[k] = norm.to_joint(k, x0[i * n + k] as f64);
+        }
+        let mut g = std::mem::take(&mut buffers.g);
+        g.clear();
+        g.resize(n, 0.0);
+        let near_goal = i >= goal_from;
+        let rm_ok = match &settings.rm {
+            Some(rm) => reflected_mass_gradient(
+                robot,
+                &mut buffers.ws,
+                &buffers.q,
+                &rm.direction,
+                &tip,
+                &options,
+                &mut buffers.gradient,
+            )
+            .is_ok(),
+            None => {
+                forward_kinematics(robot, &mut buffers.ws, &buffers.q);
+                false
+            }
+        };
+        if near_goal || rm_ok {
+            point_jacobian(robot, &buffers.ws, &tip, &mut buffers.jacobian);
+        }
+        if let (Some(rm), true) = (&settings.rm, rm_ok) {
+            let sign = match rm.sense {
+                RmSense::Minimize => -1.0,
+                RmSense::Maximize => 1.0,
+            };
+            for k in 0..n {
+                g[k] = sign * rm.weight * buffers.gradient[k];
+            }
+            if near_goal && rm.near_goal_nullspace {
+                project_out_position(&buffers.jacobian, &mut g);
+            }
+        }
+        if near_goal {
+            let p = point_position(&buffers.ws, &tip);
+            let e = goal - p;
+            // −∇ of the Huber distance: Jᵀ e / max(|e|, δ).
+            let pull = settings.goal_weight / e.norm().max(GOAL_SMOOTHING);
+            for k in 0..n {
+                let jte: f64 = (0..3).map(|r| buffers.jacobian[(r, k)] * e[r]).sum();
+                g[k] += pull * jte;
+            }
+            if let Some(target) = &settings.goal_orientation {
+                let (rotation, _) = tip_pose(robot, &buffers.ws);
+                let e_o = Rotation3::from_matrix_unchecked(target * rotation.transpose()).scaled_axis();
+                let pull = settings.goal_weight * settings.orientation_weight / e_o.norm().max(0.05);
+                for k in 0..n {
+                    let jte: f64 = (0..3).map(|r| buffers.jacobian[(r + 3, k)] * e_o[r]).sum();
+                    g[k] += pull * jte;
+                }
+            }
+        }
+        // Joint-space gradient → model units (q = offset + scale·x, so ∂/∂x = scale · ∂/∂q), then clip.
+        let mut norm2 = 0.0;
+        for k in 0..n {
+            g[k] *= norm.scale[k];
+            norm2 += g[k] * g[k];
+        }
+        let factor = if norm2.sqrt() > settings.max_shift { settings.max_shift / norm2.sqrt() } else { 1.0 };
+        for k in 0..n {
+            let value = g[k] * factor;
+            shift[i * n + k] = if value.is_finite() { value as f32 } else { 0.0 };
+        }
+        buffers.g = g;
+    }
+}
+
+/// `g ← (I − J⁺J) g` for the 3 position rows of `jacobian` (damped pseudo-inverse).
+fn project_out_position(jacobian: &DMatrix<f64>, g: &mut [f64]) {
+    let n = g.len();
+    let j = jacobian.rows(0, 3);
+    let jjt = j * j.transpose() + nalgebra::Matrix3::identity() * 1e-6;
+    let Some(inverse) = jjt.try_inverse() else { return };
+    let gv = nalgebra::DVector::from_column_slice(g);
+    let correction = j.transpose() * (inverse * (j * &gv));
+    for k in 0..n {
+        g[k] -= correction[k];
+    }
+}
+
+/// Run Algorithm 1 for one batch.
+pub fn sample(
+    model: &DiffusionModel,
+    robot: &RobotModel,
+    request: &SampleRequest,
+    device: &Device,
+) -> Result<SampleBatch> {
+    model.check_robot(robot)?;
+    robot.check_configuration(request.start)?;
+    if request.batch == 0 || request.batch > MAX_BATCH {
+        return Err(Error::Invalid(format!("the batch must be 1..{MAX_BATCH}, got {}", request.batch)));
+    }
+    if !request.goal.iter().all(|v| v.is_finite()) {
+        return Err(Error::Invalid("the goal position has a non-finite value".into()));
+    }
+    let t0 = Instant::now();
+    let (b, h, n) = (request.batch, model.info.horizon, robot.dof());
+    let len = h * n;
+    let norm = &model.info.normalization;
+    let start: Vec<f32> = (0..n).map(|k| norm.to_unit(k, request.start[k]) as f32).collect();
+    let schedule = &model.schedule;
+    let mut rng = ChaCha8Rng::seed_from_u64(request.seed);
+    let mut x: Vec<f32> = (0..b * len).map(|_| StandardNormal.sample(&mut rng)).collect();
+    let impose_start = |x: &mut [f32]| {
+        for j in 0..b {
+            x[j * len..j * len + n].copy_from_slice(&start);
+        }
+    };
+    impose_start(&mut x);
+    let mut x0 = vec![0.0f32; b * len];
+    let mut shift = vec![0.0f32; b * len];
+    for t in (1..=schedule.steps()).rev() {
+        let input = Tensor::<1>::from_floats(x.as_slice(), device).reshape([b, h, n]);
+        let eps: Vec<f32> = model
+            .network
+            .forward(input, &vec![t; b])
+            .into_data()
+            .try_into_vec::<f32>()
+            .map_err(|e| Error::Invalid(format!("diffusion model output: {e:?}")))?;
+        let i = t - 1;
+        let (bar, beta, alpha) = (schedule.alpha_bars[i], schedule.betas[i], schedule.alphas[i]);
+        let bar_prev = if i == 0 { 1.0 } else { schedule.alpha_bars[i - 1] };
+        // x̂₀ from ε̂, clipped to the data range; the posterior mean from x̂₀ and x_t.
+        for e in 0..b * len {
+            let predicted = (x[e] as f64 - (1.0 - bar).sqrt() * eps[e] as f64) / bar.sqrt();
+            x0[e] = predicted.clamp(-1.0, 1.0) as f32;
+        }
+        x0.par_chunks(len).zip(shift.par_chunks_mut(len)).for_each_init(
+            || GuidanceBuffers {
+                ws: Workspace::new(robot),
+                jacobian: DMatrix::zeros(6, n),
+                gradient: vec![0.0; n],
+                q: vec![0.0; n],
+                g: vec![0.0; n],
+            },
+            |buffers, (trajectory, out)| {
+                guidance_shift(robot, model, request.guidance, &request.goal, trajectory, out, buffers)
+            },
+        );
+        let c0 = bar_prev.sqrt() * beta / (1.0 - bar);
+        let ct = alpha.sqrt() * (1.0 - bar_prev) / (1.0 - bar);
+        let sigma = schedule.posterior_variances[i].sqrt();
+        for e in 0..b * len {
+            let mean = c0 * x0[e] as f64 + ct * x[e] as f64 + shift[e] as f64;
+            let z: f64 = if i > 0 { StandardNormal.sample(&mut rng) } else { 0.0 };
+            x[e] = (mean + sigma * z) as f32;
+        }
+        impose_start(&mut x);
+    }
+    let trajectories = x
+        .chunks(len)
+        .map(|traj| {
+            traj.chunks(n)
+                .enumerate()
+                .map(|(i, w)| {
+                    if i == 0 {
+                        request.start.to_vec()
+                    } else {
+                        (0..n).map(|k| norm.to_joint(k, w[k] as f64)).collect()
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    Ok(SampleBatch { trajectories, seconds: t0.elapsed().as_secs_f64() })
+}

@@ -1,0 +1,316 @@
+//! Training the noise predictor with the simplified DDPM loss (Ho et al. 2020; the paper's Eq. 4):
+//! `‖ε − ε_θ(√ᾱ_t τ_0 + √(1 − ᾱ_t) ε, t)‖²`, t uniform in 1..=T.
+//!
+//! The first waypoint of the noisy trajectory is set to its clean value and left out of the loss, exactly as
+//! sampling imposes the start configuration (inpainting). Adam, constant learning rate, and an exponential
+//! moving average (EMA) of the weights, which is what is saved. Deterministic per seed: batches, steps and noise
+//! come from one ChaCha stream, the initial weights from the backend's seeded generator.
+
+use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::tensor::{Device, Tensor};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+
+use crate::diffusion::dataset::TrajectoryDataset;
+use crate::diffusion::model::{DiffusionModel, ModelInfo};
+use crate::diffusion::network::TemporalUNet;
+use crate::diffusion::schedule::NoiseSchedule;
+use crate::error::{Error, Result};
+
+#[derive(Clone, Debug)]
+pub struct TrainSettings {
+    pub steps: u64,
+    pub batch: usize,
+    pub learning_rate: f64,
+    pub seed: u64,
+    pub ema_decay: f64,
+    /// EMA updates every this many steps; before `ema_start` the EMA is a copy of the weights.
+    pub ema_every: u64,
+    pub ema_start: u64,
+}
+
+impl TrainSettings {
+    pub const DEFAULT_STEPS: u64 = 12_000;
+    pub const DEFAULT_BATCH: usize = 64;
+    /// Higher than Diffuser's 2e-4: with a CPU budget of ~12,000 steps, 1e-3 reaches a loss at step 100 that 2e-4 reaches
+    /// only after several hundred (measured in BENCHMARKS.md).
+    pub const DEFAULT_LEARNING_RATE: f64 = 1e-3;
+    pub const MAX_BATCH: usize = 4096;
+    pub const MAX_STEPS: u64 = 100_000_000;
+
+    pub fn new(steps: u64) -> TrainSettings {
+        TrainSettings {
+            steps,
+            batch: Self::DEFAULT_BATCH,
+            learning_rate: Self::DEFAULT_LEARNING_RATE,
+            seed: 0,
+            ema_decay: 0.995,
+            ema_every: 10,
+            ema_start: 1000,
+        }
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        if self.steps == 0 || self.steps > Self::MAX_STEPS {
+            return Err(Error::Invalid(format!("--steps must be 1..{}, got {}", Self::MAX_STEPS, self.steps)));
+        }
+        if self.batch == 0 || self.batch > Self::MAX_BATCH {
+            return Err(Error::Invalid(format!("--batch must be 1..{}, got {}", Self::MAX_BATCH, self.batch)));
+        }
+        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0 && self.learning_rate < 1.0) {
+            return Err(Error::Invalid(format!("--lr must be in (0, 1), got {}", self.learning_rate)));
+        }
+        if !(0.0..1.0).contains(&self.ema_decay) || self.ema_every == 0 {
+            return Err(Error::Invalid("the EMA decay must be in [0, 1) and its period positive".into()));
+        }
+        Ok(())
+    }
+}
+
+/// What the caller sees after each step.
+pub struct StepReport<'a> {
+    pub step: u64,
+    pub loss: f64,
+    /// The EMA network (what would be saved now) and the model's header.
+    pub ema: &'a TemporalUNet,
+    pub info: &'a ModelInfo,
+}
+
+impl StepReport<'_> {
+    /// The model as it would be saved after this step.
+    pub fn snapshot(&self) -> DiffusionModel {
+        let mut info = self.info.clone();
+        info.training.steps = self.step;
+        info.training.final_loss = self.loss;
+        DiffusionModel { schedule: NoiseSchedule::cosine(info.diffusion_steps), network: self.ema.clone(), info }
+    }
+}
+
+/// Every float parameter, flattened, in visiting order.
+struct Collect(Vec<Tensor<1>>);
+
+impl ModuleVisitor for Collect {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        let value = param.val();
+        let count = value.dims().iter().product::<usize>();
+        self.0.push(value.reshape([count]));
+    }
+}
+
+/// `p ← decay · p + (1 − decay) · other`, parameter by parameter in visiting order.
+struct Blend {
+    others: std::vec::IntoIter<Tensor<1>>,
+    decay: f64,
+}
+
+impl ModuleMapper for Blend {
+    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+        let other = self.others.next().expect("same network structure");
+        let decay = self.decay;
+        param.map(|p| {
+            let dims = p.dims();
+            p * decay + other.reshape(dims) * (1.0 - decay)
+        })
+    }
+}
+
+fn blend(ema: TemporalUNet, current: &TemporalUNet, decay: f64) -> TemporalUNet {
+    let mut collect = Collect(Vec::new());
+    current.visit(&mut collect);
+    ema.map(&mut Blend { others: collect.0.into_iter(), decay })
+}
+
+/// Train `model` (fresh or resumed) on `data`; `report` is called after every step. Returns the model with the EMA
+/// weights and its training record updated.
+pub fn train(
+    model: DiffusionModel,
+    data: &TrajectoryDataset,
+    settings: &TrainSettings,
+    device: &Device,
+    report: &mut dyn FnMut(&StepReport) -> Result<()>,
+) -> Result<DiffusionModel> {
+    settings.validate()?;
+    model.check_data(data)?;
+    let (h, n) = (model.info.horizon, model.dof());
+    let model_norm = model.info.normalization.clone();
+    let count = data.count();
+    // The data in model units, once.
+    let norm = &model_norm;
+    let unit: Vec<f32> = data
+        .trajectories
+        .chunks_exact(n)
+        .flat_map(|w| (0..n).map(move |k| norm.to_unit(k, w[k] as f64) as f32))
+        .collect();
+    let schedule = model.schedule.clone();
+    let steps_total = schedule.steps();
+    // The loss ignores the imposed first waypoint.
+    let mut mask_values = vec![1.0f32; h * n];
+    mask_values[..n].iter_mut().for_each(|v| *v = 0.0);
+    let autodiff = device.clone().autodiff();
+    let mask = Tensor::<1>::from_floats(mask_values.as_slice(), &autodiff).reshape([1, h, n]);
+    let loss_norm = 1.0 / (settings.batch * (h - 1) * n) as f64;
+
+    let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
+    let DiffusionModel { mut info, network, schedule: _ } = model;
+    let first_step = info.training.steps;
+    let mut network = network.fork(&autodiff).train();
+    let mut ema = network.valid();
+    let mut optimizer = AdamConfig::new().init();
+    let (b, len) = (settings.batch, h * n);
+    let mut clean = vec![0.0f32; b * len];
+    let mut noisy = vec![0.0f32; b * len];
+    let mut noise = vec![0.0f32; b * len];
+    let mut t_batch = vec![0usize; b];
+    let mut last_loss = f64::NAN;
+    for step in first_step + 1..=first_step + settings.steps {
+        for j in 0..b {
+            let i = rng.random_range(0..count);
+            clean[j * len..(j + 1) * len].copy_from_slice(&unit[i * len..(i + 1) * len]);
+            let t = rng.random_range(1..=steps_total);
+            t_batch[j] = t;
+            let (a, s) = schedule.forward_coefficients(t);
+            for e in 0..len {
+                let eps: f32 = rng.sample(StandardNormal);
+                noise[j * len + e] = eps;
+                // The start waypoint stays clean (it is imposed when sampling).
+                noisy[j * len + e] =
+                    if e < n { clean[j * len + e] } else { a as f32 * clean[j * len + e] + s as f32 * eps };
+            }
+        }
+        let x = Tensor::<1>::from_floats(noisy.as_slice(), &autodiff).reshape([b, h, n]);
+        let target = Tensor::<1>::from_floats(noise.as_slice(), &autodiff).reshape([b, h, n]);
+        let predicted = network.forward(x, &t_batch);
+        let error = (predicted - target) * mask.clone();
+        let loss = (error.clone() * error).sum() * loss_norm;
+        let loss_value = loss.clone().into_scalar::<f32>() as f64;
+        if !loss_value.is_finite() {
+            return Err(Error::Invalid(format!("training diverged at step {step} (loss {loss_value})")));
+        }
+        let grads = GradientsParams::from_grads(loss.backward(), &network);
+        network = optimizer.step(settings.learning_rate, network, grads);
+        if step - first_step <= settings.ema_start.min(settings.steps / 10) {
+            ema = network.valid();
+        } else if step % settings.ema_every == 0 {
+            ema = blend(ema, &network.valid(), settings.ema_decay);
+        }
+        last_loss = loss_value;
+        report(&StepReport { step, loss: loss_value, ema: &ema, info: &info })?;
+    }
+    let record = &mut info.training;
+    record.steps = first_step + settings.steps;
+    record.batch = settings.batch;
+    record.learning_rate = settings.learning_rate;
+    record.seed = settings.seed;
+    record.ema_decay = settings.ema_decay;
+    record.final_loss = last_loss;
+    record.data_count = count;
+    Ok(DiffusionModel { network: ema, schedule, info })
+}
+
+impl DiffusionModel {
+    /// The data must be for the model's joints and horizon.
+    pub fn check_data(&self, data: &TrajectoryDataset) -> Result<()> {
+        if data.info.joint_names != self.info.joint_names || data.info.horizon != self.info.horizon {
+            return Err(Error::Invalid(format!(
+                "the data ({} waypoints of [{}]) does not match the model ({} waypoints of [{}])",
+                data.info.horizon,
+                data.info.joint_names.join(", "),
+                self.info.horizon,
+                self.info.joint_names.join(", ")
+            )));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::diffusion::dataset::{DatasetInfo, TrajectoryDataset};
+    use crate::diffusion::network::UNetConfig;
+
+    /// Smooth synthetic trajectories: each joint a random line plus a small bump.
+    pub(crate) fn tiny_data(count: usize, horizon: usize, dof: usize) -> TrajectoryDataset {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut trajectories = Vec::new();
+        for _ in 0..count {
+            let (a, b): (Vec<f64>, Vec<f64>) =
+                (0..dof).map(|_| (rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0))).unzip();
+            for i in 0..horizon {
+                let s = i as f64 / (horizon - 1) as f64;
+                for k in 0..dof {
+                    trajectories.push((a[k] + (b[k] - a[k]) * s + 0.1 * (std::f64::consts::PI * s).sin()) as f32);
+                }
+            }
+        }
+        TrajectoryDataset {
+            info: DatasetInfo {
+                robot: "toy".into(),
+                urdf: "toy.urdf".into(),
+                base: "base".into(),
+                tip: "tip".into(),
+                joint_names: (0..dof).map(|k| format!("j{k}")).collect(),
+                horizon,
+                seed: 0,
+            },
+            trajectories,
+            endpoints: vec![0.0; count * 6],
+        }
+    }
+
+    pub(crate) fn tiny_network(dof: usize) -> UNetConfig {
+        UNetConfig { dof, dim: 8, multipliers: vec![1, 2], kernel: 5, groups: 4 }
+    }
+
+    fn run(seed: u64, steps: u64) -> (Vec<f64>, DiffusionModel) {
+        let data = tiny_data(64, 16, 3);
+        let device = Device::flex();
+        device.seed(seed);
+        let model = DiffusionModel::new(&data, tiny_network(3), &device).unwrap();
+        let mut settings = TrainSettings::new(steps);
+        settings.batch = 16;
+        settings.seed = seed;
+        settings.learning_rate = 3e-3;
+        let mut losses = Vec::new();
+        let model = train(model, &data, &settings, &device, &mut |r| {
+            losses.push(r.loss);
+            Ok(())
+        })
+        .unwrap();
+        (losses, model)
+    }
+
+    #[test]
+    fn a_tiny_model_lowers_its_loss_and_training_is_deterministic() {
+        let (losses, model) = run(5, 120);
+        let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
+        let (first, last) = (mean(&losses[..20]), mean(&losses[100..]));
+        assert!(last < 0.6 * first, "loss {first:.3} -> {last:.3}");
+        assert_eq!(model.info.training.steps, 120);
+        assert!((model.info.training.final_loss - losses[119]).abs() < 1e-12);
+        let (again, _) = run(5, 120);
+        assert_eq!(again, losses, "same seed, same losses");
+        let (other, _) = run(6, 120);
+        assert_ne!(other, losses);
+    }
+
+    #[test]
+    fn bad_settings_and_mismatched_data_are_refused() {
+        let data = tiny_data(8, 16, 3);
+        let device = Device::flex();
+        let model = DiffusionModel::new(&data, tiny_network(3), &device).unwrap();
+        let mut settings = TrainSettings::new(1);
+        settings.batch = 0;
+        assert!(settings.validate().unwrap_err().to_string().contains("--batch"));
+        settings = TrainSettings::new(0);
+        assert!(settings.validate().unwrap_err().to_string().contains("--steps"));
+        settings = TrainSettings::new(1);
+        settings.learning_rate = f64::NAN;
+        assert!(settings.validate().is_err());
+        let other = tiny_data(8, 24, 3);
+        let error = train(model, &other, &TrainSettings::new(1), &device, &mut |_| Ok(())).err().unwrap();
+        assert!(error.to_string().contains("does not match"), "{error}");
+    }
+}
