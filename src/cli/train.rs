@@ -70,10 +70,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     settings.validate()?;
     let data = TrajectoryDataset::read(&args.data)?;
     let device = burn::tensor::Device::flex();
-    device.seed(args.seed);
     let model = match &args.resume {
         Some(path) => DiffusionModel::read(path, &device)?,
-        None => DiffusionModel::new(&data, UNetConfig::standard(data.info.dof()), &device)?,
+        None => DiffusionModel::new(&data, UNetConfig::standard(data.info.dof()), args.seed, &device)?,
     };
     model.check_data(&data)?;
     let previous_seconds = model.info.training.seconds;

@@ -3,8 +3,8 @@
 //!
 //! # File format (`.dm`)
 //! `RMPLAN-DM1\n`, then a little-endian u64 byte count and that many bytes of JSON ([`ModelInfo`]), then a u64
-//! byte count and the network's weights as a burnpack record (burn's own format). Trajectories are normalised per
-//! joint to [−1, 1] over the training data's range: `q = offset + scale · x`.
+//! byte count and the network's weights as a burnpack record (burn's own format). See [`Normalization`] for how
+//! trajectories are represented.
 
 use std::path::Path;
 
@@ -24,37 +24,77 @@ pub const DEFAULT_STEPS: usize = 25;
 /// Smallest normalisation half-range (rad or m): a joint that never moves in the data is not divided by zero.
 const MIN_SCALE: f64 = 1e-3;
 
-/// `q = offset + scale · x` per joint.
+/// How trajectories enter the network. The network denoises each waypoint's change from the start,
+/// `Δ_i = q_i − q_0`, scaled per joint by twice its standard deviation over the data (`x_i = Δ_i / motion_scale`;
+/// the range would let the few wrist turns of 2π squeeze every other motion), so the start is
+/// imposed by construction (`x_0 = 0` at every step); the start itself is a conditioning input, scaled to [−1, 1]
+/// over the data's starts (`c = (q_0 − start_offset) / start_scale`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Normalization {
-    pub offset: Vec<f64>,
-    pub scale: Vec<f64>,
+    pub start_offset: Vec<f64>,
+    pub start_scale: Vec<f64>,
+    pub motion_scale: Vec<f64>,
+    /// The data's largest |x| per joint: predictions of the clean trajectory are clipped to it.
+    pub motion_limit: Vec<f64>,
 }
 
 impl Normalization {
-    /// Each joint's data range onto [−1, 1].
     pub fn from_data(data: &TrajectoryDataset) -> Normalization {
-        let n = data.info.dof();
+        let (n, h) = (data.info.dof(), data.info.horizon);
         let mut lo = vec![f64::INFINITY; n];
         let mut hi = vec![f64::NEG_INFINITY; n];
-        for waypoint in data.trajectories.chunks_exact(n) {
+        let mut motion = vec![0.0f64; n];
+        let mut squares = vec![0.0f64; n];
+        for trajectory in data.trajectories.chunks_exact(h * n) {
+            let start = &trajectory[..n];
             for k in 0..n {
-                lo[k] = lo[k].min(waypoint[k] as f64);
-                hi[k] = hi[k].max(waypoint[k] as f64);
+                lo[k] = lo[k].min(start[k] as f64);
+                hi[k] = hi[k].max(start[k] as f64);
+            }
+            for waypoint in trajectory.chunks_exact(n) {
+                for k in 0..n {
+                    let d = (waypoint[k] - start[k]) as f64;
+                    motion[k] = motion[k].max(d.abs());
+                    squares[k] += d * d;
+                }
             }
         }
+        let samples = (data.trajectories.len() / n).max(1) as f64;
+        let scale: Vec<f64> = squares.iter().map(|q| (2.0 * (q / samples).sqrt()).max(MIN_SCALE)).collect();
         Normalization {
-            offset: lo.iter().zip(&hi).map(|(a, b)| 0.5 * (a + b)).collect(),
-            scale: lo.iter().zip(&hi).map(|(a, b)| (0.5 * (b - a)).max(MIN_SCALE)).collect(),
+            start_offset: lo.iter().zip(&hi).map(|(a, b)| 0.5 * (a + b)).collect(),
+            start_scale: lo.iter().zip(&hi).map(|(a, b)| (0.5 * (b - a)).max(MIN_SCALE)).collect(),
+            motion_scale: scale.clone(),
+            motion_limit: motion.iter().zip(&scale).map(|(m, s)| (m / s).max(1.0)).collect(),
         }
     }
 
-    pub fn to_unit(&self, k: usize, q: f64) -> f64 {
-        (q - self.offset[k]) / self.scale[k]
+    /// The conditioning input for start `q0`.
+    pub fn start_unit(&self, k: usize, q0: f64) -> f64 {
+        (q0 - self.start_offset[k]) / self.start_scale[k]
     }
 
-    pub fn to_joint(&self, k: usize, x: f64) -> f64 {
-        self.offset[k] + self.scale[k] * x
+    /// Whether a start lies within the data's range of starts.
+    pub fn start_is_inside(&self, q0: &[f64]) -> bool {
+        q0.iter().enumerate().all(|(k, v)| self.start_unit(k, *v).abs() <= 1.0)
+    }
+
+    pub fn motion_unit(&self, k: usize, q: f64, q0: f64) -> f64 {
+        (q - q0) / self.motion_scale[k]
+    }
+
+    pub fn to_joint(&self, k: usize, x: f64, q0: f64) -> f64 {
+        q0 + self.motion_scale[k] * x
+    }
+
+    fn is_consistent(&self, n: usize) -> bool {
+        let all = || self.start_offset.iter().chain(&self.start_scale).chain(&self.motion_scale);
+        self.start_offset.len() == n
+            && self.start_scale.len() == n
+            && self.motion_scale.len() == n
+            && self.motion_limit.len() == n
+            && all().chain(&self.motion_limit).all(|v| v.is_finite())
+            && self.start_scale.iter().chain(&self.motion_scale).all(|s| *s > 0.0)
     }
 }
 
@@ -95,7 +135,7 @@ pub struct DiffusionModel {
 
 impl DiffusionModel {
     /// A fresh (untrained) model for this data.
-    pub fn new(data: &TrajectoryDataset, network: UNetConfig, device: &Device) -> Result<DiffusionModel> {
+    pub fn new(data: &TrajectoryDataset, network: UNetConfig, seed: u64, device: &Device) -> Result<DiffusionModel> {
         network.validate().map_err(Error::Invalid)?;
         if network.dof != data.info.dof() {
             return Err(Error::Invalid(format!("network for {} joints, data has {}", network.dof, data.info.dof())));
@@ -118,7 +158,7 @@ impl DiffusionModel {
             network: network.clone(),
             training: TrainingRecord::default(),
         };
-        Ok(DiffusionModel { network: network.init(device), schedule: NoiseSchedule::cosine(DEFAULT_STEPS), info })
+        Ok(DiffusionModel { network: network.init(seed, device), schedule: NoiseSchedule::cosine(DEFAULT_STEPS), info })
     }
 
     pub fn dof(&self) -> usize {
@@ -160,12 +200,8 @@ impl DiffusionModel {
         }
         info.network.validate()?;
         let n = info.joint_names.len();
-        let norm = &info.normalization;
         let consistent = info.network.dof == n
-            && norm.offset.len() == n
-            && norm.scale.len() == n
-            && norm.offset.iter().chain(&norm.scale).all(|v| v.is_finite())
-            && norm.scale.iter().all(|s| *s > 0.0)
+            && info.normalization.is_consistent(n)
             && info.horizon >= 2
             && info.horizon % info.network.horizon_divisor() == 0
             && (1..=1000).contains(&info.diffusion_steps);
@@ -176,7 +212,7 @@ impl DiffusionModel {
             .map_err(|e| format!("bad weights: {e}"))?;
         let network = info
             .network
-            .init(device)
+            .init(0, device)
             .try_load_record(record)
             .map_err(|e| format!("the weights do not fit the network: {e}"))?;
         Ok(DiffusionModel { schedule: NoiseSchedule::cosine(info.diffusion_steps), network, info })
@@ -214,14 +250,15 @@ mod tests {
     fn file_round_trip_and_bad_files() {
         let device = Device::flex();
         let data = tiny_data(4, 16, 3);
-        let model = DiffusionModel::new(&data, tiny_network(3), &device).unwrap();
+        let model = DiffusionModel::new(&data, tiny_network(3), 0, &device).unwrap();
         let bytes = model.to_bytes().unwrap();
         let back = DiffusionModel::from_bytes(&bytes, &device).unwrap();
         assert_eq!(back.info, model.info);
         assert_eq!(back.schedule, model.schedule);
         // Same weights: the same output.
         let x = burn::tensor::Tensor::<3>::ones([1, 16, 3], &device);
-        let (a, b) = (model.network.forward(x.clone(), &[3]), back.network.forward(x, &[3]));
+        let c = burn::tensor::Tensor::<2>::ones([1, 3], &device);
+        let (a, b) = (model.network.forward(x.clone(), c.clone(), &[3]), back.network.forward(x, c, &[3]));
         let diff: f32 = (a - b).abs().max().into_scalar::<f32>();
         assert!(diff < 1e-6);
         for cut in [0, 5, 20, bytes.len() / 2, bytes.len() - 1] {

@@ -3,6 +3,9 @@
 //! every residual block, two down-samplings (stride-2 convolutions) and two up-samplings (transposed
 //! convolutions) with skip connections.
 //!
+//! The start configuration conditions the network: its `dof` values are extra input channels, constant over the
+//! horizon, beside the noisy trajectory (see [`crate::diffusion::model::Normalization`] for the representation).
+//!
 //! Layout: trajectories are `[batch, horizon, dof]` outside and `[batch, channels, horizon]` inside.
 
 use burn::module::Module;
@@ -44,8 +47,25 @@ impl UNetConfig {
         Ok(())
     }
 
-    pub fn init(&self, device: &Device) -> TemporalUNet {
-        TemporalUNet::new(self, device)
+    /// The network with weights drawn from the backend's generator seeded with `seed`. The generator is
+    /// per device and process-wide: one lock keeps concurrent constructions (tests, threads) from interleaving
+    /// their draws, and every parameter is drawn before it is released (burn initialises parameters lazily).
+    pub fn init(&self, seed: u64, device: &Device) -> TemporalUNet {
+        static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let _guard = INIT.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        device.seed(seed);
+        let network = TemporalUNet::new(self, device);
+        network.visit(&mut Materialize);
+        network
+    }
+}
+
+/// Reads every parameter, which makes burn initialise it now.
+struct Materialize;
+
+impl burn::module::ModuleVisitor for Materialize {
+    fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<Tensor<D>>) {
+        let _ = param.val();
     }
 }
 
@@ -135,11 +155,13 @@ pub struct TemporalUNet {
     final_block: ConvBlock,
     final_conv: Conv1d,
     dim: usize,
+    dof: usize,
 }
 
 impl TemporalUNet {
     fn new(config: &UNetConfig, device: &Device) -> TemporalUNet {
-        let mut channels = vec![config.dof];
+        // The first level reads the noisy trajectory and the start (conditioning) channels.
+        let mut channels = vec![2 * config.dof];
         channels.extend(config.multipliers.iter().map(|m| config.dim * m));
         let pairs: Vec<(usize, usize)> = channels.windows(2).map(|w| (w[0], w[1])).collect();
         let levels = pairs.len();
@@ -176,6 +198,7 @@ impl TemporalUNet {
             ups,
             final_block: ConvBlock::new(config.dim, config.dim, config, device),
             final_conv: Conv1dConfig::new(config.dim, config.dof, 1).init(device),
+            dof: config.dof,
             dim: config.dim,
         }
     }
@@ -198,12 +221,15 @@ impl TemporalUNet {
         Tensor::<1>::from_floats(values.as_slice(), device).reshape([steps.len(), self.dim])
     }
 
-    /// ε̂ for noisy trajectories `x` `[batch, horizon, dof]` at diffusion steps `steps` (one per trajectory).
-    pub fn forward(&self, x: Tensor<3>, steps: &[usize]) -> Tensor<3> {
+    /// ε̂ for noisy trajectories `x` `[batch, horizon, dof]` with starts `start` `[batch, dof]` at diffusion steps
+    /// `steps` (one per trajectory).
+    pub fn forward(&self, x: Tensor<3>, start: Tensor<2>, steps: &[usize]) -> Tensor<3> {
         let device = x.device();
+        let [batch, horizon, _] = x.dims();
         let t = self.step_embedding(steps, &device);
         let t = self.time_out.forward(mish(self.time_in.forward(t)));
-        let mut h = x.swap_dims(1, 2);
+        let condition: Tensor<3> = start.unsqueeze_dim::<3>(2).expand([batch, self.dof, horizon]);
+        let mut h = Tensor::cat(vec![x.swap_dims(1, 2), condition], 1);
         let mut skips = Vec::with_capacity(self.downs.len());
         for level in &self.downs {
             h = level.first.forward(h, t.clone());
@@ -233,15 +259,16 @@ mod tests {
     #[test]
     fn output_has_the_input_shape_and_parameter_count_is_about_a_million() {
         let device = Device::flex();
-        let net = UNetConfig::standard(6).init(&device);
+        let net = UNetConfig::standard(6).init(0, &device);
         let x = Tensor::<3>::zeros([3, 48, 6], &device);
-        let y = net.forward(x, &[1, 10, 25]);
+        let y = net.forward(x, Tensor::<2>::zeros([3, 6], &device), &[1, 10, 25]);
         assert_eq!(y.dims(), [3, 48, 6]);
         let params = net.num_params();
         assert!((700_000..1_500_000).contains(&params), "{params} parameters");
         // Another joint count and horizon.
-        let net7 = UNetConfig::standard(7).init(&device);
-        assert_eq!(net7.forward(Tensor::<3>::zeros([2, 16, 7], &device), &[3, 4]).dims(), [2, 16, 7]);
+        let net7 = UNetConfig::standard(7).init(0, &device);
+        let start = Tensor::<2>::zeros([2, 7], &device);
+        assert_eq!(net7.forward(Tensor::<3>::zeros([2, 16, 7], &device), start, &[3, 4]).dims(), [2, 16, 7]);
     }
 
     #[test]

@@ -9,7 +9,7 @@
 //! * On the last h waypoints the RM gradient is projected onto the nullspace of the tip's position Jacobian:
 //!   RM keeps improving there without pulling the tip off the goal (the paper's DM-RM loses its RM gains near the
 //!   goal, where its goal term dominates).
-//! * Both gradients are taken at the step's prediction of the clean trajectory, x̂₀ (clipped to the data range),
+//! * Both gradients are taken at the step's prediction of the clean trajectory, x̂₀ (clipped to the data's range),
 //!   rather than at the noisy τ_t, whose early-step RM gradient is that of noise; each waypoint's shift is
 //!   clipped to [`GuidanceSettings::max_shift`] (model units).
 //!
@@ -109,6 +109,7 @@ fn guidance_shift(
     model: &DiffusionModel,
     settings: &GuidanceSettings,
     goal: &Vector3<f64>,
+    start: &[f64],
     x0: &[f32],
     shift: &mut [f32],
     buffers: &mut GuidanceBuffers,
@@ -122,7 +123,7 @@ fn guidance_shift(
     shift[..n].iter_mut().for_each(|s| *s = 0.0); // the start is imposed
     for i in 1..h {
         for k in 0..n {
-            buffers.q[k] = norm.to_joint(k, x0[i * n + k] as f64);
+            buffers.q[k] = norm.to_joint(k, x0[i * n + k] as f64, start[k]);
         }
         let mut g = std::mem::take(&mut buffers.g);
         g.clear();
@@ -178,10 +179,10 @@ fn guidance_shift(
                 }
             }
         }
-        // Joint-space gradient → model units (q = offset + scale·x, so ∂/∂x = scale · ∂/∂q), then clip.
+        // Joint-space gradient → model units (q = q₀ + scale·x, so ∂/∂x = scale · ∂/∂q), then clip.
         let mut norm2 = 0.0;
         for k in 0..n {
-            g[k] *= norm.scale[k];
+            g[k] *= norm.motion_scale[k];
             norm2 += g[k] * g[k];
         }
         let factor = if norm2.sqrt() > settings.max_shift { settings.max_shift / norm2.sqrt() } else { 1.0 };
@@ -225,13 +226,16 @@ pub fn sample(
     let (b, h, n) = (request.batch, model.info.horizon, robot.dof());
     let len = h * n;
     let norm = &model.info.normalization;
-    let start: Vec<f32> = (0..n).map(|k| norm.to_unit(k, request.start[k]) as f32).collect();
+    let condition: Vec<f32> =
+        (0..b).flat_map(|_| (0..n).map(|k| norm.start_unit(k, request.start[k]) as f32)).collect();
+    let condition = Tensor::<1>::from_floats(condition.as_slice(), device).reshape([b, n]);
     let schedule = &model.schedule;
     let mut rng = ChaCha8Rng::seed_from_u64(request.seed);
     let mut x: Vec<f32> = (0..b * len).map(|_| StandardNormal.sample(&mut rng)).collect();
+    // The start: zero motion at the first waypoint.
     let impose_start = |x: &mut [f32]| {
         for j in 0..b {
-            x[j * len..j * len + n].copy_from_slice(&start);
+            x[j * len..j * len + n].iter_mut().for_each(|v| *v = 0.0);
         }
     };
     impose_start(&mut x);
@@ -241,7 +245,7 @@ pub fn sample(
         let input = Tensor::<1>::from_floats(x.as_slice(), device).reshape([b, h, n]);
         let eps: Vec<f32> = model
             .network
-            .forward(input, &vec![t; b])
+            .forward(input, condition.clone(), &vec![t; b])
             .into_data()
             .try_into_vec::<f32>()
             .map_err(|e| Error::Invalid(format!("diffusion model output: {e:?}")))?;
@@ -251,7 +255,8 @@ pub fn sample(
         // x̂₀ from ε̂, clipped to the data range; the posterior mean from x̂₀ and x_t.
         for e in 0..b * len {
             let predicted = (x[e] as f64 - (1.0 - bar).sqrt() * eps[e] as f64) / bar.sqrt();
-            x0[e] = predicted.clamp(-1.0, 1.0) as f32;
+            let limit = norm.motion_limit[e % n];
+            x0[e] = predicted.clamp(-limit, limit) as f32;
         }
         x0.par_chunks(len).zip(shift.par_chunks_mut(len)).for_each_init(
             || GuidanceBuffers {
@@ -262,7 +267,7 @@ pub fn sample(
                 g: vec![0.0; n],
             },
             |buffers, (trajectory, out)| {
-                guidance_shift(robot, model, request.guidance, &request.goal, trajectory, out, buffers)
+                guidance_shift(robot, model, request.guidance, &request.goal, request.start, trajectory, out, buffers)
             },
         );
         let c0 = bar_prev.sqrt() * beta / (1.0 - bar);
@@ -284,7 +289,7 @@ pub fn sample(
                     if i == 0 {
                         request.start.to_vec()
                     } else {
-                        (0..n).map(|k| norm.to_joint(k, w[k] as f64)).collect()
+                        (0..n).map(|k| norm.to_joint(k, w[k] as f64, request.start[k])).collect()
                     }
                 })
                 .collect()

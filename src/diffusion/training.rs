@@ -26,15 +26,15 @@ pub struct TrainSettings {
     pub learning_rate: f64,
     pub seed: u64,
     pub ema_decay: f64,
-    /// EMA updates every this many steps; before `ema_start` the EMA is a copy of the weights.
+    /// EMA updates every this many steps, with the decay warmed up as `min(decay, (1 + u) / (10 + u))` after u
+    /// updates, so the average follows the fast early changes and short runs are not left with stale weights.
     pub ema_every: u64,
-    pub ema_start: u64,
 }
 
 impl TrainSettings {
-    pub const DEFAULT_STEPS: u64 = 12_000;
+    pub const DEFAULT_STEPS: u64 = 10_000;
     pub const DEFAULT_BATCH: usize = 64;
-    /// Higher than Diffuser's 2e-4: with a CPU budget of ~12,000 steps, 1e-3 reaches a loss at step 100 that 2e-4 reaches
+    /// Higher than Diffuser's 2e-4: with a CPU budget of ~10,000 steps, 1e-3 reaches a loss at step 100 that 2e-4 reaches
     /// only after several hundred (measured in BENCHMARKS.md).
     pub const DEFAULT_LEARNING_RATE: f64 = 1e-3;
     pub const MAX_BATCH: usize = 4096;
@@ -48,7 +48,6 @@ impl TrainSettings {
             seed: 0,
             ema_decay: 0.995,
             ema_every: 10,
-            ema_start: 1000,
         }
     }
 
@@ -138,11 +137,15 @@ pub fn train(
     let count = data.count();
     // The data in model units, once.
     let norm = &model_norm;
-    let unit: Vec<f32> = data
-        .trajectories
-        .chunks_exact(n)
-        .flat_map(|w| (0..n).map(move |k| norm.to_unit(k, w[k] as f64) as f32))
-        .collect();
+    let mut unit: Vec<f32> = Vec::with_capacity(data.trajectories.len());
+    let mut starts: Vec<f32> = Vec::with_capacity(count * n);
+    for trajectory in data.trajectories.chunks_exact(h * n) {
+        let q0 = &trajectory[..n];
+        starts.extend((0..n).map(|k| norm.start_unit(k, q0[k] as f64) as f32));
+        for w in trajectory.chunks_exact(n) {
+            unit.extend((0..n).map(|k| norm.motion_unit(k, w[k] as f64, q0[k] as f64) as f32));
+        }
+    }
     let schedule = model.schedule.clone();
     let steps_total = schedule.steps();
     // The loss ignores the imposed first waypoint.
@@ -160,6 +163,7 @@ pub fn train(
     let mut optimizer = AdamConfig::new().init();
     let (b, len) = (settings.batch, h * n);
     let mut clean = vec![0.0f32; b * len];
+    let mut start_batch = vec![0.0f32; b * n];
     let mut noisy = vec![0.0f32; b * len];
     let mut noise = vec![0.0f32; b * len];
     let mut t_batch = vec![0usize; b];
@@ -168,20 +172,22 @@ pub fn train(
         for j in 0..b {
             let i = rng.random_range(0..count);
             clean[j * len..(j + 1) * len].copy_from_slice(&unit[i * len..(i + 1) * len]);
+            start_batch[j * n..(j + 1) * n].copy_from_slice(&starts[i * n..(i + 1) * n]);
             let t = rng.random_range(1..=steps_total);
             t_batch[j] = t;
             let (a, s) = schedule.forward_coefficients(t);
             for e in 0..len {
                 let eps: f32 = rng.sample(StandardNormal);
                 noise[j * len + e] = eps;
-                // The start waypoint stays clean (it is imposed when sampling).
+                // The start waypoint stays clean (zero motion: it is imposed when sampling).
                 noisy[j * len + e] =
                     if e < n { clean[j * len + e] } else { a as f32 * clean[j * len + e] + s as f32 * eps };
             }
         }
         let x = Tensor::<1>::from_floats(noisy.as_slice(), &autodiff).reshape([b, h, n]);
         let target = Tensor::<1>::from_floats(noise.as_slice(), &autodiff).reshape([b, h, n]);
-        let predicted = network.forward(x, &t_batch);
+        let start = Tensor::<1>::from_floats(start_batch.as_slice(), &autodiff).reshape([b, n]);
+        let predicted = network.forward(x, start, &t_batch);
         let error = (predicted - target) * mask.clone();
         let loss = (error.clone() * error).sum() * loss_norm;
         let loss_value = loss.clone().into_scalar::<f32>() as f64;
@@ -190,10 +196,10 @@ pub fn train(
         }
         let grads = GradientsParams::from_grads(loss.backward(), &network);
         network = optimizer.step(settings.learning_rate, network, grads);
-        if step - first_step <= settings.ema_start.min(settings.steps / 10) {
-            ema = network.valid();
-        } else if step % settings.ema_every == 0 {
-            ema = blend(ema, &network.valid(), settings.ema_decay);
+        if step % settings.ema_every == 0 {
+            let updates = ((step - first_step) / settings.ema_every) as f64;
+            let decay = settings.ema_decay.min((1.0 + updates) / (10.0 + updates));
+            ema = blend(ema, &network.valid(), decay);
         }
         last_loss = loss_value;
         report(&StepReport { step, loss: loss_value, ema: &ema, info: &info })?;
@@ -267,8 +273,7 @@ pub(crate) mod tests {
     fn run(seed: u64, steps: u64) -> (Vec<f64>, DiffusionModel) {
         let data = tiny_data(64, 16, 3);
         let device = Device::flex();
-        device.seed(seed);
-        let model = DiffusionModel::new(&data, tiny_network(3), &device).unwrap();
+        let model = DiffusionModel::new(&data, tiny_network(3), seed, &device).unwrap();
         let mut settings = TrainSettings::new(steps);
         settings.batch = 16;
         settings.seed = seed;
@@ -300,7 +305,7 @@ pub(crate) mod tests {
     fn bad_settings_and_mismatched_data_are_refused() {
         let data = tiny_data(8, 16, 3);
         let device = Device::flex();
-        let model = DiffusionModel::new(&data, tiny_network(3), &device).unwrap();
+        let model = DiffusionModel::new(&data, tiny_network(3), 0, &device).unwrap();
         let mut settings = TrainSettings::new(1);
         settings.batch = 0;
         assert!(settings.validate().unwrap_err().to_string().contains("--batch"));

@@ -529,6 +529,13 @@ fn plan_diffusion(spec: &PlanSpec, model: Arc<RobotModel>, candidates: Vec<Vec<f
     let device = burn::tensor::Device::flex();
     let dm = DiffusionModel::read(&model_path, &device)?;
     dm.check_robot(&model)?;
+    // Diffusion plans keep the model's waypoints, so that they compare waypoint for waypoint (the paper's Table I).
+    if spec.waypoints != dm.info.horizon {
+        return Err(Error::Invalid(format!(
+            "the diffusion model's horizon is {} waypoints, but {} were asked for (--waypoints)",
+            dm.info.horizon, spec.waypoints
+        )));
+    }
     let checker = CollisionChecker::new(
         &model,
         &spec.urdf,
@@ -540,14 +547,14 @@ fn plan_diffusion(spec: &PlanSpec, model: Arc<RobotModel>, candidates: Vec<Vec<f
     )?;
     // The start: the first candidate that is collision-free, preferring one inside the data's joint range.
     let norm = &dm.info.normalization;
-    let outside = |q: &[f64]| q.iter().enumerate().map(|(k, v)| norm.to_unit(k, *v).abs()).fold(0.0, f64::max);
+    let outside = |q: &[f64]| !norm.start_is_inside(q);
     let mut free = Vec::new();
     for q in &candidates {
         if checker.contact(q)?.is_none() {
             free.push(q);
         }
     }
-    let Some(start) = free.iter().min_by(|a, b| (outside(a) > 1.0).cmp(&(outside(b) > 1.0))).copied() else {
+    let Some(start) = free.iter().min_by_key(|q| outside(q)).copied() else {
         return Err(Error::Invalid(if candidates.len() == 1 {
             "start configuration is in collision".into()
         } else {

@@ -1,0 +1,175 @@
+//! End-to-end tests of the diffusion planner's commands: `rmplan dataset`, `rmplan train` (a smoke run only) and
+//! `rmplan plan --planner dm|dm-rm` with the shipped UR5 model.
+
+mod common;
+
+use common::{assert_error, repo, rmplan, PAPER_START};
+use rmplan::diffusion::dataset::TrajectoryDataset;
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("rmplan-cli-diffusion-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn ok(args: &[&str]) -> String {
+    let o = rmplan(args);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "rmplan {args:?}: {stderr}");
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// A small data set: 24 trajectories of 16 waypoints.
+fn small_dataset(dir: &std::path::Path, robot: &str, tip: Option<&str>, seed: &str) -> String {
+    let out = dir.join(format!("data-{seed}.safetensors")).display().to_string();
+    let mut args = vec!["dataset", "--robot", robot, "--count", "24", "--horizon", "16", "--seed", seed, "--out", &out];
+    if let Some(tip) = tip {
+        args.extend(["--tip", tip, "--scene", "none"]);
+    }
+    ok(&args);
+    out
+}
+
+#[test]
+fn dataset_is_deterministic_readable_and_checked() {
+    let dir = temp_dir("dataset");
+    let ur5 = repo("robots/ur5.urdf");
+    let a = small_dataset(&dir, &ur5, None, "4");
+    let data = TrajectoryDataset::read(std::path::Path::new(&a)).unwrap();
+    assert_eq!((data.count(), data.info.horizon, data.info.dof()), (24, 16, 6));
+    assert_eq!(data.info.joint_names[0], "shoulder_pan_joint");
+    let first = std::fs::read(&a).unwrap();
+    std::fs::remove_file(&a).unwrap();
+    small_dataset(&dir, &ur5, None, "4");
+    assert_eq!(std::fs::read(&a).unwrap(), first, "same seed, same file");
+    let out = dir.join("x.safetensors").display().to_string();
+    assert_error(&["dataset", "--robot", &ur5, "--count", "0", "--out", &out], "--count");
+    assert_error(&["dataset", "--robot", &ur5, "--count", "2", "--horizon", "50", "--out", &out], "multiple of 4");
+    assert_error(&["dataset", "--robot", &ur5, "--count", "2", "--out", "/nonexistent/x.safetensors"], "directory");
+    let json = dir.join("x.json").display().to_string();
+    assert_error(&["dataset", "--robot", &ur5, "--count", "2", "--out", &json], ".safetensors");
+    let scene = repo("robots/ur5_paper_scene.json");
+    assert_error(
+        &["dataset", "--robot", &ur5, "--count", "2", "--scene", &scene, "--obstacles", "sofa", "--out", &out],
+        "sofa",
+    );
+}
+
+#[test]
+fn train_smoke_run_writes_model_log_and_curve_and_refuses_bad_input() {
+    let dir = temp_dir("train");
+    let ur5 = repo("robots/ur5.urdf");
+    let data = small_dataset(&dir, &ur5, None, "1");
+    let model = dir.join("m.dm").display().to_string();
+    let stdout = ok(&["train", "--data", &data, "--out", &model, "--steps", "3", "--batch", "4"]);
+    assert!(stdout.contains("trained 3 steps"), "{stdout}");
+    let csv = std::fs::read_to_string(dir.join("m.loss.csv")).unwrap();
+    assert!(csv.starts_with("step,loss,seconds\n") && csv.lines().count() == 2, "{csv}");
+    assert!(std::fs::metadata(dir.join("m.loss.png")).unwrap().len() > 1000);
+    assert!(!dir.join("m.checkpoint.dm").exists());
+    // Resumed training continues the step count.
+    let resumed = dir.join("r.dm").display().to_string();
+    ok(&["train", "--data", &data, "--out", &resumed, "--steps", "2", "--batch", "4", "--resume", &model]);
+
+    assert_error(&["train", "--data", &data, "--out", &model, "--steps", "0"], "--steps");
+    assert_error(&["train", "--data", &data, "--out", &model, "--batch", "0"], "--batch");
+    assert_error(&["train", "--data", &data, "--out", &model, "--lr", "nan"], "--lr");
+    assert_error(&["train", "--data", "/nonexistent.safetensors", "--out", &model], "nonexistent");
+    let corrupt = dir.join("corrupt.safetensors");
+    std::fs::write(&corrupt, b"\x10\0\0\0\0\0\0\0{not json").unwrap();
+    assert_error(&["train", "--data", &corrupt.display().to_string(), "--out", &model], "not an rmplan trajectory data set");
+    assert_error(&["train", "--data", &data, "--out", &dir.join("m.json").display().to_string()], ".dm");
+}
+
+fn paper_dm<'a>(planner: &'a str, out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec![
+        "plan",
+        "--robot",
+        "robots/ur5.urdf",
+        "--start",
+        PAPER_START,
+        "--goal-position",
+        "0.55,0.0,0.234",
+        "--direction",
+        "1,0,0",
+        "--scene",
+        "robots/ur5_paper_scene.json",
+        "--planner",
+        planner,
+        "--out",
+        out,
+    ];
+    args.extend_from_slice(extra);
+    args
+}
+
+fn in_repo(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_rmplan"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn dm_and_dm_rm_plan_the_paper_task_with_the_shipped_model() {
+    let dir = temp_dir("plan");
+    let mut results = Vec::new();
+    for planner in ["dm", "dm-rm"] {
+        let out = dir.join(format!("{planner}.json")).display().to_string();
+        let samples = dir.join(format!("{planner}-samples.json")).display().to_string();
+        let o = in_repo(&paper_dm(planner, &out, &["--samples-out", &samples]));
+        assert!(o.status.success(), "{planner}: {}", String::from_utf8_lossy(&o.stderr));
+        let plan: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        assert_eq!(plan["planner"], planner);
+        assert_eq!(plan["positions"].as_array().unwrap().len(), 48);
+        assert!(plan["goal_error_m"].as_f64().unwrap() <= 0.005, "{planner}: {}", plan["goal_error_m"]);
+        let report = &plan["diffusion"];
+        assert_eq!(report["batch"], 64);
+        assert!(report["valid_samples"].as_u64().unwrap() >= 1);
+        assert!(report["goal_error_after_correction_m"].as_f64().unwrap() <= 0.005);
+        let samples: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&samples).unwrap()).unwrap();
+        assert_eq!(samples["samples"].as_array().unwrap().len() as u64, report["valid_samples"].as_u64().unwrap());
+        results.push(plan["cumulative_rm"].as_f64().unwrap());
+    }
+    assert!(results[1] < results[0], "dm-rm {} should be below dm {}", results[1], results[0]);
+}
+
+#[test]
+fn bad_models_and_flags_that_cannot_act_are_refused() {
+    let dir = temp_dir("bad-model");
+    let out = dir.join("o.json").display().to_string();
+    let err = |extra: &[&str], needle: &str| {
+        let args = paper_dm("dm-rm", &out, extra);
+        let o = in_repo(&args);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+        assert!(stderr.contains(needle) && !stderr.contains("panicked"), "expected '{needle}': {stderr}");
+    };
+    err(&["--model", "/nonexistent.dm"], "nonexistent.dm");
+    let corrupt = dir.join("corrupt.dm");
+    std::fs::write(&corrupt, b"RMPLAN-DM1\n garbage").unwrap();
+    err(&["--model", &corrupt.display().to_string()], "not a usable rmplan diffusion model");
+    let shipped = std::fs::read(repo("robots/ur5_diffusion.dm")).unwrap();
+    let truncated = dir.join("truncated.dm");
+    std::fs::write(&truncated, &shipped[..shipped.len() / 2]).unwrap();
+    err(&["--model", &truncated.display().to_string()], "truncated");
+    // A model of another robot (the Panda, 7 joints) and one of another horizon (16).
+    let panda = small_dataset(&dir, &repo("robots/panda_collision.urdf"), Some("panda_hand_tcp"), "2");
+    let panda_model = dir.join("panda.dm").display().to_string();
+    ok(&["train", "--data", &panda, "--out", &panda_model, "--steps", "1", "--batch", "2"]);
+    err(&["--model", &panda_model], "trained for");
+    let short = small_dataset(&dir, &repo("robots/ur5.urdf"), None, "3");
+    let short_model = dir.join("short.dm").display().to_string();
+    ok(&["train", "--data", &short, "--out", &short_model, "--steps", "1", "--batch", "2"]);
+    err(&["--model", &short_model], "horizon");
+    err(&["--batch", "0"], "batch");
+    // Flags that cannot act on these planners.
+    err(&["--beta", "0.5"], "--beta");
+    err(&["--iterations", "100"], "--iterations");
+    let args = paper_dm("dm", &out, &["--maximize"]);
+    assert!(String::from_utf8_lossy(&in_repo(&args).stderr).contains("dm-rm"));
+    assert_error(&paper_dm("rrtstar", &out, &["--model", "x.dm"]), "--model");
+    assert_error(&paper_dm("rrtstar", &out, &["--samples-out", "x.json"]), "--samples-out");
+}
