@@ -40,8 +40,9 @@ pub struct BenchArgs {
     #[arg(long, value_name = "FILE.png")]
     pub plot: Option<PathBuf>,
     /// paper (the paper task and the objective's cost per iteration), set (twelve UR5 cube tasks along x, y and z
-    /// and two Panda tasks), or cube (all 182 ordered cube pairs on the UR5 along --direction).
-    #[arg(long, value_name = "paper|set|cube", default_value = "paper", value_parser = ["paper", "set", "cube"])]
+    /// and two Panda tasks), cube (all 182 ordered cube pairs on the UR5 along --direction), or dm (the paper task
+    /// with dm, dm-rm and rrtstar-rm, one plan per seed).
+    #[arg(long, value_name = "paper|set|cube|dm", default_value = "paper", value_parser = ["paper", "set", "cube", "dm"])]
     pub tasks: String,
     /// With --tasks set|cube: planners (rrtstar against rrtstar-rm) or objective (the rrtstar planner with path
     /// length against the RM objective, minimising and maximising).
@@ -149,6 +150,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     }
     if let Some(png) = &args.plot {
         outputs.declare(png, "png")?;
+    }
+    if args.tasks == "dm" {
+        return super::bench_dm::run(args, outputs);
     }
     if args.tasks != "paper" {
         return run_tasks(args, outputs);

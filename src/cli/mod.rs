@@ -3,6 +3,7 @@
 
 mod args;
 mod bench;
+mod bench_dm;
 mod bench_tasks;
 mod dataset;
 mod info;

@@ -91,6 +91,12 @@ pub struct PlanArgs {
     /// Trajectories in the guided diffusion batch (dm, dm-rm).
     #[arg(long, value_name = "B", default_value_t = rmplan::diffusion::planner::DEFAULT_BATCH)]
     pub batch: usize,
+    /// dm-rm's RM guidance weight λ₁ (model units per kg/rad of the RM gradient).
+    #[arg(long, value_name = "L1")]
+    pub rm_guidance: Option<f64>,
+    /// The goal guidance weight λ₂ of dm and dm-rm (model units per metre/rad of the goal distance gradient).
+    #[arg(long, value_name = "L2")]
+    pub goal_guidance: Option<f64>,
     /// Write every valid sample of the diffusion batch (JSON: joint names, and per sample its positions,
     /// cumulative RM and goal error before and after the goal correction).
     #[arg(long, value_name = "FILE")]
@@ -152,6 +158,8 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
     spec.range = args.range;
     spec.model = args.model.clone();
     spec.batch = args.batch;
+    spec.rm_guidance = args.rm_guidance;
+    spec.goal_guidance = args.goal_guidance;
     for path in &args.seed_path {
         spec.seed_paths.push(JointTrajectory::read(path)?);
     }

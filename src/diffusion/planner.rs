@@ -5,7 +5,8 @@
 //!   waypoints (twice the data set's bound: a jump is not a motion the model learnt), and every waypoint and the
 //!   motion between consecutive ones collision-free (the FCL scene of the other planners, same resolution).
 //! * Goal correction: plain CLIK (for `dm-rm`, with the nullspace RM term) moves the last waypoint onto the goal
-//!   from where the sample ended; the change is blended into the last [`CORRECTION_WAYPOINTS`] waypoints with a
+//!   from where the sample ended (at most [`MAX_CORRECTION`] away: a sample that ends farther has not planned the
+//!   motion); the change is blended into the last [`CORRECTION_WAYPOINTS`] waypoints with a
 //!   smoothstep weight, so the trajectory stays smooth, and the result is checked again.
 //! * Best: `dm` (the paper's unguided baseline) keeps the sample closest to the goal; `dm-rm` the one with the
 //!   lowest (or, maximising, highest) cumulative RM among those within the goal tolerance after correction.
@@ -32,6 +33,21 @@ pub const MAX_JOINT_STEP: f64 = 0.6;
 /// Waypoints at the end of a sample that the goal correction moves.
 pub const CORRECTION_WAYPOINTS: usize = 12;
 pub const DEFAULT_BATCH: usize = 64;
+/// Waypoints of a sample that the smoothing spline passes through. Denoised waypoints carry a jitter of a few
+/// mrad; a spline through all 48 interpolates it, and the timed trajectory's jerk grows ~10× (BENCHMARKS.md).
+pub const SPLINE_NODES: usize = 8;
+
+/// `count` evenly spaced waypoints of `path`, first and last included.
+pub fn spline_nodes(path: &[Vec<f64>], count: usize) -> Vec<Vec<f64>> {
+    let h = path.len();
+    if count < 2 || h <= count {
+        return path.to_vec();
+    }
+    (0..count).map(|i| path[i * (h - 1) / (count - 1)].clone()).collect()
+}
+
+/// Largest goal error (m) the correction may remove: a sample ending farther away did not plan the motion.
+pub const MAX_CORRECTION: f64 = 0.05;
 
 /// The shipped model beside a URDF: `NAME_diffusion.dm` beside `NAME.urdf`.
 pub fn default_model_path(urdf: &Path) -> Option<PathBuf> {
@@ -90,7 +106,10 @@ pub struct DiffusionReport {
 }
 
 pub struct DiffusionOutcome {
+    /// The chosen sample, all its waypoints.
     pub path: Vec<Vec<f64>>,
+    /// Evenly spaced waypoints of it (start and end included) for the smoothing spline.
+    pub spline_nodes: Vec<Vec<f64>>,
     pub report: DiffusionReport,
 }
 
@@ -183,6 +202,10 @@ pub fn plan_with_diffusion(
             Verdict::Valid => {}
         }
         let before = tip_error(robot, &mut ws, path.last().expect("horizon >= 2"), goal);
+        if before > MAX_CORRECTION {
+            rejected_goal += 1;
+            continue;
+        }
         let corrected = correct_goal(robot, &path, goal, &clik_settings, &mut buffers)
             .filter(|c| matches!(check_sample(robot, checker, c), Ok(Verdict::Valid)));
         let Some(path) = corrected.or_else(|| (before <= settings.goal_tolerance).then_some(path)) else {
@@ -212,7 +235,8 @@ pub fn plan_with_diffusion(
     let Some(best) = best.cloned() else {
         return Err(Error::Invalid(format!(
             "none of the {} diffusion samples is valid ({rejected_collision} in collision, {rejected_limits} outside \
-             the joint limits or jumping, {rejected_goal} not within {} m of the goal after correction)",
+             the joint limits or jumping, {rejected_goal} ending more than {MAX_CORRECTION} m from the goal or not \
+             within {} m of it after correction)",
             settings.batch, settings.goal_tolerance
         )));
     };
@@ -228,5 +252,5 @@ pub fn plan_with_diffusion(
         batch_time_s: batch.seconds,
         samples,
     };
-    Ok(DiffusionOutcome { path: best.positions, report })
+    Ok(DiffusionOutcome { spline_nodes: spline_nodes(&best.positions, SPLINE_NODES), path: best.positions, report })
 }

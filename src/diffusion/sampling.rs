@@ -51,9 +51,9 @@ pub struct RmGuidance {
 pub struct GuidanceSettings {
     /// `None`: start and goal guidance only (the paper's unguided DM).
     pub rm: Option<RmGuidance>,
-    /// λ₂ · γ₁ (model units per metre of goal distance gradient).
+    /// λ₂: the fraction of the goal error (through its Gauss-Newton step) removed per denoising step.
     pub goal_weight: f64,
-    /// γ₂ / γ₁, with a goal orientation.
+    /// γ₂ / γ₁ (m per rad), with a goal orientation.
     pub orientation_weight: f64,
     pub goal_orientation: Option<Matrix3<f64>>,
     /// h: the waypoints the goal term acts on.
@@ -63,8 +63,8 @@ pub struct GuidanceSettings {
 }
 
 impl GuidanceSettings {
-    pub const DEFAULT_GOAL_WEIGHT: f64 = 0.5;
-    pub const DEFAULT_RM_WEIGHT: f64 = 0.02;
+    pub const DEFAULT_GOAL_WEIGHT: f64 = 1.0;
+    pub const DEFAULT_RM_WEIGHT: f64 = 0.05;
     pub const DEFAULT_GOAL_WAYPOINTS: usize = 5;
 
     pub fn new(rm: Option<RmGuidance>) -> GuidanceSettings {
@@ -74,7 +74,7 @@ impl GuidanceSettings {
             orientation_weight: 0.1,
             goal_orientation: None,
             goal_waypoints: Self::DEFAULT_GOAL_WAYPOINTS,
-            max_shift: 0.1,
+            max_shift: 0.3,
         }
     }
 }
@@ -160,31 +160,31 @@ fn guidance_shift(
                 project_out_position(&buffers.jacobian, &mut g);
             }
         }
+        // Joint-space RM gradient → model units (q = q₀ + scale·x, so ∂/∂x = scale · ∂/∂q).
+        for k in 0..n {
+            g[k] *= norm.motion_scale[k];
+        }
         if near_goal {
+            // The goal term's Gauss-Newton step, J⁺ e (damped): the joint motion that removes the tip error to first
+            // order, a fraction λ₂ of it per denoising step. Steps are joint displacements: ÷ scale into model units.
             let p = point_position(&buffers.ws, &tip);
-            let e = goal - p;
-            // −∇ of the Huber distance: Jᵀ e / max(|e|, δ).
-            let pull = settings.goal_weight / e.norm().max(GOAL_SMOOTHING);
-            for k in 0..n {
-                let jte: f64 = (0..3).map(|r| buffers.jacobian[(r, k)] * e[r]).sum();
-                g[k] += pull * jte;
-            }
+            let mut e = [0.0; 6];
+            e[..3].copy_from_slice((goal - p).as_slice());
+            let mut rows = 3;
             if let Some(target) = &settings.goal_orientation {
                 let (rotation, _) = tip_pose(robot, &buffers.ws);
                 let e_o = Rotation3::from_matrix_unchecked(target * rotation.transpose()).scaled_axis();
-                let pull = settings.goal_weight * settings.orientation_weight / e_o.norm().max(0.05);
+                e[3..].copy_from_slice((e_o * settings.orientation_weight).as_slice());
+                rows = 6;
+            }
+            if let Some(step) = damped_least_squares(&buffers.jacobian, &e[..rows], settings.orientation_weight) {
                 for k in 0..n {
-                    let jte: f64 = (0..3).map(|r| buffers.jacobian[(r + 3, k)] * e_o[r]).sum();
-                    g[k] += pull * jte;
+                    g[k] += settings.goal_weight * step[k] / norm.motion_scale[k];
                 }
             }
         }
-        // Joint-space gradient → model units (q = q₀ + scale·x, so ∂/∂x = scale · ∂/∂q), then clip.
-        let mut norm2 = 0.0;
-        for k in 0..n {
-            g[k] *= norm.motion_scale[k];
-            norm2 += g[k] * g[k];
-        }
+        // Clip the waypoint's shift.
+        let norm2: f64 = g.iter().map(|v| v * v).sum();
         let factor = if norm2.sqrt() > settings.max_shift { settings.max_shift / norm2.sqrt() } else { 1.0 };
         for k in 0..n {
             let value = g[k] * factor;
@@ -192,6 +192,21 @@ fn guidance_shift(
         }
         buffers.g = g;
     }
+}
+
+/// `J⁺ e = Jᵀ (J Jᵀ + μ² I)⁻¹ e` for the first `e.len()` rows of `jacobian` (orientation rows scaled by
+/// `orientation_weight`, as `e`'s are); μ² = 1e-3 keeps it bounded near singular configurations.
+fn damped_least_squares(jacobian: &DMatrix<f64>, e: &[f64], orientation_weight: f64) -> Option<Vec<f64>> {
+    let rows = e.len();
+    let mut j = jacobian.rows(0, rows).into_owned();
+    if rows == 6 {
+        for r in 3..6 {
+            j.row_mut(r).scale_mut(orientation_weight);
+        }
+    }
+    let jjt = &j * j.transpose() + DMatrix::identity(rows, rows) * 1e-3;
+    let y = jjt.cholesky()?.solve(&nalgebra::DVector::from_column_slice(e));
+    Some((j.transpose() * y).iter().copied().collect())
 }
 
 /// `g ← (I − J⁺J) g` for the 3 position rows of `jacobian` (damped pseudo-inverse).

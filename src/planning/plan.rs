@@ -140,6 +140,9 @@ pub struct PlanSpec {
     pub model: Option<PathBuf>,
     /// Trajectories per guided diffusion batch.
     pub batch: usize,
+    /// Guidance weights λ₁ (RM) and λ₂ (goal) of dm-rm and dm; `None`: the defaults of `diffusion::sampling`.
+    pub rm_guidance: Option<f64>,
+    pub goal_guidance: Option<f64>,
 }
 
 impl PlanSpec {
@@ -183,6 +186,8 @@ impl PlanSpec {
             runs: Self::DEFAULT_RUNS,
             model: None,
             batch: crate::diffusion::planner::DEFAULT_BATCH,
+            rm_guidance: None,
+            goal_guidance: None,
         }
     }
 }
@@ -199,6 +204,10 @@ pub struct Plan {
     pub mean_rm: f64,
     pub max_rm: f64,
     pub goal_error_m: f64,
+    /// Mean RM over the last 5 waypoints (where the paper's DM-RM loses its gains).
+    pub last_five_mean_rm: f64,
+    /// Smoothness: ∫ ‖joint jerk‖² dt of the timed trajectory (rad²/s⁵).
+    pub summed_squared_jerk: f64,
     pub planning_time_s: f64,
     /// Time until RRT* found its first solution (s).
     pub first_solution_time_s: Option<f64>,
@@ -319,8 +328,22 @@ impl PlanSpec {
                     "maximising has no effect with the dm planner (no RM guidance): use --planner dm-rm".into(),
                 ));
             }
-        } else if self.model.is_some() || self.batch != crate::diffusion::planner::DEFAULT_BATCH {
-            return Err(Error::Invalid(format!("--model and --batch are settings of dm and dm-rm, not of {name}")));
+            if self.planner == Planner::Dm && self.rm_guidance.is_some() {
+                return Err(Error::Invalid("--rm-guidance needs RM guidance: use --planner dm-rm".into()));
+            }
+            for (weight, flag) in [(self.rm_guidance, "--rm-guidance"), (self.goal_guidance, "--goal-guidance")] {
+                if weight.is_some_and(|w| !(w.is_finite() && w >= 0.0)) {
+                    return Err(Error::Invalid(format!("{flag} must be a number >= 0")));
+                }
+            }
+        } else if self.model.is_some()
+            || self.batch != crate::diffusion::planner::DEFAULT_BATCH
+            || self.rm_guidance.is_some()
+            || self.goal_guidance.is_some()
+        {
+            return Err(Error::Invalid(format!(
+                "--model, --batch and the guidance weights are settings of dm and dm-rm, not of {name}"
+            )));
         }
         if self.sense == RmSense::Maximize && self.planner == Planner::RrtStar && self.beta.unwrap_or(1.0) == 1.0 {
             return Err(Error::Invalid(
@@ -545,16 +568,34 @@ fn plan_diffusion(spec: &PlanSpec, model: Arc<RobotModel>, candidates: Vec<Vec<f
         spec.collision.as_deref(),
         spec.self_collision.then(|| model.neutral_configuration()),
     )?;
-    // The start: the first candidate that is collision-free, preferring one inside the data's joint range.
+    // The start among the candidates, as the RRT* session chooses it: collision-free, and the IK branch that
+    // reaches the goal by the shortest collision-free joint motion (plain CLIK from it); starts outside the data's
+    // range of starts come last.
     let norm = &dm.info.normalization;
-    let outside = |q: &[f64]| !norm.start_is_inside(q);
-    let mut free = Vec::new();
+    let clik_settings = ClikSettings::new(&model);
+    let mut buffers = ClikWorkspace::new(&model);
+    let mut reached = vec![0.0; model.dof()];
+    let mut motion = Vec::new();
+    let mut best: Option<(f64, &Vec<f64>)> = None;
     for q in &candidates {
-        if checker.contact(q)?.is_none() {
-            free.push(q);
+        if checker.contact(q)?.is_some() {
+            continue;
+        }
+        let mut score = if norm.start_is_inside(q) { 0.0 } else { 1e9 };
+        if candidates.len() > 1 {
+            score += match clik::solve(&model, &mut buffers, q, &spec.goal_position, &clik_settings, &mut reached) {
+                Some(_) => {
+                    let blocked = checker.motion_contact(q, &reached, &mut motion)?.is_some();
+                    model.joint_distance(q, &reached) + if blocked { 1e3 } else { 0.0 }
+                }
+                None => 1e6,
+            };
+        }
+        if best.is_none_or(|(s, _)| score < s) {
+            best = Some((score, q));
         }
     }
-    let Some(start) = free.iter().min_by_key(|q| outside(q)).copied() else {
+    let Some((_, start)) = best else {
         return Err(Error::Invalid(if candidates.len() == 1 {
             "start configuration is in collision".into()
         } else {
@@ -564,6 +605,12 @@ fn plan_diffusion(spec: &PlanSpec, model: Arc<RobotModel>, candidates: Vec<Vec<f
     let rm = (spec.planner == Planner::DmRm).then_some((spec.direction, spec.sense));
     let mut settings = DiffusionSettings::new(rm, spec.goal_tolerance, spec.seed);
     settings.batch = spec.batch;
+    if let (Some(weight), Some(rm)) = (spec.rm_guidance, settings.guidance.rm.as_mut()) {
+        rm.weight = weight;
+    }
+    if let Some(weight) = spec.goal_guidance {
+        settings.guidance.goal_weight = weight;
+    }
     let outcome = plan_with_diffusion(
         &model,
         &dm,
@@ -576,18 +623,21 @@ fn plan_diffusion(spec: &PlanSpec, model: Arc<RobotModel>, candidates: Vec<Vec<f
         &settings,
         &device,
     )?;
-    let solved = Solved {
-        path_nodes: outcome.path,
-        planning_time_s: t0.elapsed().as_secs_f64(),
+    let planning_time_s = t0.elapsed().as_secs_f64();
+    let solved = |path_nodes| Solved {
+        path_nodes,
+        planning_time_s,
         first_solution_time_s: None,
         beta: 0.0,
         iterations: 0,
         tree_size: 0,
         path_cost: f64::NAN,
-        diffusion: Some(outcome.report),
+        diffusion: Some(outcome.report.clone()),
     };
     let mut is_valid = |q: &[f64]| model.within_limits(q) && matches!(checker.contact(q), Ok(None));
-    finish(spec, &model, solved, &mut is_valid)
+    // The spline through evenly spaced waypoints of the sample; where it (or its polyline) collides, through all.
+    finish(spec, &model, solved(outcome.spline_nodes), &mut is_valid)
+        .or_else(|_| finish(spec, &model, solved(outcome.path), &mut is_valid))
 }
 
 /// Smooth, time and evaluate a planner's joint path (every planner's common post-processing).
@@ -611,6 +661,8 @@ fn finish(spec: &PlanSpec, model: &RobotModel, solved: Solved, is_valid: &mut dy
     let cumulative_rm: f64 = rm.iter().sum();
     let last = tip_positions.last().copied().unwrap_or([f64::NAN; 3]);
     let goal_error_m = (Vector3::from(last) - spec.goal_position).norm();
+    let last_five_mean_rm = rm[rm.len().saturating_sub(5)..].iter().sum::<f64>() / rm.len().min(5) as f64;
+    let summed_squared_jerk = crate::planning::metrics::summed_squared_jerk(&trajectory.times, &trajectory.positions);
     Ok(Plan {
         joint_names: model.joint_names(),
         mean_rm: cumulative_rm / rm.len() as f64,
@@ -620,6 +672,8 @@ fn finish(spec: &PlanSpec, model: &RobotModel, solved: Solved, is_valid: &mut dy
         rm,
         cumulative_rm,
         goal_error_m,
+        last_five_mean_rm,
+        summed_squared_jerk,
         planning_time_s: solved.planning_time_s,
         first_solution_time_s: solved.first_solution_time_s,
         planner: spec.planner.name(),

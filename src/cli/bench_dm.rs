@@ -1,0 +1,97 @@
+//! `rmplan bench --tasks dm`: the diffusion planners on the paper task (the paper's Table I for DM and DM-RM),
+//! beside rrtstar-rm: cumulative RM, RM over the last five waypoints, goal error, smoothness, collision-free
+//! rate of the batch and the time of one guided batch.
+
+use nalgebra::Vector3;
+use rmplan::output::Outputs;
+use rmplan::planning::plan::{plan, Plan, PlanSpec, Planner, Start};
+use rmplan::planning::task::{PAPER_DIRECTION, PAPER_GOAL, PAPER_START};
+use rmplan::{Error, Result};
+use serde_json::json;
+
+use super::bench::{stats, BenchArgs};
+
+fn spec(args: &BenchArgs, planner: Planner, seed: u64) -> PlanSpec {
+    let mut spec = PlanSpec::new(
+        &args.robot,
+        Start::Configuration(PAPER_START.to_vec()),
+        Vector3::from(PAPER_GOAL),
+        Vector3::from(PAPER_DIRECTION),
+    );
+    spec.planner = planner;
+    spec.scene = Some(args.scene.clone());
+    spec.seed = seed;
+    if !matches!(planner, Planner::Dm | Planner::DmRm) {
+        spec.time_limit = args.time;
+    }
+    spec
+}
+
+pub fn run(args: &BenchArgs, mut outputs: Outputs) -> Result<()> {
+    println!("paper task, seeds 1..={} per planner (RM along x, kg; 48 waypoints)", args.seeds);
+    println!(
+        "| planner | cumulative RM mean ± std (min, max) | RM per waypoint mean | RM last 5 waypoints mean | RM other \
+         waypoints mean | goal error max (before correction, mean) | summed squared jerk mean (max) | collision-free \
+         samples | batch / planning time mean (max) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    let mut report = serde_json::Map::new();
+    let mut means = Vec::new();
+    for planner in [Planner::Dm, Planner::DmRm, Planner::RrtStarRm] {
+        let mut plans: Vec<Plan> = Vec::new();
+        for seed in 1..=args.seeds {
+            plans.push(plan(&spec(args, planner, seed))?);
+        }
+        let pick = |f: &dyn Fn(&Plan) -> f64| plans.iter().map(f).collect::<Vec<f64>>();
+        let cumulative = pick(&|p| p.cumulative_rm);
+        let last5 = pick(&|p| p.last_five_mean_rm);
+        let others = pick(&|p| {
+            let k = p.rm.len().saturating_sub(5);
+            p.rm[..k].iter().sum::<f64>() / k.max(1) as f64
+        });
+        let waypoint = pick(&|p| p.mean_rm);
+        let goal = pick(&|p| p.goal_error_m);
+        let before = pick(&|p| p.diffusion.as_ref().map_or(f64::NAN, |d| d.goal_error_before_correction_m));
+        let jerk = pick(&|p| p.summed_squared_jerk);
+        let time = pick(&|p| p.diffusion.as_ref().map_or(p.planning_time_s, |d| d.batch_time_s));
+        let free = pick(&|p| p.diffusion.as_ref().map_or(1.0, |d| 1.0 - d.rejected_collision as f64 / d.batch as f64));
+        let (c, j, t) = (stats(&cumulative), stats(&jerk), stats(&time));
+        let max_goal = goal.iter().copied().fold(0.0, f64::max);
+        println!(
+            "| {} | {:.2} ± {:.2} ({:.2}, {:.2}) | {:.3} | {:.3} | {:.3} | {:.2} mm ({:.1} mm) | {:.1} ({:.1}) | {:.1}% | {:.3} s ({:.3}) |",
+            planner.name(),
+            c.mean,
+            c.std,
+            c.min,
+            c.max,
+            stats(&waypoint).mean,
+            stats(&last5).mean,
+            stats(&others).mean,
+            max_goal * 1000.0,
+            if before[0].is_nan() { f64::NAN } else { stats(&before).mean * 1000.0 },
+            j.mean,
+            j.max,
+            100.0 * stats(&free).mean,
+            t.mean,
+            t.max
+        );
+        means.push(c.mean);
+        report.insert(
+            planner.name().into(),
+            json!({"cumulative_rm": cumulative, "last_five_mean_rm": last5, "goal_error_m": goal,
+                   "goal_error_before_correction_m": before, "summed_squared_jerk": jerk,
+                   "time_s": time, "collision_free_fraction": free}),
+        );
+    }
+    println!(
+        "dm-rm: {:.1}% below dm; {:.3}× rrtstar-rm's mean cumulative RM",
+        100.0 * (1.0 - means[1] / means[0]),
+        means[1] / means[2]
+    );
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&serde_json::Value::Object(report))
+            .map_err(|e| Error::Invalid(e.to_string()))?;
+        outputs.stage(path, (text + "\n").as_bytes())?;
+    }
+    outputs.commit()
+}

@@ -1,0 +1,67 @@
+//! Trajectory measures shared by the planners' reports and the benchmarks.
+
+/// ∫ ‖d³q/dt³‖² dt of a timed trajectory (rad²/s⁵ for revolute joints), by finite differences: velocities on the
+/// intervals, accelerations and jerks between their midpoints. 0 for fewer than four waypoints.
+pub fn summed_squared_jerk(times: &[f64], positions: &[Vec<f64>]) -> f64 {
+    if positions.len() < 4 || times.len() != positions.len() {
+        return 0.0;
+    }
+    let n = positions[0].len();
+    let midpoints = |t: &[f64]| -> Vec<f64> { t.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect() };
+    let derivative = |values: &[Vec<f64>], t: &[f64]| -> Vec<Vec<f64>> {
+        values
+            .windows(2)
+            .zip(t.windows(2))
+            .map(|(v, t)| {
+                let dt = (t[1] - t[0]).max(1e-9);
+                (0..n).map(|k| (v[1][k] - v[0][k]) / dt).collect()
+            })
+            .collect()
+    };
+    let t1 = midpoints(times);
+    let v = derivative(positions, times);
+    let t2 = midpoints(&t1);
+    let a = derivative(&v, &t1);
+    let t3 = midpoints(&t2);
+    let j = derivative(&a, &t2);
+    let _ = t3;
+    // Each jerk sample stands for the time between its neighbouring acceleration samples.
+    j.iter().zip(t2.windows(2)).map(|(jk, w)| jk.iter().map(|x| x * x).sum::<f64>() * (w[1] - w[0])).sum()
+}
+
+/// Σ ‖Δ³q_i‖² over the waypoint index: the smoothness of an untimed path (e.g. a data-set trajectory).
+pub fn index_jerk(positions: &[Vec<f64>]) -> f64 {
+    positions
+        .windows(4)
+        .map(|w| (0..w[0].len()).map(|k| (w[3][k] - 3.0 * w[2][k] + 3.0 * w[1][k] - w[0][k]).powi(2)).sum::<f64>())
+        .sum()
+}
+
+/// The largest joint change between consecutive waypoints.
+pub fn max_joint_step(positions: &[Vec<f64>]) -> f64 {
+    positions
+        .windows(2)
+        .map(|w| w[0].iter().zip(&w[1]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn jerk_of_a_cubic_is_its_constant_third_derivative_squared_times_duration() {
+        // q(t) = t³ on [0, 2]: q''' = 6, ∫ 36 dt over the interior ≈ 36 · (2 − 3 h) for step h.
+        let times: Vec<f64> = (0..=200).map(|i| i as f64 * 0.01).collect();
+        let positions: Vec<Vec<f64>> = times.iter().map(|t| vec![t * t * t, 0.0]).collect();
+        let j = summed_squared_jerk(&times, &positions);
+        assert!((j - 36.0 * (2.0 - 0.02)).abs() < 0.5, "{j}");
+        // A straight line at constant speed has none.
+        let line: Vec<Vec<f64>> = times.iter().map(|t| vec![3.0 * t]).collect();
+        assert!(summed_squared_jerk(&times, &line).abs() < 1e-6);
+        assert_eq!(index_jerk(&line), 0.0);
+        let cubic: Vec<Vec<f64>> = (0..5).map(|i| vec![(i as f64).powi(3)]).collect();
+        assert_eq!(index_jerk(&cubic), 2.0 * 36.0);
+        assert_eq!(max_joint_step(&cubic), 37.0);
+    }
+}
