@@ -41,7 +41,7 @@ fn dataset_is_deterministic_readable_and_checked() {
     let first = std::fs::read(&a).unwrap();
     std::fs::remove_file(&a).unwrap();
     small_dataset(&dir, &ur5, None, "4");
-    assert_eq!(std::fs::read(&a).unwrap(), first, "same seed, same file");
+    assert!(std::fs::read(&a).unwrap() == first, "same seed, same file");
     let out = dir.join("x.safetensors").display().to_string();
     assert_error(&["dataset", "--robot", &ur5, "--count", "0", "--out", &out], "--count");
     assert_error(&["dataset", "--robot", &ur5, "--count", "2", "--horizon", "50", "--out", &out], "multiple of 4");

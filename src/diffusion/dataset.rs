@@ -26,14 +26,14 @@
 //! * metadata (strings): `format` = `rmplan-trajectories-1`, `robot`, `urdf`, `base`, `tip`, `horizon`, `dof`,
 //!   `count`, `seed`, and `joint_names` (a JSON list).
 
-use std::collections::HashMap;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use safetensors::tensor::{Dtype, TensorView};
+use safetensors::tensor::Dtype;
 use safetensors::SafeTensors;
 
 use crate::error::{Error, Result};
@@ -120,18 +120,12 @@ impl TrajectoryDataset {
         &self.trajectories[i * len..(i + 1) * len]
     }
 
-    /// The file's bytes (see the module documentation).
+    /// The file's bytes (see the module documentation). Written here rather than by `safetensors::serialize`,
+    /// whose metadata order follows a hash map: the same data set gives the same bytes.
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
         let (count, h, n) = (self.count(), self.info.horizon, self.info.dof());
-        let trajectories = f32_bytes(&self.trajectories);
-        let endpoints = f32_bytes(&self.endpoints);
-        let invalid = |e: safetensors::SafeTensorError| Error::Invalid(format!("data set: {e}"));
-        let tensors = vec![
-            ("trajectories", TensorView::new(Dtype::F32, vec![count, h, n], &trajectories).map_err(invalid)?),
-            ("endpoints", TensorView::new(Dtype::F32, vec![count, 2, 3], &endpoints).map_err(invalid)?),
-        ];
         let i = &self.info;
-        let metadata: HashMap<String, String> = [
+        let metadata: BTreeMap<&str, String> = [
             ("format", FORMAT.to_string()),
             ("robot", i.robot.clone()),
             ("urdf", i.urdf.clone()),
@@ -144,9 +138,27 @@ impl TrajectoryDataset {
             ("joint_names", serde_json::to_string(&i.joint_names).expect("strings serialise")),
         ]
         .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
         .collect();
-        safetensors::serialize(tensors, Some(metadata)).map_err(invalid)
+        let endpoints_len = self.endpoints.len() * 4;
+        let trajectories_len = self.trajectories.len() * 4;
+        // Tensors in name order, as safetensors lays them out.
+        let header = serde_json::json!({
+            "__metadata__": metadata,
+            "endpoints": {"dtype": "F32", "shape": [count, 2, 3], "data_offsets": [0, endpoints_len]},
+            "trajectories": {"dtype": "F32", "shape": [count, h, n],
+                             "data_offsets": [endpoints_len, endpoints_len + trajectories_len]},
+        });
+        let mut header = serde_json::to_vec(&header).map_err(|e| Error::Invalid(format!("data set header: {e}")))?;
+        // The data starts 8-byte aligned.
+        while header.len() % 8 != 0 {
+            header.push(b' ');
+        }
+        let mut bytes = Vec::with_capacity(8 + header.len() + endpoints_len + trajectories_len);
+        bytes.extend_from_slice(&(header.len() as u64).to_le_bytes());
+        bytes.extend_from_slice(&header);
+        bytes.extend(self.endpoints.iter().flat_map(|v| v.to_le_bytes()));
+        bytes.extend(self.trajectories.iter().flat_map(|v| v.to_le_bytes()));
+        Ok(bytes)
     }
 
     pub fn read(path: &Path) -> Result<TrajectoryDataset> {
@@ -197,10 +209,6 @@ impl TrajectoryDataset {
         }
         Ok(TrajectoryDataset { info, trajectories, endpoints })
     }
-}
-
-fn f32_bytes(values: &[f32]) -> Vec<u8> {
-    values.iter().flat_map(|v| v.to_le_bytes()).collect()
 }
 
 impl DatasetSpec {

@@ -9,7 +9,8 @@
 //! * On the last h waypoints the RM gradient is projected onto the nullspace of the tip's position Jacobian:
 //!   RM keeps improving there without pulling the tip off the goal (the paper's DM-RM loses its RM gains near the
 //!   goal, where its goal term dominates).
-//! * Both gradients are taken at the step's prediction of the clean trajectory, x̂₀ (clipped to the data's range),
+//! * Both gradients are taken at the step's prediction of the clean trajectory, x̂₀ (clipped to the data's range
+//!   and the joint limits, as the result is),
 //!   rather than at the noisy τ_t, whose early-step RM gradient is that of noise; each waypoint's shift is
 //!   clipped to [`GuidanceSettings::max_shift`] (model units).
 //!
@@ -60,12 +61,16 @@ pub struct GuidanceSettings {
     pub goal_waypoints: usize,
     /// Largest shift of one waypoint per denoising step (model units).
     pub max_shift: f64,
+    /// The last steps take the posterior mean without fresh noise: the small model's final steps cannot remove
+    /// all of the noise added just before them, which leaves jitter between waypoints.
+    pub noise_free_steps: usize,
 }
 
 impl GuidanceSettings {
     pub const DEFAULT_GOAL_WEIGHT: f64 = 1.0;
-    pub const DEFAULT_RM_WEIGHT: f64 = 0.05;
+    pub const DEFAULT_RM_WEIGHT: f64 = 0.2;
     pub const DEFAULT_GOAL_WAYPOINTS: usize = 5;
+    pub const DEFAULT_NOISE_FREE_STEPS: usize = 8;
 
     pub fn new(rm: Option<RmGuidance>) -> GuidanceSettings {
         GuidanceSettings {
@@ -75,6 +80,7 @@ impl GuidanceSettings {
             goal_orientation: None,
             goal_waypoints: Self::DEFAULT_GOAL_WAYPOINTS,
             max_shift: 0.3,
+            noise_free_steps: Self::DEFAULT_NOISE_FREE_STEPS,
         }
     }
 }
@@ -254,6 +260,11 @@ pub fn sample(
         }
     };
     impose_start(&mut x);
+    // The joint limits in model units (for this start): predictions and the result are projected into them.
+    let unit_lower: Vec<f64> =
+        robot.joints().iter().enumerate().map(|(k, j)| norm.motion_unit(k, j.lower, request.start[k])).collect();
+    let unit_upper: Vec<f64> =
+        robot.joints().iter().enumerate().map(|(k, j)| norm.motion_unit(k, j.upper, request.start[k])).collect();
     let mut x0 = vec![0.0f32; b * len];
     let mut shift = vec![0.0f32; b * len];
     for t in (1..=schedule.steps()).rev() {
@@ -270,8 +281,8 @@ pub fn sample(
         // x̂₀ from ε̂, clipped to the data range; the posterior mean from x̂₀ and x_t.
         for e in 0..b * len {
             let predicted = (x[e] as f64 - (1.0 - bar).sqrt() * eps[e] as f64) / bar.sqrt();
-            let limit = norm.motion_limit[e % n];
-            x0[e] = predicted.clamp(-limit, limit) as f32;
+            let k = e % n;
+            x0[e] = predicted.clamp(-norm.motion_limit[k], norm.motion_limit[k]).clamp(unit_lower[k], unit_upper[k]) as f32;
         }
         x0.par_chunks(len).zip(shift.par_chunks_mut(len)).for_each_init(
             || GuidanceBuffers {
@@ -287,7 +298,7 @@ pub fn sample(
         );
         let c0 = bar_prev.sqrt() * beta / (1.0 - bar);
         let ct = alpha.sqrt() * (1.0 - bar_prev) / (1.0 - bar);
-        let sigma = schedule.posterior_variances[i].sqrt();
+        let sigma = if t <= request.guidance.noise_free_steps { 0.0 } else { schedule.posterior_variances[i].sqrt() };
         for e in 0..b * len {
             let mean = c0 * x0[e] as f64 + ct * x[e] as f64 + shift[e] as f64;
             let z: f64 = if i > 0 { StandardNormal.sample(&mut rng) } else { 0.0 };
@@ -304,7 +315,12 @@ pub fn sample(
                     if i == 0 {
                         request.start.to_vec()
                     } else {
-                        (0..n).map(|k| norm.to_joint(k, w[k] as f64, request.start[k])).collect()
+                        robot
+                            .joints()
+                            .iter()
+                            .enumerate()
+                            .map(|(k, j)| norm.to_joint(k, w[k] as f64, request.start[k]).clamp(j.lower, j.upper))
+                            .collect()
                     }
                 })
                 .collect()

@@ -75,14 +75,15 @@ pub struct StepReport<'a> {
     /// The EMA network (what would be saved now) and the model's header.
     pub ema: &'a TemporalUNet,
     pub info: &'a ModelInfo,
+    pub settings: &'a TrainSettings,
+    pub data_count: usize,
 }
 
 impl StepReport<'_> {
     /// The model as it would be saved after this step.
     pub fn snapshot(&self) -> DiffusionModel {
         let mut info = self.info.clone();
-        info.training.steps = self.step;
-        info.training.final_loss = self.loss;
+        record(&mut info, self.settings, self.step, self.loss, self.data_count);
         DiffusionModel { schedule: NoiseSchedule::cosine(info.diffusion_steps), network: self.ema.clone(), info }
     }
 }
@@ -202,17 +203,21 @@ pub fn train(
             ema = blend(ema, &network.valid(), decay);
         }
         last_loss = loss_value;
-        report(&StepReport { step, loss: loss_value, ema: &ema, info: &info })?;
+        report(&StepReport { step, loss: loss_value, ema: &ema, info: &info, settings, data_count: count })?;
     }
+    record(&mut info, settings, first_step + settings.steps, last_loss, count);
+    Ok(DiffusionModel { network: ema, schedule, info })
+}
+
+fn record(info: &mut ModelInfo, settings: &TrainSettings, steps: u64, loss: f64, data_count: usize) {
     let record = &mut info.training;
-    record.steps = first_step + settings.steps;
+    record.steps = steps;
     record.batch = settings.batch;
     record.learning_rate = settings.learning_rate;
     record.seed = settings.seed;
     record.ema_decay = settings.ema_decay;
-    record.final_loss = last_loss;
-    record.data_count = count;
-    Ok(DiffusionModel { network: ema, schedule, info })
+    record.final_loss = loss;
+    record.data_count = data_count;
 }
 
 impl DiffusionModel {

@@ -1,0 +1,121 @@
+//! The shipped UR5 diffusion model (`robots/ur5_diffusion.dm`): its samples against the data it was trained on.
+
+use std::path::Path;
+
+use nalgebra::Vector3;
+use rmplan::diffusion::dataset::{generate, DatasetSpec};
+use rmplan::diffusion::model::DiffusionModel;
+use rmplan::diffusion::sampling::{sample, GuidanceSettings, RmGuidance, SampleRequest};
+use rmplan::kinematics::{forward_kinematics, point_position};
+use rmplan::diffusion::planner::{spline_nodes, SPLINE_NODES};
+use rmplan::planning::metrics::{index_jerk, max_joint_step, summed_squared_jerk};
+use rmplan::planning::plan::timing_limits;
+use rmplan::planning::postprocess::smooth_and_time;
+use rmplan::planning::objective::RmSense;
+use rmplan::planning::task::{PAPER_GOAL, PAPER_START};
+use rmplan::planning::validity::ObstacleFilter;
+use rmplan::{ChainSpec, RobotModel, Workspace};
+
+fn repo(path: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+fn percentile(values: &mut [f64], p: f64) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values[((values.len() - 1) as f64 * p).round() as usize]
+}
+
+fn setup() -> (RobotModel, DiffusionModel, burn::tensor::Device) {
+    let robot = RobotModel::from_urdf_file(repo("robots/ur5.urdf"), &ChainSpec::default()).unwrap();
+    let device = burn::tensor::Device::flex();
+    let model = DiffusionModel::read(&repo("robots/ur5_diffusion.dm"), &device).unwrap();
+    (robot, model, device)
+}
+
+#[test]
+fn unguided_samples_are_within_limits_and_as_smooth_as_the_data() {
+    let (robot, model, device) = setup();
+    assert_eq!(model.info.horizon, 48);
+    assert_eq!(model.info.joint_names, robot.joint_names());
+    // Held-out trajectories from the same generator (another seed than the training data's 0).
+    let spec = DatasetSpec {
+        urdf: repo("robots/ur5.urdf"),
+        base: None,
+        tip: None,
+        count: 400,
+        horizon: 48,
+        seed: 12345,
+        scene: Some(repo("robots/ur5_paper_scene.json")),
+        filter: ObstacleFilter::Named(vec!["table".into()]),
+        collision: None,
+    };
+    let (data, _) = generate(&spec, &|| {}).unwrap();
+    let n = robot.dof();
+    let to_path = |t: &[f32]| -> Vec<Vec<f64>> { t.chunks(n).map(|w| w.iter().map(|&v| v as f64).collect()).collect() };
+    let data_paths: Vec<Vec<Vec<f64>>> = (0..data.count()).map(|i| to_path(data.trajectory(i))).collect();
+    let mut data_step: Vec<f64> = data_paths.iter().map(|p| max_joint_step(p)).collect();
+    let mut data_raw_jerk: Vec<f64> = data_paths.iter().map(|p| index_jerk(p)).collect();
+    // Smoothness as the planners output it: the spline through 8 evenly spaced waypoints, timed.
+    let timing = timing_limits(&robot);
+    let lower: Vec<f64> = robot.joints().iter().map(|j| j.lower).collect();
+    let upper: Vec<f64> = robot.joints().iter().map(|j| j.upper).collect();
+    let timed_jerk = |path: &[Vec<f64>]| {
+        let nodes = spline_nodes(path, SPLINE_NODES);
+        let (t, _) = smooth_and_time(&nodes, &lower, &upper, &timing, 48, 0.02, &mut |_| true).unwrap();
+        summed_squared_jerk(&t.times, &t.positions)
+    };
+    let mut data_jerk: Vec<f64> = data_paths.iter().map(|p| timed_jerk(p)).collect();
+
+    // No guidance at all: the model's own distribution, from four held-out starts.
+    let guidance = GuidanceSettings { goal_weight: 0.0, ..GuidanceSettings::new(None) };
+    let (mut steps, mut jerks, mut raw_jerks) = (Vec::new(), Vec::new(), Vec::new());
+    for (k, start) in data_paths.iter().step_by(100).map(|p| &p[0]).enumerate() {
+        let request = SampleRequest { start, goal: Vector3::zeros(), batch: 16, seed: k as u64, guidance: &guidance };
+        for path in sample(&model, &robot, &request, &device).unwrap().trajectories {
+            assert_eq!(&path[0], start, "the start is imposed");
+            assert!(path.iter().all(|q| robot.within_limits(q)), "a sample leaves the joint limits");
+            steps.push(max_joint_step(&path));
+            jerks.push(timed_jerk(&path));
+            raw_jerks.push(index_jerk(&path));
+        }
+    }
+    let (s95, d95) = (percentile(&mut steps, 0.95), percentile(&mut data_step, 0.95));
+    let (j95, dj95) = (percentile(&mut jerks, 0.95), percentile(&mut data_jerk, 0.95));
+    let (r95, dr95) = (percentile(&mut raw_jerks, 0.95), percentile(&mut data_raw_jerk, 0.95));
+    eprintln!(
+        "95th percentiles: max joint step {s95:.4} (data {d95:.4}); timed jerk {j95:.0} (data {dj95:.0}); \
+         raw waypoint jerk {r95:.5} (data {dr95:.5})"
+    );
+    assert!(s95 <= d95, "max joint step: samples {s95:.4} vs data {d95:.4}");
+    assert!(j95 <= dj95, "timed jerk: samples {j95:.0} vs data {dj95:.0}");
+}
+
+#[test]
+fn guided_samples_reach_the_goal_and_rm_guidance_lowers_rm() {
+    let (robot, model, device) = setup();
+    let goal = Vector3::from(PAPER_GOAL);
+    let u = Vector3::x();
+    let mut ws = Workspace::new(&robot);
+    let tip = robot.tip_point();
+    let mut summary = Vec::new();
+    for rm in [None, Some(RmGuidance { direction: u, sense: RmSense::Minimize, weight: GuidanceSettings::DEFAULT_RM_WEIGHT, near_goal_nullspace: true })] {
+        let guidance = GuidanceSettings::new(rm);
+        let request = SampleRequest { start: &PAPER_START, goal, batch: 32, seed: 7, guidance: &guidance };
+        let batch = sample(&model, &robot, &request, &device).unwrap();
+        let mut reached = 0;
+        let mut rm_sum = 0.0;
+        for path in &batch.trajectories {
+            forward_kinematics(&robot, &mut ws, path.last().unwrap());
+            if (point_position(&ws, &tip) - goal).norm() < 0.05 {
+                reached += 1;
+            }
+            for q in path {
+                rm_sum += rmplan::reflected_mass(&robot, &mut ws, q, &u, &tip, &Default::default()).unwrap().value;
+            }
+        }
+        summary.push((reached, rm_sum / batch.trajectories.len() as f64));
+    }
+    eprintln!("goal-guided: {:?}, with RM guidance: {:?}", summary[0], summary[1]);
+    assert!(summary[0].0 >= 16 && summary[1].0 >= 16, "half the samples end within 5 cm: {summary:?}");
+    assert!(summary[1].1 < 0.8 * summary[0].1, "RM guidance lowers the batch's mean cumulative RM: {summary:?}");
+}
