@@ -13,7 +13,9 @@ use rmplan::planning::task::{bench_task_set, cube_pair_tasks, PAPER_DIRECTION, P
 use rmplan::{Error, Result};
 use serde_json::json;
 
-use super::bench_tasks::{objective_variants, planner_variants, run_task_set, RunSettings};
+use super::bench_tasks::{
+    diffusion_variants, has_diffusion_model, objective_variants, planner_variants, run_task_set, RunSettings,
+};
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
@@ -44,9 +46,11 @@ pub struct BenchArgs {
     /// with dm, dm-rm and rrtstar-rm, one plan per seed).
     #[arg(long, value_name = "paper|set|cube|dm", default_value = "paper", value_parser = ["paper", "set", "cube", "dm"])]
     pub tasks: String,
-    /// With --tasks set|cube: planners (rrtstar against rrtstar-rm) or objective (the rrtstar planner with path
-    /// length against the RM objective, minimising and maximising).
-    #[arg(long, value_name = "planners|objective", default_value = "planners", value_parser = ["planners", "objective"])]
+    /// With --tasks set|cube: planners (rrtstar against rrtstar-rm), objective (the rrtstar planner with path
+    /// length against the RM objective, minimising and maximising) or diffusion (dm against dm-rm, on the tasks
+    /// whose robot has a model).
+    #[arg(long, value_name = "planners|objective|diffusion", default_value = "planners",
+          value_parser = ["planners", "objective", "diffusion"])]
     pub compare: String,
     /// RM direction of --tasks cube: x, y or z.
     #[arg(long, value_name = "x|y|z", default_value = "x", value_parser = ["x", "y", "z"])]
@@ -123,12 +127,18 @@ fn check_args(args: &BenchArgs) -> Result<()> {
 }
 
 fn run_tasks(args: &BenchArgs, mut outputs: Outputs) -> Result<()> {
-    let tasks = match args.tasks.as_str() {
+    let mut tasks = match args.tasks.as_str() {
         "set" => bench_task_set(),
         _ => cube_pair_tasks(args.direction.chars().next().unwrap_or('x')),
     };
-    let variants =
-        if args.compare == "objective" { objective_variants(args.beta) } else { planner_variants(args.beta) };
+    let variants = match args.compare.as_str() {
+        "objective" => objective_variants(args.beta),
+        "diffusion" => {
+            tasks.retain(has_diffusion_model);
+            diffusion_variants()
+        }
+        _ => planner_variants(args.beta),
+    };
     let normalization = match args.rm_normalization.as_str() {
         "auto" => None,
         _ => Some(RmNormalization::PAPER),

@@ -48,6 +48,19 @@ pub fn objective_variants(beta: f64) -> Vec<Variant> {
     ]
 }
 
+/// dm against dm-rm (the diffusion planners, with the model beside each task's URDF).
+pub fn diffusion_variants() -> Vec<Variant> {
+    vec![
+        Variant { label: "dm", planner: Planner::Dm, beta: None, sense: RmSense::Minimize },
+        Variant { label: "dm-rm", planner: Planner::DmRm, beta: None, sense: RmSense::Minimize },
+    ]
+}
+
+/// Whether a task's robot has a diffusion model beside its URDF.
+pub fn has_diffusion_model(task: &BenchTask) -> bool {
+    rmplan::diffusion::planner::default_model_path(&repo_file(task.urdf)).is_some()
+}
+
 /// A repository file: relative to the working directory, else to the source tree rmplan was built from.
 fn repo_file(path: &str) -> PathBuf {
     let local = PathBuf::from(path);
@@ -71,9 +84,11 @@ fn task_spec(task: &BenchTask, variant: &Variant, seed: u64, settings: &RunSetti
     spec.beta = variant.beta;
     spec.sense = variant.sense;
     spec.seed = seed;
-    spec.time_limit = settings.time;
-    spec.max_iterations = settings.iterations;
-    spec.rm_normalization = settings.normalization;
+    if !matches!(variant.planner, Planner::Dm | Planner::DmRm) {
+        spec.time_limit = settings.time;
+        spec.max_iterations = settings.iterations;
+        spec.rm_normalization = settings.normalization;
+    }
     Ok(spec)
 }
 

@@ -228,6 +228,39 @@ fn project_out_position(jacobian: &DMatrix<f64>, g: &mut [f64]) {
     }
 }
 
+/// ε̂ for the batch `x` (`b × h × n`, all with the start `condition`) at step `t`. Split in two halves on two
+/// threads when `RMPLAN_SPLIT` is set.
+fn predict_noise(
+    model: &DiffusionModel,
+    x: &[f32],
+    condition: &[f32],
+    t: usize,
+    (b, h, n): (usize, usize, usize),
+    device: &Device,
+) -> Result<Vec<f32>> {
+    let run = |x: &[f32], m: usize| -> Result<Vec<f32>> {
+        let input = Tensor::<1>::from_floats(x, device).reshape([m, h, n]);
+        let start: Vec<f32> = (0..m).flat_map(|_| condition.iter().copied()).collect();
+        let start = Tensor::<1>::from_floats(start.as_slice(), device).reshape([m, n]);
+        model
+            .network
+            .forward(input, start, &vec![t; m])
+            .into_data()
+            .try_into_vec::<f32>()
+            .map_err(|e| Error::Invalid(format!("diffusion model output: {e:?}")))
+    };
+    if std::env::var("RMPLAN_SPLIT").is_ok() && b >= 2 {
+        let half = b / 2;
+        let (a, c) = x.split_at(half * h * n);
+        let (first, second) = rayon::join(|| run(a, half), || run(c, b - half));
+        let mut eps = first?;
+        eps.extend(second?);
+        Ok(eps)
+    } else {
+        run(x, b)
+    }
+}
+
 /// Run Algorithm 1 for one batch.
 pub fn sample(
     model: &DiffusionModel,
@@ -247,9 +280,7 @@ pub fn sample(
     let (b, h, n) = (request.batch, model.info.horizon, robot.dof());
     let len = h * n;
     let norm = &model.info.normalization;
-    let condition: Vec<f32> =
-        (0..b).flat_map(|_| (0..n).map(|k| norm.start_unit(k, request.start[k]) as f32)).collect();
-    let condition = Tensor::<1>::from_floats(condition.as_slice(), device).reshape([b, n]);
+    let condition: Vec<f32> = (0..n).map(|k| norm.start_unit(k, request.start[k]) as f32).collect();
     let schedule = &model.schedule;
     let mut rng = ChaCha8Rng::seed_from_u64(request.seed);
     let mut x: Vec<f32> = (0..b * len).map(|_| StandardNormal.sample(&mut rng)).collect();
@@ -268,13 +299,7 @@ pub fn sample(
     let mut x0 = vec![0.0f32; b * len];
     let mut shift = vec![0.0f32; b * len];
     for t in (1..=schedule.steps()).rev() {
-        let input = Tensor::<1>::from_floats(x.as_slice(), device).reshape([b, h, n]);
-        let eps: Vec<f32> = model
-            .network
-            .forward(input, condition.clone(), &vec![t; b])
-            .into_data()
-            .try_into_vec::<f32>()
-            .map_err(|e| Error::Invalid(format!("diffusion model output: {e:?}")))?;
+        let eps = predict_noise(model, &x, &condition, t, (b, h, n), device)?;
         let i = t - 1;
         let (bar, beta, alpha) = (schedule.alpha_bars[i], schedule.betas[i], schedule.alphas[i]);
         let bar_prev = if i == 0 { 1.0 } else { schedule.alpha_bars[i - 1] };

@@ -2,6 +2,7 @@
 //! post-processing of planned paths. OMPL itself is reached through [`crate::ffi`].
 
 pub mod clik;
+pub mod clik_rm;
 pub mod metrics;
 pub mod objective;
 pub mod plan;

@@ -41,6 +41,9 @@ pub enum Planner {
     /// The diffusion model with RM guidance (the paper's DM-RM).
     #[serde(rename = "dm-rm")]
     DmRm,
+    /// The straight tip line to the goal by CLIK with the nullspace RM term (a control-method baseline).
+    #[serde(rename = "clik-rm")]
+    ClikRm,
 }
 
 impl Planner {
@@ -50,6 +53,7 @@ impl Planner {
             Planner::RrtStarRm => "rrtstar-rm",
             Planner::Dm => "dm",
             Planner::DmRm => "dm-rm",
+            Planner::ClikRm => "clik-rm",
         }
     }
 
@@ -59,7 +63,10 @@ impl Planner {
             "rrtstar-rm" => Ok(Planner::RrtStarRm),
             "dm" => Ok(Planner::Dm),
             "dm-rm" => Ok(Planner::DmRm),
-            other => Err(Error::Invalid(format!("unknown planner '{other}' (choose rrtstar, rrtstar-rm, dm or dm-rm)"))),
+            "clik-rm" => Ok(Planner::ClikRm),
+            other => Err(Error::Invalid(format!(
+                "unknown planner '{other}' (choose rrtstar, rrtstar-rm, dm, dm-rm or clik-rm)"
+            ))),
         }
     }
 }
@@ -306,7 +313,7 @@ impl PlanSpec {
         if self.beta.is_some_and(|b| !(0.0..=1.0).contains(&b)) {
             return Err(Error::Invalid(format!("beta must be in [0, 1], got {}", self.beta.unwrap_or(f64::NAN))));
         }
-        let diffusion = matches!(self.planner, Planner::Dm | Planner::DmRm);
+        let diffusion = matches!(self.planner, Planner::Dm | Planner::DmRm | Planner::ClikRm);
         let name = self.planner.name();
         if diffusion {
             // RRT*'s settings cannot act on a diffusion planner: refuse them rather than ignore them.
@@ -322,6 +329,14 @@ impl PlanSpec {
             ];
             if let Some((_, flag)) = ignored.iter().find(|(set, _)| *set) {
                 return Err(Error::Invalid(format!("{flag} is a setting of the RRT* planners, not of {name}")));
+            }
+            if self.planner == Planner::ClikRm
+                && (self.model.is_some()
+                    || self.batch != crate::diffusion::planner::DEFAULT_BATCH
+                    || self.rm_guidance.is_some()
+                    || self.goal_guidance.is_some())
+            {
+                return Err(Error::Invalid("--model, --batch and the guidance weights are settings of dm and dm-rm".into()));
             }
             if self.planner == Planner::Dm && self.sense == RmSense::Maximize {
                 return Err(Error::Invalid(
@@ -413,6 +428,7 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
     match spec.planner {
         Planner::RrtStar | Planner::RrtStarRm => plan_rrt(spec, model, clik, candidates),
         Planner::Dm | Planner::DmRm => plan_diffusion(spec, model, candidates),
+        Planner::ClikRm => plan_clik_rm(spec, model, candidates),
     }
 }
 
@@ -559,49 +575,9 @@ fn plan_diffusion(spec: &PlanSpec, model: Arc<RobotModel>, candidates: Vec<Vec<f
             dm.info.horizon, spec.waypoints
         )));
     }
-    let checker = CollisionChecker::new(
-        &model,
-        &spec.urdf,
-        (spec.base.as_deref(), spec.tip.as_deref()),
-        spec.scene.as_deref(),
-        &ObstacleFilter::All,
-        spec.collision.as_deref(),
-        spec.self_collision.then(|| model.neutral_configuration()),
-    )?;
-    // The start among the candidates, as the RRT* session chooses it: collision-free, and the IK branch that
-    // reaches the goal by the shortest collision-free joint motion (plain CLIK from it); starts outside the data's
-    // range of starts come last.
+    let checker = scene_checker(spec, &model)?;
     let norm = &dm.info.normalization;
-    let clik_settings = ClikSettings::new(&model);
-    let mut buffers = ClikWorkspace::new(&model);
-    let mut reached = vec![0.0; model.dof()];
-    let mut motion = Vec::new();
-    let mut best: Option<(f64, &Vec<f64>)> = None;
-    for q in &candidates {
-        if checker.contact(q)?.is_some() {
-            continue;
-        }
-        let mut score = if norm.start_is_inside(q) { 0.0 } else { 1e9 };
-        if candidates.len() > 1 {
-            score += match clik::solve(&model, &mut buffers, q, &spec.goal_position, &clik_settings, &mut reached) {
-                Some(_) => {
-                    let blocked = checker.motion_contact(q, &reached, &mut motion)?.is_some();
-                    model.joint_distance(q, &reached) + if blocked { 1e3 } else { 0.0 }
-                }
-                None => 1e6,
-            };
-        }
-        if best.is_none_or(|(s, _)| score < s) {
-            best = Some((score, q));
-        }
-    }
-    let Some((_, start)) = best else {
-        return Err(Error::Invalid(if candidates.len() == 1 {
-            "start configuration is in collision".into()
-        } else {
-            format!("none of the {} IK solutions for the start position is collision-free", candidates.len())
-        }));
-    };
+    let start = choose_start(&model, &candidates, &spec.goal_position, &checker, &|q| norm.start_is_inside(q))?;
     let rm = (spec.planner == Planner::DmRm).then_some((spec.direction, spec.sense));
     let mut settings = DiffusionSettings::new(rm, spec.goal_tolerance, spec.seed);
     settings.batch = spec.batch;
@@ -638,6 +614,90 @@ fn plan_diffusion(spec: &PlanSpec, model: Arc<RobotModel>, candidates: Vec<Vec<f
     // The spline through evenly spaced waypoints of the sample; where it (or its polyline) collides, through all.
     finish(spec, &model, solved(outcome.spline_nodes), &mut is_valid)
         .or_else(|_| finish(spec, &model, solved(outcome.path), &mut is_valid))
+}
+
+/// clik-rm: the straight tip line by CLIK with nullspace RM descent, checked in the same FCL scene.
+fn plan_clik_rm(spec: &PlanSpec, model: Arc<RobotModel>, candidates: Vec<Vec<f64>>) -> Result<Plan> {
+    let t0 = std::time::Instant::now();
+    let checker = scene_checker(spec, &model)?;
+    let start = choose_start(&model, &candidates, &spec.goal_position, &checker, &|_| true)?;
+    let path = crate::planning::clik_rm::straight_line_path(
+        &model,
+        start,
+        &spec.goal_position,
+        &spec.direction,
+        spec.sense,
+        spec.waypoints,
+        &checker,
+    )?;
+    let solved = Solved {
+        path_nodes: path,
+        planning_time_s: t0.elapsed().as_secs_f64(),
+        first_solution_time_s: None,
+        beta: 0.0,
+        iterations: 0,
+        tree_size: 0,
+        path_cost: f64::NAN,
+        diffusion: None,
+    };
+    let mut is_valid = |q: &[f64]| model.within_limits(q) && matches!(checker.contact(q), Ok(None));
+    finish(spec, &model, solved, &mut is_valid)
+}
+
+/// The FCL scene of a plan (obstacles, robot shapes, optional self-collision) for the planners that run in Rust.
+fn scene_checker(spec: &PlanSpec, model: &RobotModel) -> Result<CollisionChecker> {
+    CollisionChecker::new(
+        model,
+        &spec.urdf,
+        (spec.base.as_deref(), spec.tip.as_deref()),
+        spec.scene.as_deref(),
+        &ObstacleFilter::All,
+        spec.collision.as_deref(),
+        spec.self_collision.then(|| model.neutral_configuration()),
+    )
+}
+
+/// The start among the candidates, as the RRT* session chooses it: collision-free, and the IK branch that reaches
+/// the goal by the shortest collision-free joint motion (plain CLIK from it); candidates that are not `preferred`
+/// come last.
+fn choose_start<'a>(
+    model: &RobotModel,
+    candidates: &'a [Vec<f64>],
+    goal: &Vector3<f64>,
+    checker: &CollisionChecker,
+    preferred: &dyn Fn(&[f64]) -> bool,
+) -> Result<&'a [f64]> {
+    let clik_settings = ClikSettings::new(model);
+    let mut buffers = ClikWorkspace::new(model);
+    let mut reached = vec![0.0; model.dof()];
+    let mut motion = Vec::new();
+    let mut best: Option<(f64, &Vec<f64>)> = None;
+    for q in candidates {
+        if checker.contact(q)?.is_some() {
+            continue;
+        }
+        let mut score = if preferred(q) { 0.0 } else { 1e9 };
+        if candidates.len() > 1 {
+            score += match clik::solve(model, &mut buffers, q, goal, &clik_settings, &mut reached) {
+                Some(_) => {
+                    let blocked = checker.motion_contact(q, &reached, &mut motion)?.is_some();
+                    model.joint_distance(q, &reached) + if blocked { 1e3 } else { 0.0 }
+                }
+                None => 1e6,
+            };
+        }
+        if best.is_none_or(|(s, _)| score < s) {
+            best = Some((score, q));
+        }
+    }
+    match best {
+        Some((_, q)) => Ok(q),
+        None => Err(Error::Invalid(if candidates.len() == 1 {
+            "start configuration is in collision".into()
+        } else {
+            format!("none of the {} IK solutions for the start position is collision-free", candidates.len())
+        })),
+    }
 }
 
 /// Smooth, time and evaluate a planner's joint path (every planner's common post-processing).
