@@ -54,6 +54,7 @@ pub fn run(args: &BenchArgs, mut outputs: Outputs) -> Result<()> {
         let before = pick(&|p| p.diffusion.as_ref().map_or(f64::NAN, |d| d.goal_error_before_correction_m));
         let jerk = pick(&|p| p.summed_squared_jerk);
         let time = pick(&|p| p.diffusion.as_ref().map_or(p.planning_time_s, |d| d.batch_time_s));
+        let sample_rm = pick(&|p| p.diffusion.as_ref().map_or(f64::NAN, |d| d.sample_cumulative_rm));
         let free = pick(&|p| p.diffusion.as_ref().map_or(1.0, |d| 1.0 - d.rejected_collision as f64 / d.batch as f64));
         let (c, j, t) = (stats(&cumulative), stats(&jerk), stats(&time));
         let max_goal = goal.iter().copied().fold(0.0, f64::max);
@@ -75,12 +76,20 @@ pub fn run(args: &BenchArgs, mut outputs: Outputs) -> Result<()> {
             t.mean,
             t.max
         );
+        if !sample_rm[0].is_nan() {
+            println!(
+                "  {}: the chosen samples' own cumulative RM (48 waypoints, before smoothing and timing): {:.2} ± {:.2}",
+                planner.name(),
+                stats(&sample_rm).mean,
+                stats(&sample_rm).std
+            );
+        }
         means.push(c.mean);
         report.insert(
             planner.name().into(),
             json!({"cumulative_rm": cumulative, "last_five_mean_rm": last5, "goal_error_m": goal,
                    "goal_error_before_correction_m": before, "summed_squared_jerk": jerk,
-                   "time_s": time, "collision_free_fraction": free}),
+                   "time_s": time, "collision_free_fraction": free, "sample_cumulative_rm": sample_rm}),
         );
     }
     println!(

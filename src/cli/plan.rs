@@ -37,7 +37,9 @@ pub struct PlanArgs {
     /// RM direction X,Y,Z in base axes.
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = parse_vector3)]
     pub direction: [f64; 3],
-    /// rrtstar (paper baseline: beta = 1, plain CLIK) or rrtstar-rm (beta = 0.2, nullspace RM descent).
+    /// rrtstar (paper baseline: beta = 1, plain CLIK), rrtstar-rm (beta = 0.2, nullspace RM descent), dm (the
+    /// diffusion model, start and goal guidance), dm-rm (plus RM guidance) or clik-rm (the straight tip line by
+    /// CLIK with nullspace RM descent).
     #[arg(long, value_name = "PLANNER", default_value = "rrtstar-rm")]
     pub planner: String,
     /// Maximise RM instead of minimising it.

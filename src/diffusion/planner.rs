@@ -33,9 +33,11 @@ pub const MAX_JOINT_STEP: f64 = 0.6;
 /// Waypoints at the end of a sample that the goal correction moves.
 pub const CORRECTION_WAYPOINTS: usize = 12;
 pub const DEFAULT_BATCH: usize = 64;
-/// Waypoints of a sample that the smoothing spline passes through. Denoised waypoints carry a jitter of a few
-/// mrad; a spline through all 48 interpolates it, and the timed trajectory's jerk grows ~10× (BENCHMARKS.md).
-pub const SPLINE_NODES: usize = 8;
+/// Waypoints of a sample that the smoothing spline passes through (start and end included). Denoised waypoints
+/// carry a jitter of a few mrad that a spline through all 48 interpolates into jerk; the training trajectories are
+/// splines through four Cartesian support points, and five nodes keep that shape (BENCHMARKS.md: same RM, a
+/// fraction of the jerk).
+pub const SPLINE_NODES: usize = 5;
 
 /// `count` evenly spaced waypoints of `path`, first and last included.
 pub fn spline_nodes(path: &[Vec<f64>], count: usize) -> Vec<Vec<f64>> {
@@ -99,6 +101,8 @@ pub struct DiffusionReport {
     pub rejected_goal: usize,
     pub goal_error_before_correction_m: f64,
     pub goal_error_after_correction_m: f64,
+    /// Cumulative RM of the chosen sample at its own waypoints (before smoothing and timing).
+    pub sample_cumulative_rm: f64,
     /// Time of the guided batch (network and gradients), s.
     pub batch_time_s: f64,
     #[serde(skip)]
@@ -249,6 +253,7 @@ pub fn plan_with_diffusion(
         rejected_goal,
         goal_error_before_correction_m: best.goal_error_before_m,
         goal_error_after_correction_m: best.goal_error_m,
+        sample_cumulative_rm: best.cumulative_rm,
         batch_time_s: batch.seconds,
         samples,
     };

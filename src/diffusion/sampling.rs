@@ -228,8 +228,9 @@ fn project_out_position(jacobian: &DMatrix<f64>, g: &mut [f64]) {
     }
 }
 
-/// ε̂ for the batch `x` (`b × h × n`, all with the start `condition`) at step `t`. Split in two halves on two
-/// threads when `RMPLAN_SPLIT` is set.
+/// ε̂ for the batch `x` (`b × h × n`, all with the start `condition`) at step `t`, in two halves on rayon's
+/// threads: the flex backend runs these small convolutions on one core each, so two halves use both cores
+/// (0.8 s instead of 1.4 s per batch here, the same numbers).
 fn predict_noise(
     model: &DiffusionModel,
     x: &[f32],
@@ -249,7 +250,7 @@ fn predict_noise(
             .try_into_vec::<f32>()
             .map_err(|e| Error::Invalid(format!("diffusion model output: {e:?}")))
     };
-    if std::env::var("RMPLAN_SPLIT").is_ok() && b >= 2 {
+    if b >= 2 {
         let half = b / 2;
         let (a, c) = x.split_at(half * h * n);
         let (first, second) = rayon::join(|| run(a, half), || run(c, b - half));
