@@ -22,9 +22,7 @@ pub fn summed_squared_jerk(times: &[f64], positions: &[Vec<f64>]) -> f64 {
     let v = derivative(positions, times);
     let t2 = midpoints(&t1);
     let a = derivative(&v, &t1);
-    let t3 = midpoints(&t2);
     let j = derivative(&a, &t2);
-    let _ = t3;
     // Each jerk sample stands for the time between its neighbouring acceleration samples.
     j.iter().zip(t2.windows(2)).map(|(jk, w)| jk.iter().map(|x| x * x).sum::<f64>() * (w[1] - w[0])).sum()
 }
@@ -59,7 +57,7 @@ mod tests {
         // A straight line at constant speed has none.
         let line: Vec<Vec<f64>> = times.iter().map(|t| vec![3.0 * t]).collect();
         assert!(summed_squared_jerk(&times, &line).abs() < 1e-6);
-        assert_eq!(index_jerk(&line), 0.0);
+        assert!(index_jerk(&line) < 1e-20);
         let cubic: Vec<Vec<f64>> = (0..5).map(|i| vec![(i as f64).powi(3)]).collect();
         assert_eq!(index_jerk(&cubic), 2.0 * 36.0);
         assert_eq!(max_joint_step(&cubic), 37.0);

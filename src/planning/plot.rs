@@ -409,7 +409,13 @@ pub fn plot_lines(
         if log_y {
             let mut chart = builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale())?;
             if text {
-                chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw()?;
+                chart
+                    .configure_mesh()
+                    .x_desc(x_label)
+                    .y_desc(y_label)
+                    .x_label_formatter(&|x| format!("{x:.0}"))
+                    .y_label_formatter(&|y| format!("{y:.3}"))
+                    .draw()?;
             }
             for (i, s) in series.iter().enumerate() {
                 let colour = PALETTE[i % PALETTE.len()];
