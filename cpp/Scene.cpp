@@ -51,20 +51,6 @@ namespace rmplan
             return std::make_shared<fcl::Capsuled>(d[0], d[1]);
         }
 
-        ShapeType shapeFromCode(std::uint8_t code)
-        {
-            switch (code)
-            {
-                case 0:
-                    return ShapeType::Box;
-                case 1:
-                    return ShapeType::Sphere;
-                case 2:
-                    return ShapeType::Cylinder;
-                default:
-                    return ShapeType::Capsule;
-            }
-        }
     }  // namespace
 
     struct Scene::Impl

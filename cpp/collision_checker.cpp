@@ -9,26 +9,6 @@ namespace rmplan
 {
     namespace ffi
     {
-        namespace
-        {
-            ShapeType shapeFromCode(std::uint8_t code)
-            {
-                switch (code)
-                {
-                    case 0:
-                        return ShapeType::Box;
-                    case 1:
-                        return ShapeType::Sphere;
-                    case 2:
-                        return ShapeType::Cylinder;
-                    case 3:
-                        return ShapeType::Capsule;
-                    default:
-                        throw std::runtime_error("unknown shape code " + std::to_string(code));
-                }
-            }
-        }  // namespace
-
         struct CollisionChecker::Impl
         {
             RobotPtr robot;

@@ -4,6 +4,7 @@
 #include "rmplan/ClikSolver.hpp"
 #include "rmplan/ReflectedMassObjective.hpp"
 #include "rmplan/Robot.hpp"
+#include "rmplan/Scene.hpp"
 #include "rmplan/src/ffi.rs.h"
 
 #include <ompl/base/spaces/RealVectorBounds.h>
@@ -69,6 +70,24 @@ namespace rmplan
         if (c.has_orientation)
             o.orientation = c.orientation;
         return o;
+    }
+
+    /// The bridge's shape codes (`SceneObjectSpec::shape`, `RobotShapeSpec::shape`).
+    inline ShapeType shapeFromCode(std::uint8_t code)
+    {
+        switch (code)
+        {
+            case 0:
+                return ShapeType::Box;
+            case 1:
+                return ShapeType::Sphere;
+            case 2:
+                return ShapeType::Cylinder;
+            case 3:
+                return ShapeType::Capsule;
+            default:
+                throw std::runtime_error("unknown shape code " + std::to_string(code));
+        }
     }
 
     inline rust::Slice<const double> slice(const double *values, std::size_t n)

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{assert_error, repo, rmplan, PAPER_START};
+use common::{assert_error, paper_task, repo, rmplan};
 use rmplan::diffusion::dataset::TrajectoryDataset;
 
 fn temp_dir(name: &str) -> std::path::PathBuf {
@@ -82,23 +82,7 @@ fn train_smoke_run_writes_model_log_and_curve_and_refuses_bad_input() {
 }
 
 fn paper_dm<'a>(planner: &'a str, out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
-    let mut args = vec![
-        "plan",
-        "--robot",
-        "robots/ur5.urdf",
-        "--start",
-        PAPER_START,
-        "--goal-position",
-        "0.55,0.0,0.234",
-        "--direction",
-        "1,0,0",
-        "--scene",
-        "robots/ur5_paper_scene.json",
-        "--planner",
-        planner,
-        "--out",
-        out,
-    ];
+    let mut args = paper_task("robots/ur5.urdf", "robots/ur5_paper_scene.json", out, &["--planner", planner]);
     args.extend_from_slice(extra);
     args
 }

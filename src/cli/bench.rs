@@ -86,7 +86,8 @@ pub fn stats(values: &[f64]) -> Stats {
     }
 }
 
-fn paper_spec(args: &BenchArgs, planner: Planner, seed: u64) -> PlanSpec {
+/// The paper task for `planner` and `seed`; RRT* planners get `--time`.
+pub fn paper_spec(args: &BenchArgs, planner: Planner, seed: u64) -> PlanSpec {
     let mut spec = PlanSpec::new(
         &args.robot,
         Start::Configuration(PAPER_START.to_vec()),
@@ -96,7 +97,9 @@ fn paper_spec(args: &BenchArgs, planner: Planner, seed: u64) -> PlanSpec {
     spec.planner = planner;
     spec.scene = Some(args.scene.clone());
     spec.seed = seed;
-    spec.time_limit = args.time;
+    if matches!(planner, Planner::RrtStar | Planner::RrtStarRm) {
+        spec.time_limit = args.time;
+    }
     spec
 }
 

@@ -2,30 +2,12 @@
 //! beside rrtstar-rm: cumulative RM, RM over the last five waypoints, goal error, smoothness, collision-free
 //! rate of the batch and the time of one guided batch.
 
-use nalgebra::Vector3;
 use rmplan::output::Outputs;
-use rmplan::planning::plan::{plan, Plan, PlanSpec, Planner, Start};
-use rmplan::planning::task::{PAPER_DIRECTION, PAPER_GOAL, PAPER_START};
+use rmplan::planning::plan::{plan, Plan, Planner};
 use rmplan::{Error, Result};
 use serde_json::json;
 
-use super::bench::{stats, BenchArgs};
-
-fn spec(args: &BenchArgs, planner: Planner, seed: u64) -> PlanSpec {
-    let mut spec = PlanSpec::new(
-        &args.robot,
-        Start::Configuration(PAPER_START.to_vec()),
-        Vector3::from(PAPER_GOAL),
-        Vector3::from(PAPER_DIRECTION),
-    );
-    spec.planner = planner;
-    spec.scene = Some(args.scene.clone());
-    spec.seed = seed;
-    if !matches!(planner, Planner::Dm | Planner::DmRm) {
-        spec.time_limit = args.time;
-    }
-    spec
-}
+use super::bench::{paper_spec, stats, BenchArgs};
 
 pub fn run(args: &BenchArgs, mut outputs: Outputs) -> Result<()> {
     println!("paper task, seeds 1..={} per planner (RM along x, kg; 48 waypoints)", args.seeds);
@@ -40,7 +22,7 @@ pub fn run(args: &BenchArgs, mut outputs: Outputs) -> Result<()> {
     for planner in [Planner::Dm, Planner::DmRm, Planner::RrtStarRm] {
         let mut plans: Vec<Plan> = Vec::new();
         for seed in 1..=args.seeds {
-            plans.push(plan(&spec(args, planner, seed))?);
+            plans.push(plan(&paper_spec(args, planner, seed))?);
         }
         let pick = |f: &dyn Fn(&Plan) -> f64| plans.iter().map(f).collect::<Vec<f64>>();
         let cumulative = pick(&|p| p.cumulative_rm);

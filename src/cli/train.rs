@@ -111,7 +111,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     outputs.stage(&args.out, &model.to_bytes()?)?;
     outputs.stage(&log, csv.as_bytes())?;
     outputs.stage_with(&plot, |p| {
-        plot_lines(p, "Training loss (mean of 10 steps)", ("step", "loss"), &[Curve { label: "loss", points: &curve }], true)
+        plot_lines(p, "Training loss (mean of 10 steps)", ("step", "loss"), &[Curve { label: "loss", points: &curve }])
     })?;
     outputs.commit()?;
     // The checkpoint is superseded by the model.

@@ -27,16 +27,9 @@ pub fn assert_error(args: &[&str], needle: &str) -> Output {
     o
 }
 
-/// `rmplan plan` on the paper task (start, goal tip (0.55, 0, 0.234), RM along x) in `scene`, with an iteration
-/// budget (and 30 s at most), writing to `out`; `extra` is appended. Values sit at fixed positions: the start at
-/// 4, the goal at 6, the iterations at 12, the time at 14.
-pub fn paper_plan<'a>(
-    ur5: &'a str,
-    scene: &'a str,
-    out: &'a str,
-    iterations: &'a str,
-    extra: &[&'a str],
-) -> Vec<&'a str> {
+/// `rmplan plan` on the paper task (start, goal tip (0.55, 0, 0.234), RM along x) in `scene`, writing to `out`, with
+/// the planner's default budget; `extra` is appended. The start sits at 4, the goal at 6.
+pub fn paper_task<'a>(ur5: &'a str, scene: &'a str, out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
     let mut args = vec![
         "plan",
         "--robot",
@@ -49,13 +42,24 @@ pub fn paper_plan<'a>(
         "1,0,0",
         "--scene",
         scene,
-        "--iterations",
-        iterations,
-        "--time",
-        "30",
         "--out",
         out,
     ];
+    args.extend_from_slice(extra);
+    args
+}
+
+/// [`paper_task`] with an iteration budget (and 30 s at most). Values sit at fixed positions: the start at 4, the
+/// goal at 6, the iterations at 12, the time at 14.
+pub fn paper_plan<'a>(
+    ur5: &'a str,
+    scene: &'a str,
+    out: &'a str,
+    iterations: &'a str,
+    extra: &[&'a str],
+) -> Vec<&'a str> {
+    let mut args = paper_task(ur5, scene, out, &[]);
+    args.splice(11..11, ["--iterations", iterations, "--time", "30"]);
     args.extend_from_slice(extra);
     args
 }
