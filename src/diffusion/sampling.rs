@@ -19,7 +19,7 @@
 use std::time::Instant;
 
 use burn::tensor::{Device, Tensor};
-use nalgebra::{DMatrix, Matrix3, Rotation3, Vector3};
+use nalgebra::{DMatrix, Matrix3, Matrix6, Rotation3, Vector3, Vector6};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -106,6 +106,7 @@ struct GuidanceBuffers {
     gradient: Vec<f64>,
     q: Vec<f64>,
     g: Vec<f64>,
+    step: Vec<f64>,
 }
 
 /// Guidance shift for one trajectory `x0` (model units, `horizon × dof`), written into `shift`.
@@ -146,12 +147,12 @@ fn guidance_shift(
                 &mut buffers.gradient,
             )
             .is_ok(),
-            None => {
-                forward_kinematics(robot, &mut buffers.ws, &buffers.q);
-                false
-            }
+            None => false,
         };
-        if near_goal || rm_ok {
+        if !rm_ok {
+            forward_kinematics(robot, &mut buffers.ws, &buffers.q);
+        }
+        if near_goal {
             point_jacobian(robot, &buffers.ws, &tip, &mut buffers.jacobian);
         }
         if let (Some(rm), true) = (&settings.rm, rm_ok) {
@@ -183,9 +184,9 @@ fn guidance_shift(
                 e[3..].copy_from_slice((e_o * settings.orientation_weight).as_slice());
                 rows = 6;
             }
-            if let Some(step) = damped_least_squares(&buffers.jacobian, &e[..rows], settings.orientation_weight) {
+            if damped_least_squares(&buffers.jacobian, &e[..rows], settings.orientation_weight, &mut buffers.step) {
                 for k in 0..n {
-                    g[k] += settings.goal_weight * step[k] / norm.motion_scale[k];
+                    g[k] += settings.goal_weight * buffers.step[k] / norm.motion_scale[k];
                 }
             }
         }
@@ -200,31 +201,46 @@ fn guidance_shift(
     }
 }
 
-/// `J⁺ e = Jᵀ (J Jᵀ + μ² I)⁻¹ e` for the first `e.len()` rows of `jacobian` (orientation rows scaled by
-/// `orientation_weight`, as `e`'s are); μ² = 1e-3 keeps it bounded near singular configurations.
-fn damped_least_squares(jacobian: &DMatrix<f64>, e: &[f64], orientation_weight: f64) -> Option<Vec<f64>> {
-    let rows = e.len();
-    let mut j = jacobian.rows(0, rows).into_owned();
-    if rows == 6 {
-        for r in 3..6 {
-            j.row_mut(r).scale_mut(orientation_weight);
+/// `J Jᵀ + μ² I` for the first `rows` rows of `jacobian` (orientation rows scaled by `w`), in a fixed 6×6 whose
+/// unused rows are the identity.
+fn damped_gram(jacobian: &DMatrix<f64>, rows: usize, w: f64, damping: f64) -> Matrix6<f64> {
+    let n = jacobian.ncols();
+    let scale = |r: usize| if r >= 3 { w } else { 1.0 };
+    let mut gram = Matrix6::identity();
+    for r in 0..rows {
+        for c in 0..rows {
+            let dot: f64 = (0..n).map(|k| jacobian[(r, k)] * jacobian[(c, k)]).sum();
+            gram[(r, c)] = scale(r) * scale(c) * dot + if r == c { damping } else { 0.0 };
         }
     }
-    let jjt = &j * j.transpose() + DMatrix::identity(rows, rows) * 1e-3;
-    let y = jjt.cholesky()?.solve(&nalgebra::DVector::from_column_slice(e));
-    Some((j.transpose() * y).iter().copied().collect())
+    gram
+}
+
+/// `step = J⁺ e = Jᵀ (J Jᵀ + μ² I)⁻¹ e` for the first `e.len()` (3 or 6) rows of `jacobian`, orientation rows scaled
+/// by `w` (as `e`'s are); μ² = 1e-3 keeps it bounded near singular configurations. `false` if it cannot be solved.
+fn damped_least_squares(jacobian: &DMatrix<f64>, e: &[f64], w: f64, step: &mut [f64]) -> bool {
+    let rows = e.len();
+    let Some(cholesky) = damped_gram(jacobian, rows, w, 1e-3).cholesky() else { return false };
+    let mut rhs = Vector6::zeros();
+    rhs.as_mut_slice()[..rows].copy_from_slice(e);
+    let y = cholesky.solve(&rhs);
+    for (k, s) in step.iter_mut().enumerate() {
+        *s = (0..rows).map(|r| if r >= 3 { w } else { 1.0 } * jacobian[(r, k)] * y[r]).sum();
+    }
+    true
 }
 
 /// `g ← (I − J⁺J) g` for the 3 position rows of `jacobian` (damped pseudo-inverse).
 fn project_out_position(jacobian: &DMatrix<f64>, g: &mut [f64]) {
     let n = g.len();
-    let j = jacobian.rows(0, 3);
-    let jjt = j * j.transpose() + nalgebra::Matrix3::identity() * 1e-6;
-    let Some(inverse) = jjt.try_inverse() else { return };
-    let gv = nalgebra::DVector::from_column_slice(g);
-    let correction = j.transpose() * (inverse * (j * &gv));
-    for k in 0..n {
-        g[k] -= correction[k];
+    let Some(cholesky) = damped_gram(jacobian, 3, 1.0, 1e-6).cholesky() else { return };
+    let mut jg = Vector6::zeros();
+    for r in 0..3 {
+        jg[r] = (0..n).map(|k| jacobian[(r, k)] * g[k]).sum();
+    }
+    let y = cholesky.solve(&jg);
+    for (k, v) in g.iter_mut().enumerate() {
+        *v -= (0..3).map(|r| jacobian[(r, k)] * y[r]).sum::<f64>();
     }
 }
 
@@ -317,6 +333,7 @@ pub fn sample(
                 gradient: vec![0.0; n],
                 q: vec![0.0; n],
                 g: vec![0.0; n],
+                step: vec![0.0; n],
             },
             |buffers, (trajectory, out)| {
                 guidance_shift(robot, model, request.guidance, &request.goal, request.start, trajectory, out, buffers)
