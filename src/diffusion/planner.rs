@@ -191,9 +191,7 @@ pub fn plan_with_diffusion(
     let tip = robot.tip_point();
     let (mut rejected_collision, mut rejected_limits, mut rejected_goal) = (0, 0, 0);
     let mut samples = Vec::new();
-    for mut path in batch.trajectories {
-        // Whole turns of the start carry through the sample (the model saw starts folded into [−π, π]).
-        robot.unwrap_path(start, &mut path);
+    for path in batch.trajectories {
         match check_sample(robot, checker, &path)? {
             Verdict::Limits => {
                 rejected_limits += 1;
