@@ -44,6 +44,8 @@ fn dataset_is_deterministic_readable_and_checked() {
     assert!(std::fs::read(&a).unwrap() == first, "same seed, same file");
     let out = dir.join("x.safetensors").display().to_string();
     assert_error(&["dataset", "--robot", &ur5, "--count", "0", "--out", &out], "--count");
+    assert_error(&["dataset", "--robot", &ur5, "--count", "18446744073709551615", "--out", &out], "--count");
+    assert_error(&["dataset", "--robot", &ur5, "--count", "900000", "--horizon", "1024", "--out", &out], "in all");
     assert_error(&["dataset", "--robot", &ur5, "--count", "2", "--horizon", "50", "--out", &out], "multiple of 4");
     assert_error(&["dataset", "--robot", &ur5, "--count", "2", "--out", "/nonexistent/x.safetensors"], "directory");
     let json = dir.join("x.json").display().to_string();

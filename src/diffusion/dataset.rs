@@ -55,7 +55,8 @@ pub const ORIENTATION_JITTER: f64 = 0.6;
 pub const MAX_JOINT_STEP: f64 = 0.3;
 /// Attempts per trajectory before the generator gives up (an arm that cannot reach the cube).
 pub const MAX_ATTEMPTS: usize = 2000;
-pub const MAX_COUNT: usize = 10_000_000;
+/// At most ~1.2 GB of trajectories (48 × 6 float32 each), written from memory: more would not fit comfortably.
+pub const MAX_COUNT: usize = 1_000_000;
 pub const MAX_HORIZON: usize = 1024;
 pub const DEFAULT_HORIZON: usize = 48;
 
@@ -215,6 +216,14 @@ impl DatasetSpec {
     pub fn validate(&self) -> Result<()> {
         if self.count == 0 || self.count > MAX_COUNT {
             return Err(Error::Invalid(format!("--count must be 1..{MAX_COUNT}, got {}", self.count)));
+        }
+        if self.count.saturating_mul(self.horizon) > MAX_COUNT * DEFAULT_HORIZON {
+            return Err(Error::Invalid(format!(
+                "--count × --horizon must be at most {} waypoints in all, got {} × {}",
+                MAX_COUNT * DEFAULT_HORIZON,
+                self.count,
+                self.horizon
+            )));
         }
         if self.horizon < 8 || self.horizon > MAX_HORIZON || self.horizon % 4 != 0 {
             return Err(Error::Invalid(format!(
