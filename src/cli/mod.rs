@@ -38,9 +38,9 @@ enum Command {
     Iso15066(iso::IsoArgs),
     /// The chain that rmplan builds from a URDF: joints, limits, moving masses.
     Info(info::InfoArgs),
-    /// Plan a motion that minimises (or maximises) RM, with OMPL's RRT*.
+    /// Plan a motion that minimises (or maximises) RM: OMPL's RRT*, the diffusion model, or CLIK along a line.
     Plan(plan::PlanArgs),
-    /// Benchmark the paper task: rrtstar against rrtstar-rm over many seeds, and the objective's cost.
+    /// Benchmark the planners: the paper task over many seeds, task sets, the diffusion planners, the objective's cost.
     Bench(bench::BenchArgs),
     /// Training data for the diffusion planner: IK trajectories between ISO 9283 cube points.
     Dataset(dataset::DatasetArgs),
