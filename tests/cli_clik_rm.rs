@@ -54,4 +54,9 @@ fn clik_rm_follows_the_line_lowers_and_raises_rm_and_reports_collisions() {
           "--planner", "clik-rm", "--beta", "0.5", "--out", &out],
         "--beta",
     );
+    assert_error(
+        &["plan", "--robot", &ur5, "--start", PAPER_START, "--goal-position", "0.55,0.0,0.234", "--direction", "1,0,0",
+          "--planner", "clik-rm", "--seed", "3", "--out", &out],
+        "--seed",
+    );
 }

@@ -78,9 +78,9 @@ pub struct PlanArgs {
     /// Also check the robot against itself (body pairs two or more joints apart that are apart in the zero pose).
     #[arg(long)]
     pub self_collision: bool,
-    /// Random seed: the same seed gives the same plan.
-    #[arg(long, value_name = "N", default_value_t = 1)]
-    pub seed: u64,
+    /// Random seed (default 1): the same seed gives the same plan. clik-rm has no randomness and refuses it.
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
     /// RRT* steering range (rad, joint space).
     #[arg(long, value_name = "RAD", default_value_t = PlanSpec::DEFAULT_RANGE, allow_hyphen_values = true)]
     pub range: f64,
@@ -156,7 +156,10 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
     spec.scene = args.scene.clone();
     spec.collision = args.collision.clone();
     spec.self_collision = args.self_collision;
-    spec.seed = args.seed;
+    if args.seed.is_some() && spec.planner == Planner::ClikRm {
+        return Err(Error::Invalid("clik-rm has no randomness: --seed has no effect on it".into()));
+    }
+    spec.seed = args.seed.unwrap_or(1);
     spec.range = args.range;
     spec.model = args.model.clone();
     spec.batch = args.batch;
