@@ -7,8 +7,21 @@ use common::{assert_error, repo, rmplan, PAPER_START};
 fn plan(extra: &[&str], out: &str) -> std::process::Output {
     let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
     let mut args = vec![
-        "plan", "--robot", &ur5, "--start", PAPER_START, "--goal-position", "0.55,0.0,0.234", "--direction", "1,0,0",
-        "--scene", &scene, "--planner", "clik-rm", "--out", out,
+        "plan",
+        "--robot",
+        &ur5,
+        "--start",
+        PAPER_START,
+        "--goal-position",
+        "0.55,0.0,0.234",
+        "--direction",
+        "1,0,0",
+        "--scene",
+        &scene,
+        "--planner",
+        "clik-rm",
+        "--out",
+        out,
     ];
     args.extend_from_slice(extra);
     rmplan(&args)
@@ -31,7 +44,9 @@ fn clik_rm_follows_the_line_lowers_and_raises_rm_and_reports_collisions() {
     assert!(b["cumulative_rm"].as_f64().unwrap() > 3.0 * a["cumulative_rm"].as_f64().unwrap());
     // The tip stays on the straight line (within the spline's smoothing).
     let tips = a["tip_positions"].as_array().unwrap();
-    let p = |v: &serde_json::Value| nalgebra::Vector3::new(v[0].as_f64().unwrap(), v[1].as_f64().unwrap(), v[2].as_f64().unwrap());
+    let p = |v: &serde_json::Value| {
+        nalgebra::Vector3::new(v[0].as_f64().unwrap(), v[1].as_f64().unwrap(), v[2].as_f64().unwrap())
+    };
     let (start, goal) = (p(&tips[0]), nalgebra::Vector3::new(0.55, 0.0, 0.234));
     let axis = (goal - start).normalize();
     for t in tips {
@@ -40,23 +55,72 @@ fn clik_rm_follows_the_line_lowers_and_raises_rm_and_reports_collisions() {
     }
     // An obstacle on the line is an error, not a plan through it.
     let scene = dir.join("wall.json");
-    std::fs::write(&scene, r#"{"objects": [{"name": "wall", "shape": "box", "size": [0.02, 0.6, 0.6], "position": [0.40, 0.1, 0.33]}]}"#).unwrap();
+    std::fs::write(
+        &scene,
+        r#"{"objects": [{"name": "wall", "shape": "box", "size": [0.02, 0.6, 0.6], "position": [0.40, 0.1, 0.33]}]}"#,
+    )
+    .unwrap();
     let out = dir.join("wall-out.json").display().to_string();
     let ur5 = repo("robots/ur5.urdf");
     let scene = scene.display().to_string();
     assert_error(
-        &["plan", "--robot", &ur5, "--start", PAPER_START, "--goal-position", "0.55,0.0,0.234", "--direction", "1,0,0",
-          "--scene", &scene, "--planner", "clik-rm", "--out", &out],
+        &[
+            "plan",
+            "--robot",
+            &ur5,
+            "--start",
+            PAPER_START,
+            "--goal-position",
+            "0.55,0.0,0.234",
+            "--direction",
+            "1,0,0",
+            "--scene",
+            &scene,
+            "--planner",
+            "clik-rm",
+            "--out",
+            &out,
+        ],
         "collides with",
     );
     assert_error(
-        &["plan", "--robot", &ur5, "--start", PAPER_START, "--goal-position", "0.55,0.0,0.234", "--direction", "1,0,0",
-          "--planner", "clik-rm", "--beta", "0.5", "--out", &out],
+        &[
+            "plan",
+            "--robot",
+            &ur5,
+            "--start",
+            PAPER_START,
+            "--goal-position",
+            "0.55,0.0,0.234",
+            "--direction",
+            "1,0,0",
+            "--planner",
+            "clik-rm",
+            "--beta",
+            "0.5",
+            "--out",
+            &out,
+        ],
         "--beta",
     );
     assert_error(
-        &["plan", "--robot", &ur5, "--start", PAPER_START, "--goal-position", "0.55,0.0,0.234", "--direction", "1,0,0",
-          "--planner", "clik-rm", "--seed", "3", "--out", &out],
+        &[
+            "plan",
+            "--robot",
+            &ur5,
+            "--start",
+            PAPER_START,
+            "--goal-position",
+            "0.55,0.0,0.234",
+            "--direction",
+            "1,0,0",
+            "--planner",
+            "clik-rm",
+            "--seed",
+            "3",
+            "--out",
+            &out,
+        ],
         "--seed",
     );
 }

@@ -79,7 +79,10 @@ fn train_smoke_run_writes_model_log_and_curve_and_refuses_bad_input() {
     assert_error(&["train", "--data", "/nonexistent.safetensors", "--out", &model], "nonexistent");
     let corrupt = dir.join("corrupt.safetensors");
     std::fs::write(&corrupt, b"\x10\0\0\0\0\0\0\0{not json").unwrap();
-    assert_error(&["train", "--data", &corrupt.display().to_string(), "--out", &model], "not an rmplan trajectory data set");
+    assert_error(
+        &["train", "--data", &corrupt.display().to_string(), "--out", &model],
+        "not an rmplan trajectory data set",
+    );
     assert_error(&["train", "--data", &data, "--out", &dir.join("m.json").display().to_string()], ".dm");
 }
 

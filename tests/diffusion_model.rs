@@ -5,13 +5,13 @@ use std::path::Path;
 use nalgebra::Vector3;
 use rmplan::diffusion::dataset::{generate, DatasetSpec};
 use rmplan::diffusion::model::DiffusionModel;
+use rmplan::diffusion::planner::{spline_nodes, SPLINE_NODES};
 use rmplan::diffusion::sampling::{sample, GuidanceSettings, RmGuidance, SampleRequest};
 use rmplan::kinematics::{forward_kinematics, point_position};
-use rmplan::diffusion::planner::{spline_nodes, SPLINE_NODES};
 use rmplan::planning::metrics::{index_jerk, max_joint_step, summed_squared_jerk};
+use rmplan::planning::objective::RmSense;
 use rmplan::planning::plan::timing_limits;
 use rmplan::planning::postprocess::smooth_and_time;
-use rmplan::planning::objective::RmSense;
 use rmplan::planning::task::{PAPER_GOAL, PAPER_START};
 use rmplan::planning::validity::ObstacleFilter;
 use rmplan::{ChainSpec, RobotModel, Workspace};
@@ -101,7 +101,15 @@ fn guided_samples_reach_the_goal_and_rm_guidance_lowers_rm() {
     let mut ws = Workspace::new(&robot);
     let tip = robot.tip_point();
     let mut summary = Vec::new();
-    for rm in [None, Some(RmGuidance { direction: u, sense: RmSense::Minimize, weight: GuidanceSettings::DEFAULT_RM_WEIGHT, near_goal_nullspace: true })] {
+    for rm in [
+        None,
+        Some(RmGuidance {
+            direction: u,
+            sense: RmSense::Minimize,
+            weight: GuidanceSettings::DEFAULT_RM_WEIGHT,
+            near_goal_nullspace: true,
+        }),
+    ] {
         let guidance = GuidanceSettings::new(rm);
         let request = SampleRequest { start: &PAPER_START, goal, batch: 32, seed: 7, guidance: &guidance };
         let batch = sample(&model, &robot, &request, &device).unwrap();

@@ -6,9 +6,9 @@
 //! [`sampling`] (Algorithm 1, guided).
 
 pub mod dataset;
-pub mod network;
-pub mod schedule;
 pub mod model;
-pub mod training;
-pub mod sampling;
+pub mod network;
 pub mod planner;
+pub mod sampling;
+pub mod schedule;
+pub mod training;

@@ -114,7 +114,8 @@ impl ResidualBlock {
             first: ConvBlock::new(channels_in, channels_out, config, device),
             second: ConvBlock::new(channels_out, channels_out, config, device),
             time: LinearConfig::new(config.dim, channels_out).init(device),
-            residual: (channels_in != channels_out).then(|| Conv1dConfig::new(channels_in, channels_out, 1).init(device)),
+            residual: (channels_in != channels_out)
+                .then(|| Conv1dConfig::new(channels_in, channels_out, 1).init(device)),
         }
     }
 
@@ -279,7 +280,10 @@ mod tests {
         for (x, y) in xs.iter().zip(&y) {
             let x = *x as f64;
             let expected = x * (x.exp().ln_1p()).tanh();
-            assert!((*y as f64 - expected).abs() < 1e-5 * (1.0 + expected.abs()), "mish({x}) = {y}, expected {expected}");
+            assert!(
+                (*y as f64 - expected).abs() < 1e-5 * (1.0 + expected.abs()),
+                "mish({x}) = {y}, expected {expected}"
+            );
         }
     }
 }

@@ -223,7 +223,12 @@ pub fn plan_with_diffusion(
         for q in &path {
             cumulative_rm += reflected_mass(robot, &mut ws, q, direction, &tip, &options)?.value;
         }
-        samples.push(EvaluatedSample { positions: path, cumulative_rm, goal_error_before_m: before, goal_error_m: after });
+        samples.push(EvaluatedSample {
+            positions: path,
+            cumulative_rm,
+            goal_error_before_m: before,
+            goal_error_m: after,
+        });
     }
     let best = if rm_guided {
         let key = |s: &EvaluatedSample| match sense {

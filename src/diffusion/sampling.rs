@@ -324,7 +324,8 @@ pub fn sample(
         for e in 0..b * len {
             let predicted = (x[e] as f64 - (1.0 - bar).sqrt() * eps[e] as f64) / bar.sqrt();
             let k = e % n;
-            x0[e] = predicted.clamp(-norm.motion_limit[k], norm.motion_limit[k]).clamp(unit_lower[k], unit_upper[k]) as f32;
+            x0[e] =
+                predicted.clamp(-norm.motion_limit[k], norm.motion_limit[k]).clamp(unit_lower[k], unit_upper[k]) as f32;
         }
         x0.par_chunks(len).zip(shift.par_chunks_mut(len)).for_each_init(
             || GuidanceBuffers {

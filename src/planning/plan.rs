@@ -336,7 +336,9 @@ impl PlanSpec {
                     || self.rm_guidance.is_some()
                     || self.goal_guidance.is_some())
             {
-                return Err(Error::Invalid("--model, --batch and the guidance weights are settings of dm and dm-rm".into()));
+                return Err(Error::Invalid(
+                    "--model, --batch and the guidance weights are settings of dm and dm-rm".into(),
+                ));
             }
             if self.planner == Planner::Dm && self.sense == RmSense::Maximize {
                 return Err(Error::Invalid(
@@ -445,7 +447,12 @@ struct Solved {
 }
 
 /// RRT* (rrtstar, rrtstar-rm) in the C++ OMPL session.
-fn plan_rrt(spec: &PlanSpec, model: Arc<RobotModel>, mut clik: ClikSettings, candidates: Vec<Vec<f64>>) -> Result<Plan> {
+fn plan_rrt(
+    spec: &PlanSpec,
+    model: Arc<RobotModel>,
+    mut clik: ClikSettings,
+    candidates: Vec<Vec<f64>>,
+) -> Result<Plan> {
     let n = model.dof();
     let mut ws = Workspace::new(&model);
     forward_kinematics(&model, &mut ws, &candidates[0]);
@@ -701,7 +708,12 @@ fn choose_start<'a>(
 }
 
 /// Smooth, time and evaluate a planner's joint path (every planner's common post-processing).
-fn finish(spec: &PlanSpec, model: &RobotModel, solved: Solved, is_valid: &mut dyn FnMut(&[f64]) -> bool) -> Result<Plan> {
+fn finish(
+    spec: &PlanSpec,
+    model: &RobotModel,
+    solved: Solved,
+    is_valid: &mut dyn FnMut(&[f64]) -> bool,
+) -> Result<Plan> {
     let lower: Vec<f64> = model.joints().iter().map(|j| j.lower).collect();
     let upper: Vec<f64> = model.joints().iter().map(|j| j.upper).collect();
     let timing = timing_limits(model);

@@ -44,7 +44,8 @@ impl CollisionChecker {
             None => Vec::new(),
         };
         if let ObstacleFilter::Named(names) = filter {
-            if let (Some(path), Some(missing)) = (scene, names.iter().find(|n| !objects.iter().any(|o| &o.name == *n))) {
+            if let (Some(path), Some(missing)) = (scene, names.iter().find(|n| !objects.iter().any(|o| &o.name == *n)))
+            {
                 return Err(Error::Invalid(format!("{} has no object named '{missing}'", path.display())));
             }
             objects.retain(|o| names.contains(&o.name));
