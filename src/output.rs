@@ -29,6 +29,14 @@ fn io_error(path: &Path, reason: impl std::fmt::Display) -> Error {
     Error::Io { path: path.to_path_buf(), reason: reason.to_string() }
 }
 
+/// `NAME<suffix>` beside `NAME.ext` (e.g. `ur5.urdf` → `ur5_diffusion.dm`); `path` itself when it has no stem.
+pub fn sibling(path: &Path, suffix: &str) -> PathBuf {
+    match path.file_stem().and_then(|s| s.to_str()) {
+        Some(stem) => path.with_file_name(format!("{stem}{suffix}")),
+        None => path.to_path_buf(),
+    }
+}
+
 /// Check that `path` can be written as an output with extension `extension` (without the dot,
 /// case-insensitive): the extension matches, its directory exists, and it is not itself a directory.
 pub fn check_output_path(path: &Path, extension: &str) -> Result<()> {

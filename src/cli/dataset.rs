@@ -6,7 +6,7 @@ use std::time::Instant;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rmplan::diffusion::dataset::{self, DatasetSpec};
-use rmplan::output::Outputs;
+use rmplan::output::{sibling, Outputs};
 use rmplan::planning::validity::ObstacleFilter;
 use rmplan::Result;
 
@@ -41,8 +41,7 @@ pub struct DatasetArgs {
 
 /// `NAME_paper_scene.json` beside `NAME.urdf`.
 fn default_scene(urdf: &Path) -> Option<PathBuf> {
-    let stem = urdf.file_stem()?.to_str()?;
-    let path = urdf.with_file_name(format!("{stem}_paper_scene.json"));
+    let path = sibling(urdf, "_paper_scene.json");
     path.is_file().then_some(path)
 }
 

@@ -1,7 +1,7 @@
 //! `rmplan train`: train the diffusion planner's noise predictor on a data set from `rmplan dataset`.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
@@ -10,7 +10,7 @@ use rmplan::diffusion::dataset::TrajectoryDataset;
 use rmplan::diffusion::model::DiffusionModel;
 use rmplan::diffusion::network::UNetConfig;
 use rmplan::diffusion::training::{self, TrainSettings};
-use rmplan::output::Outputs;
+use rmplan::output::{sibling, Outputs};
 use rmplan::planning::plot::{plot_lines, Curve};
 use rmplan::{Error, Result};
 
@@ -45,17 +45,12 @@ pub struct TrainArgs {
     pub plot: Option<PathBuf>,
 }
 
-fn beside(out: &Path, suffix: &str) -> PathBuf {
-    let stem = out.file_stem().and_then(|s| s.to_str()).unwrap_or("model");
-    out.with_file_name(format!("{stem}{suffix}"))
-}
-
 const LOG_EVERY: u64 = 10;
 
 pub fn run(args: &TrainArgs) -> Result<()> {
-    let log = args.log.clone().unwrap_or_else(|| beside(&args.out, ".loss.csv"));
-    let plot = args.plot.clone().unwrap_or_else(|| beside(&args.out, ".loss.png"));
-    let checkpoint = beside(&args.out, ".checkpoint.dm");
+    let log = args.log.clone().unwrap_or_else(|| sibling(&args.out, ".loss.csv"));
+    let plot = args.plot.clone().unwrap_or_else(|| sibling(&args.out, ".loss.png"));
+    let checkpoint = sibling(&args.out, ".checkpoint.dm");
     let mut outputs = Outputs::new();
     outputs.declare(&args.out, "dm")?;
     outputs.declare(&log, "csv")?;

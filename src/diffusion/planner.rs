@@ -22,6 +22,7 @@ use crate::diffusion::sampling::{sample, GuidanceSettings, RmGuidance, SampleReq
 use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, point_position};
 use crate::planning::clik::{self, ClikSettings, ClikWorkspace};
+use crate::planning::metrics::max_joint_step;
 use crate::planning::objective::RmSense;
 use crate::planning::validity::CollisionChecker;
 use crate::reflected_mass::{reflected_mass, RmOptions};
@@ -53,9 +54,13 @@ pub const MAX_CORRECTION: f64 = 0.05;
 
 /// The shipped model beside a URDF: `NAME_diffusion.dm` beside `NAME.urdf`.
 pub fn default_model_path(urdf: &Path) -> Option<PathBuf> {
-    let stem = urdf.file_stem()?.to_str()?;
-    let path = urdf.with_file_name(format!("{stem}_diffusion.dm"));
+    let path = model_path_beside(urdf);
     path.is_file().then_some(path)
+}
+
+/// Where [`default_model_path`] looks.
+pub fn model_path_beside(urdf: &Path) -> PathBuf {
+    crate::output::sibling(urdf, "_diffusion.dm")
 }
 
 #[derive(Clone, Debug)]
@@ -127,7 +132,7 @@ fn check_sample(robot: &RobotModel, checker: &CollisionChecker, path: &[Vec<f64>
     if path.iter().any(|q| !robot.within_limits(q) || q.iter().any(|v| !v.is_finite())) {
         return Ok(Verdict::Limits);
     }
-    if path.windows(2).any(|w| w[0].iter().zip(&w[1]).any(|(a, b)| (a - b).abs() > MAX_JOINT_STEP)) {
+    if max_joint_step(path) > MAX_JOINT_STEP {
         return Ok(Verdict::Limits);
     }
     Ok(if checker.path_contact(path)?.is_some() { Verdict::Collision } else { Verdict::Valid })

@@ -134,10 +134,10 @@ pub fn train(
     settings.validate()?;
     model.check_data(data)?;
     let (h, n) = (model.info.horizon, model.dof());
-    let model_norm = model.info.normalization.clone();
+    let DiffusionModel { mut info, network, schedule } = model;
     let count = data.count();
     // The data in model units, once.
-    let norm = &model_norm;
+    let norm = &info.normalization;
     let mut unit: Vec<f32> = Vec::with_capacity(data.trajectories.len());
     let mut starts: Vec<f32> = Vec::with_capacity(count * n);
     for trajectory in data.trajectories.chunks_exact(h * n) {
@@ -147,7 +147,6 @@ pub fn train(
             unit.extend((0..n).map(|k| norm.motion_unit(k, w[k] as f64, q0[k] as f64) as f32));
         }
     }
-    let schedule = model.schedule.clone();
     let steps_total = schedule.steps();
     // The loss ignores the imposed first waypoint.
     let mut mask_values = vec![1.0f32; h * n];
@@ -157,7 +156,6 @@ pub fn train(
     let loss_norm = 1.0 / (settings.batch * (h - 1) * n) as f64;
 
     let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
-    let DiffusionModel { mut info, network, schedule: _ } = model;
     let first_step = info.training.steps;
     let mut network = network.fork(&autodiff).train();
     let mut ema = network.valid();

@@ -15,7 +15,9 @@ use nalgebra::Vector3;
 use serde::Serialize;
 
 use crate::diffusion::model::DiffusionModel;
-use crate::diffusion::planner::{default_model_path, plan_with_diffusion, DiffusionReport, DiffusionSettings};
+use crate::diffusion::planner::{
+    default_model_path, model_path_beside, plan_with_diffusion, DiffusionReport, DiffusionSettings,
+};
 use crate::error::{Error, Result};
 use crate::ffi::bridge;
 use crate::kinematics::{forward_kinematics, point_position};
@@ -446,6 +448,22 @@ struct Solved {
     diffusion: Option<DiffusionReport>,
 }
 
+impl Solved {
+    /// The path of a planner without a tree or a path cost (dm, dm-rm, clik-rm).
+    fn without_tree(path_nodes: Vec<Vec<f64>>, planning_time_s: f64, diffusion: Option<DiffusionReport>) -> Solved {
+        Solved {
+            path_nodes,
+            planning_time_s,
+            first_solution_time_s: None,
+            beta: 0.0,
+            iterations: 0,
+            tree_size: 0,
+            path_cost: f64::NAN,
+            diffusion,
+        }
+    }
+}
+
 /// RRT* (rrtstar, rrtstar-rm) in the C++ OMPL session.
 fn plan_rrt(
     spec: &PlanSpec,
@@ -566,9 +584,8 @@ fn plan_diffusion(spec: &PlanSpec, model: Arc<RobotModel>, candidates: Vec<Vec<f
         Some(path) => path.clone(),
         None => default_model_path(&spec.urdf).ok_or_else(|| {
             Error::Invalid(format!(
-                "no diffusion model: give --model, or train one (rmplan train) as {}_diffusion.dm beside {}",
-                spec.urdf.file_stem().and_then(|s| s.to_str()).unwrap_or("NAME"),
-                spec.urdf.display()
+                "no diffusion model: give --model, or train one (rmplan train) as {}",
+                model_path_beside(&spec.urdf).display()
             ))
         })?,
     };
@@ -607,17 +624,8 @@ fn plan_diffusion(spec: &PlanSpec, model: Arc<RobotModel>, candidates: Vec<Vec<f
         &device,
     )?;
     let planning_time_s = t0.elapsed().as_secs_f64();
-    let solved = |path_nodes| Solved {
-        path_nodes,
-        planning_time_s,
-        first_solution_time_s: None,
-        beta: 0.0,
-        iterations: 0,
-        tree_size: 0,
-        path_cost: f64::NAN,
-        diffusion: Some(outcome.report.clone()),
-    };
-    let mut is_valid = |q: &[f64]| model.within_limits(q) && matches!(checker.contact(q), Ok(None));
+    let solved = |path_nodes| Solved::without_tree(path_nodes, planning_time_s, Some(outcome.report.clone()));
+    let mut is_valid = |q: &[f64]| checker.is_valid(&model, q);
     // The spline through evenly spaced waypoints of the sample; where it (or its polyline) collides, through all.
     finish(spec, &model, solved(outcome.spline_nodes), &mut is_valid)
         .or_else(|_| finish(spec, &model, solved(outcome.path), &mut is_valid))
@@ -637,18 +645,8 @@ fn plan_clik_rm(spec: &PlanSpec, model: Arc<RobotModel>, candidates: Vec<Vec<f64
         spec.waypoints,
         &checker,
     )?;
-    let solved = Solved {
-        path_nodes: path,
-        planning_time_s: t0.elapsed().as_secs_f64(),
-        first_solution_time_s: None,
-        beta: 0.0,
-        iterations: 0,
-        tree_size: 0,
-        path_cost: f64::NAN,
-        diffusion: None,
-    };
-    let mut is_valid = |q: &[f64]| model.within_limits(q) && matches!(checker.contact(q), Ok(None));
-    finish(spec, &model, solved, &mut is_valid)
+    let solved = Solved::without_tree(path, t0.elapsed().as_secs_f64(), None);
+    finish(spec, &model, solved, &mut |q: &[f64]| checker.is_valid(&model, q))
 }
 
 /// The FCL scene of a plan (obstacles, robot shapes, optional self-collision) for the planners that run in Rust.

@@ -80,6 +80,12 @@ impl CollisionChecker {
         Ok((!name.is_empty()).then_some(name))
     }
 
+    /// Within the joint limits and collision-free at `q` (a query that fails counts as a collision): the validity
+    /// check of post-processing for the planners that run in Rust.
+    pub fn is_valid(&self, model: &RobotModel, q: &[f64]) -> bool {
+        model.within_limits(q) && matches!(self.contact(q), Ok(None))
+    }
+
     /// The first contact along the straight joint motion from `a` to `b` (both ends included), checked every
     /// [`MOTION_RESOLUTION`] of the largest joint travel.
     pub fn motion_contact(&self, a: &[f64], b: &[f64], buffer: &mut Vec<f64>) -> Result<Option<String>> {
