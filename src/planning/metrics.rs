@@ -43,6 +43,28 @@ pub fn max_joint_step(positions: &[Vec<f64>]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The largest joint speed and acceleration along a timed trajectory, each relative to its joint's limit, by finite
+/// differences between the waypoints (the first and last at rest). A trajectory within its limits at every instant
+/// gives ratios ≤ 1: a difference quotient is an average of the derivative it estimates.
+pub fn limit_ratios(times: &[f64], positions: &[Vec<f64>], max_velocity: &[f64], max_acceleration: &[f64]) -> (f64, f64) {
+    let (mut speed, mut accel) = (0.0_f64, 0.0_f64);
+    let n = max_velocity.len();
+    let velocity = |k: usize, j: usize| (positions[k + 1][j] - positions[k][j]) / (times[k + 1] - times[k]);
+    for k in 0..positions.len().saturating_sub(1) {
+        for j in 0..n {
+            speed = speed.max(velocity(k, j).abs() / max_velocity[j]);
+            // Between interval midpoints; at both ends from rest over half an interval.
+            let (before, t_before) = if k == 0 { (0.0, 0.0) } else { (velocity(k - 1, j), times[k] - times[k - 1]) };
+            let t_now = times[k + 1] - times[k];
+            accel = accel.max((velocity(k, j) - before).abs() / (0.5 * (t_before + t_now)) / max_acceleration[j]);
+            if k + 2 == positions.len() {
+                accel = accel.max(velocity(k, j).abs() / (0.5 * t_now) / max_acceleration[j]);
+            }
+        }
+    }
+    (speed, accel)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -61,5 +83,19 @@ mod tests {
         let cubic: Vec<Vec<f64>> = (0..5).map(|i| vec![(i as f64).powi(3)]).collect();
         assert_eq!(index_jerk(&cubic), 2.0 * 36.0);
         assert_eq!(max_joint_step(&cubic), 37.0);
+    }
+
+    #[test]
+    fn limit_ratios_of_a_rest_to_rest_parabola() {
+        // q = t² on [0, 1], then 2 − (2 − t)² on [1, 2]: speed peaks at 2, acceleration ±2.
+        let times: Vec<f64> = (0..=2000).map(|i| i as f64 * 0.001).collect();
+        let positions: Vec<Vec<f64>> =
+            times.iter().map(|&t| vec![if t <= 1.0 { t * t } else { 2.0 - (2.0 - t) * (2.0 - t) }]).collect();
+        let (v, a) = limit_ratios(&times, &positions, &[4.0], &[4.0]);
+        assert!((v - 0.5).abs() < 1e-3, "{v}");
+        assert!((a - 0.5).abs() < 1e-3, "{a}");
+        // A jump from rest shows up as a large acceleration.
+        let (_, a) = limit_ratios(&[0.0, 0.1, 0.2], &[vec![0.0], vec![0.0], vec![1.0]], &[100.0], &[1.0]);
+        assert!(a > 100.0);
     }
 }

@@ -217,6 +217,12 @@ pub struct Plan {
     pub last_five_mean_rm: f64,
     /// Smoothness: ∫ ‖joint jerk‖² dt of the timed trajectory (rad²/s⁵).
     pub summed_squared_jerk: f64,
+    /// Trajectory duration (s).
+    pub duration_s: f64,
+    /// The largest joint speed and acceleration between the waypoints (finite differences, at rest at both
+    /// ends), as fractions of the limits of `timing_limits`: ≤ 1 when the trajectory keeps them.
+    pub max_velocity_ratio: f64,
+    pub max_acceleration_ratio: f64,
     pub planning_time_s: f64,
     /// Time until RRT* found its first solution (s).
     pub first_solution_time_s: Option<f64>,
@@ -733,7 +739,16 @@ fn finish(
     let goal_error_m = (Vector3::from(last) - spec.goal_position).norm();
     let last_five_mean_rm = rm[rm.len().saturating_sub(5)..].iter().sum::<f64>() / rm.len().min(5) as f64;
     let summed_squared_jerk = crate::planning::metrics::summed_squared_jerk(&trajectory.times, &trajectory.positions);
+    let (max_velocity_ratio, max_acceleration_ratio) = crate::planning::metrics::limit_ratios(
+        &trajectory.times,
+        &trajectory.positions,
+        &timing.max_velocity,
+        &timing.max_acceleration,
+    );
     Ok(Plan {
+        duration_s: trajectory.times.last().copied().unwrap_or(0.0),
+        max_velocity_ratio,
+        max_acceleration_ratio,
         joint_names: model.joint_names(),
         mean_rm: cumulative_rm / rm.len() as f64,
         max_rm: rm.iter().copied().fold(f64::MIN, f64::max),

@@ -12,19 +12,18 @@
 //!    space. If any sample fails, the piecewise-linear path is used instead — it is checked the same way, and if
 //!    even that fails the path is rejected with [`Error::Invalid`]. [`Shape`] reports which curve was used.
 //! 3. **Timing.** A trapezoidal velocity profile along `s`: accelerate at `a_s`, cruise at `v_s`, decelerate, or a
-//!    triangle when the path is too short to reach `v_s`. The path-speed limit is
-//!    `v_s = min_j max_velocity[j] / max_s |dθ_j/ds|` and the path-acceleration limit `a_s` likewise from
-//!    `max_acceleration`. The maximum of `|dθ_j/ds|` is taken *exactly* on each spline segment (the derivative of
-//!    a cubic is a quadratic), not just at samples, so every joint speed `|dθ_j/ds| · ṡ` stays within its limit
-//!    everywhere on the curve. Curvature terms are neglected: the joint acceleration `θ_j'' ṡ² + θ_j' s̈` is
-//!    bounded only through its second part, so at speed on a strongly curved spline it can exceed
-//!    `max_acceleration`; on a linear segment (`θ'' = 0`) it cannot.
+//!    triangle when the path is too short to reach `v_s`. Joint `j` moves at `θ_j' ṡ` and accelerates at
+//!    `θ_j'' ṡ² + θ_j' s̈`; on every spline segment `|θ_j'|` (a quadratic) and `|θ_j''|` (linear) are bounded
+//!    *exactly* by their segment maxima `P` and `C`, so `P v_s ≤ v_max` and `C v_s² + P a_s ≤ a_max` on every segment
+//!    and joint keep every joint's speed and acceleration within its limits at every instant, the spline's curvature
+//!    included. Among the `(v_s, a_s)` pairs that satisfy them, the one with the shortest duration is chosen (a 1-D
+//!    search over `v_s`: `a_s` follows from it).
 //! 4. **Resampling.** `N` waypoints uniformly in time, `positions[k] = curve(s(t_k))`; the first and last waypoints
 //!    are the first and last path nodes bit for bit.
 //!
-//! The linear fallback is timed by the same single profile, so at its interior corners the joint *velocity*
-//! direction changes abruptly (its magnitude stays within limits). That is the price of keeping the planner's
-//! validated polyline; the spline, when it passes, has no such corners.
+//! The linear fallback has corners, where a joint velocity that is not zero would have to change direction in no
+//! time. It is therefore timed segment by segment, each rest to rest with its own trapezoid (straight segments have
+//! no curvature): slower, but within the limits everywhere. The spline, when it passes, has no corners.
 
 use crate::Error;
 
@@ -93,8 +92,11 @@ pub fn smooth_and_time(
         (linear, Shape::Linear)
     };
 
-    let profile = Profile::new(curve.length(), path_limits(&curve, limits));
-    Ok((resample(&curve, &profile, waypoints, lower, upper), shape))
+    let timing = match shape {
+        Shape::CubicSpline => Timing::single(Profile::new(curve.length(), path_limits(&curve, 0..curve.segments(), limits))),
+        Shape::Linear => Timing::rest_at_corners(&curve, limits),
+    };
+    Ok((resample(&curve, &timing, waypoints, lower, upper), shape))
 }
 
 fn check_inputs(
@@ -195,16 +197,27 @@ impl Cubic {
     fn slope(&self, t: f64) -> f64 {
         self.b + t * (2.0 * self.c + t * 3.0 * self.d)
     }
-    /// `max |slope|` on `[0, h]`: the slope is a quadratic, so its extremes are at the ends or at its vertex.
+    fn curvature(&self, t: f64) -> f64 {
+        2.0 * self.c + 6.0 * self.d * t
+    }
+    /// `max |slope|` on `[0, h]`.
     fn max_abs_slope(&self, h: f64) -> f64 {
-        let mut m = self.slope(0.0).abs().max(self.slope(h).abs());
+        self.max_abs_slope_on(0.0, h)
+    }
+    /// `max |slope|` on `[t0, t1]`: the slope is a quadratic, so its extremes are at the ends or at its vertex.
+    fn max_abs_slope_on(&self, t0: f64, t1: f64) -> f64 {
+        let mut m = self.slope(t0).abs().max(self.slope(t1).abs());
         if self.d != 0.0 {
             let vertex = -self.c / (3.0 * self.d);
-            if vertex > 0.0 && vertex < h {
+            if vertex > t0 && vertex < t1 {
                 m = m.max(self.slope(vertex).abs());
             }
         }
         m
+    }
+    /// `max |curvature|` on `[t0, t1]`: the curvature is linear, so its extremes are at the ends.
+    fn max_abs_curvature_on(&self, t0: f64, t1: f64) -> f64 {
+        self.curvature(t0).abs().max(self.curvature(t1).abs())
     }
 }
 
@@ -306,6 +319,14 @@ impl Curve {
         self.eval_in_segment(i, s - self.knots[i], out);
     }
 
+    /// Whether the tangent turns at interior node `i` (only a polyline has corners; the spline is C2).
+    fn is_corner(&self, i: usize) -> bool {
+        let (h0, h1) = (self.segment_length(i - 1), self.segment_length(i));
+        (0..self.nodes[i].len()).any(|j| (self.cubic(i - 1, j).slope(h0) - self.cubic(i, j).slope(0.0)).abs() > 1e-9)
+            && h0 > 0.0
+            && h1 > 0.0
+    }
+
     /// `max_s |dθ_j/ds|` over segment `i`, for every joint `j`, into `out`.
     fn max_abs_slopes(&self, i: usize, out: &mut [f64]) {
         let h = self.segment_length(i);
@@ -348,27 +369,136 @@ fn curve_is_valid(
     true
 }
 
-/// Path-speed and path-acceleration limits `(v_s, a_s)`: the tightest joint over the whole curve.
-fn path_limits(curve: &Curve, limits: &TimingLimits) -> (f64, f64) {
+/// Path-speed and path-acceleration limits `(v_s, a_s)` of the fastest trapezoid over `segments` of `curve` whose
+/// joint speeds and accelerations stay within `limits` everywhere (see the module docs): per segment and joint,
+/// `P v ≤ V` and `C v² + P a ≤ A` with `P = max|θ'|` and `C = max|θ''|` on the segment.
+fn path_limits(curve: &Curve, segments: std::ops::Range<usize>, limits: &TimingLimits) -> (f64, f64) {
     let n = limits.max_velocity.len();
-    let mut peak = vec![0.0_f64; n]; // max_s |dθ_j/ds| over the curve
-    let mut slopes = vec![0.0; n];
-    for i in 0..curve.segments() {
-        curve.max_abs_slopes(i, &mut slopes);
+    // (P, C, V, A) for every piece of a segment and moving joint. The bound is exact per piece but pairs the
+    // largest slope with the largest curvature: pieces shorter than the segments keep it close to the truth.
+    let mut bounds: Vec<[f64; 4]> = Vec::with_capacity(segments.len() * n * BOUND_PIECES);
+    let mut length = 0.0;
+    for i in segments {
+        let h = curve.segment_length(i);
+        length += h;
         for j in 0..n {
-            peak[j] = peak[j].max(slopes[j]);
+            let cubic = curve.cubic(i, j);
+            for k in 0..BOUND_PIECES {
+                let (t0, t1) = (h * k as f64 / BOUND_PIECES as f64, h * (k + 1) as f64 / BOUND_PIECES as f64);
+                let (p, c) = (cubic.max_abs_slope_on(t0, t1), cubic.max_abs_curvature_on(t0, t1));
+                if p > 0.0 || c > 0.0 {
+                    bounds.push([p, c, limits.max_velocity[j], limits.max_acceleration[j]]);
+                }
+            }
         }
     }
-    let (mut v, mut a) = (f64::INFINITY, f64::INFINITY);
-    for j in 0..n {
-        if peak[j] > 0.0 {
-            v = v.min(limits.max_velocity[j] / peak[j]);
-            a = a.min(limits.max_acceleration[j] / peak[j]);
+    // The highest cruise speed: speed limits, and curvature alone must leave some acceleration (C v² < A).
+    let mut v_top = f64::INFINITY;
+    for &[p, c, v, a] in &bounds {
+        if p > 0.0 {
+            v_top = v_top.min(v / p);
+        }
+        if c > 0.0 {
+            v_top = v_top.min((a / c).sqrt());
         }
     }
-    // The curve has positive length, so some joint moves and both limits are finite.
-    debug_assert!(v.is_finite() && a.is_finite());
-    (v, a)
+    // The acceleration left at cruise speed v.
+    let accel_at = |speed: f64| -> f64 {
+        bounds
+            .iter()
+            .filter(|b| b[0] > 0.0)
+            .map(|&[p, c, _, a]| (a - c * speed * speed) / p)
+            .fold(f64::INFINITY, f64::min)
+    };
+    // Duration of the profile that cruises at `speed`, or infinity where that speed cannot be reached on the
+    // path (then the triangle through a lower speed is the same profile, found at that lower speed).
+    let duration = |speed: f64| -> f64 {
+        let a = accel_at(speed);
+        if !(a > 0.0) || speed * speed > a * length {
+            return f64::INFINITY;
+        }
+        length / speed + speed / a
+    };
+    // The reachable speeds form an interval (0, v_reach]: speed² / a(speed) grows with speed. Find its end.
+    let (mut lo, mut hi) = (0.0, v_top);
+    if duration(hi).is_finite() {
+        lo = hi;
+    } else {
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if duration(mid).is_finite() {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+    }
+    let v_reach = lo;
+    // Minimise the duration over (0, v_reach]: a scan, then golden-section refinement around the best sample.
+    const SCAN: usize = 64;
+    let mut best = v_reach;
+    for k in 1..=SCAN {
+        let v = v_reach * k as f64 / SCAN as f64;
+        if duration(v) < duration(best) {
+            best = v;
+        }
+    }
+    let (mut a, mut b) = ((best - v_reach / SCAN as f64).max(0.0), (best + v_reach / SCAN as f64).min(v_reach));
+    let ratio = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..60 {
+        let (x1, x2) = (b - ratio * (b - a), a + ratio * (b - a));
+        if duration(x1) <= duration(x2) {
+            b = x2;
+        } else {
+            a = x1;
+        }
+    }
+    let refined = 0.5 * (a + b);
+    let speed = if duration(refined) < duration(best) { refined } else { best };
+    // The curve has positive length, so some joint moves and both limits are finite and positive.
+    let accel = accel_at(speed);
+    debug_assert!(speed > 0.0 && speed.is_finite() && accel > 0.0 && accel.is_finite());
+    (speed, accel)
+}
+
+/// Pieces per spline segment over which slope and curvature are bounded for the timing.
+const BOUND_PIECES: usize = 16;
+
+/// The time law `s(t)`: one profile per piece of the curve, each rest to rest.
+struct Timing {
+    /// `(s at the piece's start, t at the piece's start, profile)`.
+    pieces: Vec<(f64, f64, Profile)>,
+    duration: f64,
+}
+
+impl Timing {
+    fn single(profile: Profile) -> Timing {
+        Timing { duration: profile.duration, pieces: vec![(0.0, 0.0, profile)] }
+    }
+
+    /// Rest at every corner of a polyline: each run of collinear segments gets its own trapezoid.
+    fn rest_at_corners(curve: &Curve, limits: &TimingLimits) -> Timing {
+        let mut pieces = Vec::new();
+        let (mut first, mut t) = (0, 0.0);
+        for i in 0..curve.segments() {
+            let last = i + 1 == curve.segments();
+            if last || curve.is_corner(i + 1) {
+                let length = curve.knots[i + 1] - curve.knots[first];
+                let profile = Profile::new(length, path_limits(curve, first..i + 1, limits));
+                pieces.push((curve.knots[first], t, profile));
+                t += profile.duration;
+                first = i + 1;
+            }
+        }
+        Timing { pieces, duration: t }
+    }
+
+    fn s_at(&self, t: f64) -> f64 {
+        // The piece whose start time is the last one ≤ t.
+        let k = self.pieces.partition_point(|p| p.1 <= t).max(1) - 1;
+        let (s0, t0, profile) = &self.pieces[k];
+        s0 + profile.s_at(t - t0)
+    }
 }
 
 /// A trapezoidal (or, for short paths, triangular) rest-to-rest profile along `s ∈ [0, length]`.
@@ -408,19 +538,19 @@ impl Profile {
     }
 }
 
-fn resample(curve: &Curve, profile: &Profile, waypoints: usize, lower: &[f64], upper: &[f64]) -> TimedTrajectory {
+fn resample(curve: &Curve, timing: &Timing, waypoints: usize, lower: &[f64], upper: &[f64]) -> TimedTrajectory {
     let last = waypoints - 1;
     let mut positions = Vec::with_capacity(waypoints);
     let mut times = Vec::with_capacity(waypoints);
     for k in 0..waypoints {
-        let t = if k == last { profile.duration } else { profile.duration * k as f64 / last as f64 };
+        let t = if k == last { timing.duration } else { timing.duration * k as f64 / last as f64 };
         let q = if k == 0 {
             curve.nodes[0].clone()
         } else if k == last {
             curve.nodes.last().unwrap().clone()
         } else {
             let mut q = vec![0.0; lower.len()];
-            curve.eval(profile.s_at(t), &mut q);
+            curve.eval(timing.s_at(t), &mut q);
             // Only rounding can put a checked curve outside the limits (see LIMIT_TOL).
             for j in 0..q.len() {
                 q[j] = q[j].clamp(lower[j], upper[j]);
@@ -490,10 +620,70 @@ mod tests {
                     fastest[j] = fastest[j].max(v / lim.max_velocity[j]);
                 }
             }
-            // The profile is not needlessly slow: some joint gets close to its limit.
-            let tightest = fastest.iter().cloned().fold(0.0, f64::max);
+            // The profile is not needlessly slow: some joint gets close to its speed or acceleration limit.
+            let (_, accel) = fd_peaks(&traj, &lim);
+            let tightest = fastest.iter().chain(&accel).cloned().fold(0.0, f64::max);
             assert!(tightest > 0.97, "{shape:?}: fastest joint only reaches {tightest} of its limit");
         }
+    }
+
+    /// The largest `|Δq/Δt|` and `|Δ²q/Δt²|` of each joint over the waypoints, relative to its limits (the first
+    /// and last waypoints at rest).
+    fn fd_peaks(traj: &TimedTrajectory, lim: &TimingLimits) -> (Vec<f64>, Vec<f64>) {
+        let (p, t) = (&traj.positions, &traj.times);
+        let n = p[0].len();
+        let (mut v, mut a) = (vec![0.0_f64; n], vec![0.0_f64; n]);
+        for k in 1..p.len() {
+            let dt = t[k] - t[k - 1];
+            for j in 0..n {
+                v[j] = v[j].max((p[k][j] - p[k - 1][j]).abs() / dt / lim.max_velocity[j]);
+                if k + 1 < p.len() {
+                    let dt2 = t[k + 1] - t[k];
+                    let acc = ((p[k + 1][j] - p[k][j]) / dt2 - (p[k][j] - p[k - 1][j]) / dt) / (0.5 * (dt + dt2));
+                    a[j] = a[j].max(acc.abs() / lim.max_acceleration[j]);
+                }
+            }
+        }
+        (v, a)
+    }
+
+    #[test]
+    fn joint_accelerations_respect_limits_on_curved_splines() {
+        // Fast joints with low acceleration limits: the curvature term θ'' ṡ² dominates.
+        let lim = TimingLimits { max_velocity: vec![3.0, 3.0, 3.0], max_acceleration: vec![1.0, 0.5, 2.0] };
+        for path in [zigzag(), corner()] {
+            let n = path[0].len();
+            let lim = TimingLimits {
+                max_velocity: lim.max_velocity[..n].to_vec(),
+                max_acceleration: lim.max_acceleration[..n].to_vec(),
+            };
+            let (traj, shape) = smooth_and_time(&path, &[-INF; 3][..n], &[INF; 3][..n], &lim, 20_001, 0.01, &mut free)
+                .unwrap();
+            assert_eq!(shape, Shape::CubicSpline);
+            let (speed, accel) = fd_peaks(&traj, &lim);
+            for j in 0..n {
+                assert!(speed[j] <= 1.0 + 1e-6, "joint {j} speed at {} of its limit", speed[j]);
+                assert!(accel[j] <= 1.0 + 1e-3, "joint {j} acceleration at {} of its limit", accel[j]);
+            }
+            // And not needlessly slow: a single trapezoid cannot use the limit everywhere (the curvature
+            // term needs its share at cruise speed), but some joint uses most of it.
+            assert!(accel.iter().cloned().fold(0.0, f64::max) > 0.6, "{accel:?}");
+        }
+    }
+
+    #[test]
+    fn linear_fallback_stops_at_corners_and_respects_limits() {
+        let path = corner();
+        let mut wall = |q: &[f64]| q[0] <= 1.05;
+        let lim = limits(2, 1.0, 1.0);
+        let (traj, shape) = smooth_and_time(&path, &[-INF; 2], &[INF; 2], &lim, 4001, 0.01, &mut wall).unwrap();
+        assert_eq!(shape, Shape::Linear);
+        let (speed, accel) = fd_peaks(&traj, &lim);
+        assert!(speed.iter().chain(&accel).all(|&r| r <= 1.0 + 1e-3), "{speed:?} {accel:?}");
+        // Two rest-to-rest legs of 1 rad at 1 rad/s, 1 rad/s²: triangles of 2 s each.
+        assert!((traj.times[4000] - 4.0).abs() < 1e-9, "{}", traj.times[4000]);
+        let corner_index = traj.positions.iter().position(|q| q[0] == 1.0 && q[1] == 0.0).unwrap();
+        assert!((traj.times[corner_index] - 2.0).abs() < 1e-3);
     }
 
     #[test]
