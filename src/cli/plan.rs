@@ -103,6 +103,10 @@ pub struct PlanArgs {
     /// cumulative RM and goal error before and after the goal correction).
     #[arg(long, value_name = "FILE")]
     pub samples_out: Option<PathBuf>,
+    /// Refine the timed trajectory: lower (or with --maximize raise) its cumulative RM and its jerk by a
+    /// gradient descent that keeps the start, the goal, the limits and the collision checks.
+    #[arg(long)]
+    pub refine: bool,
     /// Output trajectory JSON.
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
@@ -165,6 +169,7 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
     spec.batch = args.batch;
     spec.rm_guidance = args.rm_guidance;
     spec.goal_guidance = args.goal_guidance;
+    spec.refine = args.refine;
     for path in &args.seed_path {
         spec.seed_paths.push(JointTrajectory::read(path)?);
     }

@@ -46,7 +46,12 @@ pub fn max_joint_step(positions: &[Vec<f64>]) -> f64 {
 /// The largest joint speed and acceleration along a timed trajectory, each relative to its joint's limit, by finite
 /// differences between the waypoints (the first and last at rest). A trajectory within its limits at every instant
 /// gives ratios ≤ 1: a difference quotient is an average of the derivative it estimates.
-pub fn limit_ratios(times: &[f64], positions: &[Vec<f64>], max_velocity: &[f64], max_acceleration: &[f64]) -> (f64, f64) {
+pub fn limit_ratios(
+    times: &[f64],
+    positions: &[Vec<f64>],
+    max_velocity: &[f64],
+    max_acceleration: &[f64],
+) -> (f64, f64) {
     let (mut speed, mut accel) = (0.0_f64, 0.0_f64);
     let n = max_velocity.len();
     let velocity = |k: usize, j: usize| (positions[k + 1][j] - positions[k][j]) / (times[k + 1] - times[k]);

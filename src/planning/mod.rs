@@ -8,6 +8,7 @@ pub mod objective;
 pub mod plan;
 pub mod plot;
 pub mod postprocess;
+pub mod refine;
 pub mod scene;
 pub mod task;
 pub mod validity;

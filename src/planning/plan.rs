@@ -24,6 +24,7 @@ use crate::kinematics::{forward_kinematics, point_position};
 use crate::planning::clik::{self, ClikSettings, ClikWorkspace, NullspaceSettings};
 use crate::planning::objective::{ObjectiveSettings, RmNormalization, RmSense};
 use crate::planning::postprocess::{smooth_and_time, Shape, TimingLimits};
+use crate::planning::refine::{refine, RefineReport, RefineSettings};
 use crate::planning::validity::{CollisionChecker, ObstacleFilter};
 use crate::reflected_mass::{reflected_mass, RmOptions};
 use crate::robot::{ChainSpec, RobotModel};
@@ -152,6 +153,8 @@ pub struct PlanSpec {
     /// Guidance weights λ₁ (RM) and λ₂ (goal) of dm-rm and dm; `None`: the defaults of `diffusion::sampling`.
     pub rm_guidance: Option<f64>,
     pub goal_guidance: Option<f64>,
+    /// RM-aware refinement of the timed trajectory (`planning::refine`) as the last step.
+    pub refine: bool,
 }
 
 impl PlanSpec {
@@ -197,6 +200,7 @@ impl PlanSpec {
             batch: crate::diffusion::planner::DEFAULT_BATCH,
             rm_guidance: None,
             goal_guidance: None,
+            refine: false,
         }
     }
 }
@@ -242,6 +246,9 @@ pub struct Plan {
     /// The diffusion planners' batch: valid samples, goal correction, batch time.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub diffusion: Option<DiffusionReport>,
+    /// RM and jerk before and after `--refine`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refinement: Option<RefineReport>,
 }
 
 fn lcg(state: &mut u64) -> f64 {
@@ -721,8 +728,16 @@ fn finish(
     let lower: Vec<f64> = model.joints().iter().map(|j| j.lower).collect();
     let upper: Vec<f64> = model.joints().iter().map(|j| j.upper).collect();
     let timing = timing_limits(model);
-    let (trajectory, shape) =
-        smooth_and_time(&solved.path_nodes, &lower, &upper, &timing, spec.waypoints, 0.02, is_valid)?;
+    let (mut trajectory, shape) =
+        smooth_and_time(&solved.path_nodes, &lower, &upper, &timing, spec.waypoints, CHECK_RESOLUTION, is_valid)?;
+    let mut refinement = None;
+    if spec.refine {
+        let mut settings = RefineSettings::new(spec.direction, spec.sense, spec.goal_position, spec.goal_tolerance);
+        settings.check_resolution = CHECK_RESOLUTION;
+        let (refined, report) = refine(model, &trajectory, &timing, &settings, is_valid)?;
+        trajectory = refined;
+        refinement = Some(report);
+    }
 
     let mut ws = Workspace::new(model);
     let tip = model.tip_point();
@@ -776,8 +791,12 @@ fn finish(
         tree_size: solved.tree_size,
         path_cost: solved.path_cost,
         diffusion: solved.diffusion,
+        refinement,
     })
 }
+
+/// The largest joint-space distance between two collision checks of the post-processing (rad).
+const CHECK_RESOLUTION: f64 = 0.02;
 
 /// Joint speed limits from the URDF (1 rad/s where it gives none) and accelerations of twice that per second.
 pub fn timing_limits(model: &RobotModel) -> TimingLimits {

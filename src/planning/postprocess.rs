@@ -93,7 +93,9 @@ pub fn smooth_and_time(
     };
 
     let timing = match shape {
-        Shape::CubicSpline => Timing::single(Profile::new(curve.length(), path_limits(&curve, 0..curve.segments(), limits))),
+        Shape::CubicSpline => {
+            Timing::single(Profile::new(curve.length(), path_limits(&curve, 0..curve.segments(), limits)))
+        }
         Shape::Linear => Timing::rest_at_corners(&curve, limits),
     };
     Ok((resample(&curve, &timing, waypoints, lower, upper), shape))
@@ -657,8 +659,8 @@ mod tests {
                 max_velocity: lim.max_velocity[..n].to_vec(),
                 max_acceleration: lim.max_acceleration[..n].to_vec(),
             };
-            let (traj, shape) = smooth_and_time(&path, &[-INF; 3][..n], &[INF; 3][..n], &lim, 20_001, 0.01, &mut free)
-                .unwrap();
+            let (traj, shape) =
+                smooth_and_time(&path, &[-INF; 3][..n], &[INF; 3][..n], &lim, 20_001, 0.01, &mut free).unwrap();
             assert_eq!(shape, Shape::CubicSpline);
             let (speed, accel) = fd_peaks(&traj, &lim);
             for j in 0..n {

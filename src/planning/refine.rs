@@ -1,0 +1,707 @@
+//! RM-aware refinement of a timed trajectory: the last step of the pipeline, for every planner (`--refine`).
+//!
+//! The planners optimise their own costs (RRT*'s path cost, the diffusion guidance), not the paper's metric. This
+//! step lowers the metric itself, the cumulative RM over the output waypoints, together with their smoothness:
+//!
+//! `F(Q) = σ Σ_k m_u(q_k) + w Σ_k ‖Δ³q_k‖² / Δt⁵`   (σ = +1 to minimise, −1 to maximise)
+//!
+//! where the second sum is the trajectory's summed squared jerk ([`crate::planning::metrics::summed_squared_jerk`])
+//! at the fixed, uniform waypoint times. It is a projected-gradient descent with backtracking on the waypoints
+//! 1…N−1 (the start is fixed): the RM gradient is the core's closed-form `∂m_u/∂q`, the jerk gradient is linear,
+//! and the last waypoint moves only in the nullspace of its tip Jacobian, followed by a Gauss–Newton step back
+//! onto the goal. A step is accepted only when `F` falls, the cumulative RM does not get worse, and the new
+//! waypoints keep every limit the output states:
+//! - joint position limits;
+//! - joint speeds and accelerations between waypoints (the same finite differences as
+//!   [`crate::planning::metrics::limit_ratios`], at rest at both ends) within the timing limits;
+//! - the tip within the goal tolerance and no farther from the goal than before (or than the IK tolerance);
+//! - every waypoint and the straight joint motion between consecutive waypoints collision-free (the caller's
+//!   validity check, at most `check_resolution` apart).
+//!
+//! Waypoints that break a constraint are held for that iteration and the step is tried again; otherwise it is
+//! halved. Starting from a trajectory that keeps those limits, every accepted step keeps them, so the result does
+//! too; a trajectory where no step lowers `F` comes back unchanged. Deterministic: no randomness.
+
+use nalgebra::{DMatrix, Matrix3, Vector3};
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::kinematics::{forward_kinematics, point_jacobian, point_position};
+use crate::planning::metrics::summed_squared_jerk;
+use crate::planning::objective::RmSense;
+use crate::planning::postprocess::{TimedTrajectory, TimingLimits};
+use crate::reflected_mass::{reflected_mass, reflected_mass_gradient, RmOptions};
+use crate::robot::RobotModel;
+use crate::workspace::Workspace;
+
+/// What refinement optimises and keeps.
+#[derive(Clone, Debug)]
+pub struct RefineSettings {
+    /// Unit RM direction (base axes).
+    pub direction: Vector3<f64>,
+    pub sense: RmSense,
+    pub goal: Vector3<f64>,
+    /// The tip of the last waypoint stays within this distance of `goal` (m).
+    pub goal_tolerance: f64,
+    /// `w`: kg of cumulative RM per rad²/s⁵ of summed squared jerk.
+    pub smoothness_weight: f64,
+    pub max_iterations: usize,
+    /// The largest joint-space distance between two validity checks along a motion.
+    pub check_resolution: f64,
+}
+
+impl RefineSettings {
+    /// The jerk weight: the planners' trajectories on the paper task carry ~250–2000 rad²/s⁵ against ~21 kg of
+    /// cumulative RM, so jerk starts at 1–10% of the objective. Measured there (BENCHMARKS.md), 1e-3 lowers both;
+    /// 1e-4 lets clik-rm's jerk grow.
+    pub const DEFAULT_SMOOTHNESS_WEIGHT: f64 = 1e-3;
+    /// Measured on the paper task: 100 iterations take 25–90 ms; rrtstar-rm gains 0.5–1% more RM from 400.
+    pub const DEFAULT_MAX_ITERATIONS: usize = 100;
+
+    pub fn new(direction: Vector3<f64>, sense: RmSense, goal: Vector3<f64>, goal_tolerance: f64) -> RefineSettings {
+        RefineSettings {
+            direction,
+            sense,
+            goal,
+            goal_tolerance,
+            smoothness_weight: Self::DEFAULT_SMOOTHNESS_WEIGHT,
+            max_iterations: Self::DEFAULT_MAX_ITERATIONS,
+            check_resolution: 0.02,
+        }
+    }
+}
+
+/// Before and after.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct RefineReport {
+    pub iterations: usize,
+    pub accepted_steps: usize,
+    pub cumulative_rm_before: f64,
+    pub cumulative_rm_after: f64,
+    pub summed_squared_jerk_before: f64,
+    pub summed_squared_jerk_after: f64,
+    pub goal_error_before_m: f64,
+    pub goal_error_after_m: f64,
+    pub time_s: f64,
+}
+
+/// The largest step (rad, any joint of any waypoint) of a first trial, and after successful steps.
+const INITIAL_STEP: f64 = 0.05;
+/// A gradient below this everywhere (kg/rad) counts as stationary.
+const GRADIENT_TOLERANCE: f64 = 1e-9;
+/// Steps below this (rad) count as converged.
+const MIN_STEP: f64 = 1e-7;
+/// Rounds of holding offending waypoints before a step is halved.
+const HOLD_ROUNDS: usize = 8;
+/// The tip may always be this close to the goal (the IK tolerance), even when it started closer.
+const GOAL_SLACK: f64 = 1e-4;
+/// Damping of the last waypoint's Gauss–Newton goal step (m²).
+const DAMPING: f64 = 1e-8;
+
+/// Refine `trajectory` (waypoints uniform in time, as `smooth_and_time` gives them, within `limits`) in place of a
+/// copy; `is_valid` checks one configuration for collisions.
+pub fn refine(
+    model: &RobotModel,
+    trajectory: &TimedTrajectory,
+    limits: &TimingLimits,
+    settings: &RefineSettings,
+    is_valid: &mut dyn FnMut(&[f64]) -> bool,
+) -> Result<(TimedTrajectory, RefineReport)> {
+    let t0 = std::time::Instant::now();
+    let mut refiner = Refiner::new(model, trajectory, limits, settings)?;
+    let before = refiner.evaluate(&refiner.positions.clone())?;
+    let jerk_before = summed_squared_jerk(&trajectory.times, &trajectory.positions);
+    let error_before = refiner.goal_error(trajectory.positions.last().unwrap());
+    let goal_bound = settings.goal_tolerance.min(error_before.max(GOAL_SLACK));
+    let (iterations, accepted, after) = refiner.descend(before, goal_bound, is_valid)?;
+    let positions = std::mem::take(&mut refiner.positions);
+    let refined = TimedTrajectory { times: trajectory.times.clone(), positions };
+    let report = RefineReport {
+        iterations,
+        accepted_steps: accepted,
+        cumulative_rm_before: before.rm,
+        cumulative_rm_after: after.rm,
+        summed_squared_jerk_before: jerk_before,
+        summed_squared_jerk_after: summed_squared_jerk(&refined.times, &refined.positions),
+        goal_error_before_m: error_before,
+        goal_error_after_m: refiner.goal_error(refined.positions.last().unwrap()),
+        time_s: t0.elapsed().as_secs_f64(),
+    };
+    Ok((refined, report))
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Score {
+    /// Cumulative RM (kg).
+    rm: f64,
+    /// `F`.
+    total: f64,
+}
+
+struct Refiner<'a> {
+    model: &'a RobotModel,
+    limits: &'a TimingLimits,
+    settings: &'a RefineSettings,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    dt: f64,
+    sign: f64,
+    positions: Vec<Vec<f64>>,
+    ws: Workspace,
+    options: RmOptions,
+    jacobian: DMatrix<f64>,
+}
+
+impl<'a> Refiner<'a> {
+    fn new(
+        model: &'a RobotModel,
+        trajectory: &TimedTrajectory,
+        limits: &'a TimingLimits,
+        settings: &'a RefineSettings,
+    ) -> Result<Refiner<'a>> {
+        let n = model.dof();
+        let positions = trajectory.positions.clone();
+        let count = positions.len();
+        if count < 2 || trajectory.times.len() != count || positions.iter().any(|q| q.len() != n) {
+            return Err(Error::Invalid("refinement needs at least 2 waypoints of the robot's joints".into()));
+        }
+        let dt = trajectory.times[count - 1] / (count - 1) as f64;
+        let uniform = trajectory.times.iter().enumerate().all(|(k, t)| (t - dt * k as f64).abs() <= 1e-9 * (1.0 + t));
+        if !(dt > 0.0 && dt.is_finite()) || !uniform {
+            return Err(Error::Invalid("refinement needs waypoints uniform in time".into()));
+        }
+        if limits.max_velocity.len() != n || limits.max_acceleration.len() != n {
+            return Err(Error::Invalid("refinement needs speed and acceleration limits for every joint".into()));
+        }
+        if !(settings.smoothness_weight.is_finite() && settings.smoothness_weight >= 0.0) {
+            return Err(Error::Invalid("the refinement's smoothness weight must be a number >= 0".into()));
+        }
+        Ok(Refiner {
+            model,
+            limits,
+            settings,
+            lower: model.joints().iter().map(|j| j.lower).collect(),
+            upper: model.joints().iter().map(|j| j.upper).collect(),
+            dt,
+            sign: if settings.sense == RmSense::Maximize { -1.0 } else { 1.0 },
+            positions,
+            ws: Workspace::new(model),
+            options: RmOptions::default(),
+            jacobian: DMatrix::zeros(6, n),
+        })
+    }
+
+    fn goal_error(&mut self, q: &[f64]) -> f64 {
+        forward_kinematics(self.model, &mut self.ws, q);
+        (point_position(&self.ws, &self.model.tip_point()) - self.settings.goal).norm()
+    }
+
+    /// Summed squared jerk at the uniform times (interior third differences, as `summed_squared_jerk`).
+    fn jerk(&self, q: &[Vec<f64>]) -> f64 {
+        let scale = self.dt.powi(5);
+        q.windows(4)
+            .map(|w| (0..w[0].len()).map(|j| (w[3][j] - 3.0 * w[2][j] + 3.0 * w[1][j] - w[0][j]).powi(2)).sum::<f64>())
+            .sum::<f64>()
+            / scale
+    }
+
+    fn evaluate(&mut self, q: &[Vec<f64>]) -> Result<Score> {
+        let tip = self.model.tip_point();
+        let mut rm = 0.0;
+        for qk in q {
+            rm += reflected_mass(self.model, &mut self.ws, qk, &self.settings.direction, &tip, &self.options)?.value;
+        }
+        let total = self.sign * rm + self.settings.smoothness_weight * self.jerk(q);
+        Ok(Score { rm, total })
+    }
+
+    /// `∂F/∂q_k` for k ≥ 1 (row 0 stays zero: the start is fixed).
+    fn gradient(&mut self, out: &mut [Vec<f64>]) -> Result<()> {
+        let tip = self.model.tip_point();
+        let count = self.positions.len();
+        for row in out.iter_mut() {
+            row.fill(0.0);
+        }
+        for k in 1..count {
+            reflected_mass_gradient(
+                self.model,
+                &mut self.ws,
+                &self.positions[k],
+                &self.settings.direction,
+                &tip,
+                &self.options,
+                &mut out[k],
+            )?;
+            for g in out[k].iter_mut() {
+                *g *= self.sign;
+            }
+        }
+        let weight = 2.0 * self.settings.smoothness_weight / self.dt.powi(5);
+        const STENCIL: [f64; 4] = [-1.0, 3.0, -3.0, 1.0];
+        for i in 0..count.saturating_sub(3) {
+            for j in 0..self.model.dof() {
+                let p = &self.positions;
+                let r = p[i + 3][j] - 3.0 * p[i + 2][j] + 3.0 * p[i + 1][j] - p[i][j];
+                for (c, s) in STENCIL.iter().enumerate() {
+                    if i + c >= 1 {
+                        out[i + c][j] += weight * s * r;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Remove from `step` the part that moves the tip of `q` (the last waypoint): `step − J⁺ J step`.
+    fn project_to_nullspace(&mut self, q: &[f64], step: &mut [f64]) {
+        let pinv = self.linear_pseudo_inverse(q);
+        let j = self.jacobian.fixed_rows::<3>(0);
+        let moved: Vector3<f64> = j * nalgebra::DVector::from_column_slice(step);
+        let back = &pinv * moved;
+        for (s, b) in step.iter_mut().zip(back.iter()) {
+            *s -= b;
+        }
+    }
+
+    /// `J_v⁺ = J_vᵀ (J_v J_vᵀ + λI)⁻¹` at `q`; leaves `J` in `self.jacobian`.
+    fn linear_pseudo_inverse(
+        &mut self,
+        q: &[f64],
+    ) -> nalgebra::Matrix<f64, nalgebra::Dyn, nalgebra::U3, nalgebra::VecStorage<f64, nalgebra::Dyn, nalgebra::U3>>
+    {
+        forward_kinematics(self.model, &mut self.ws, q);
+        point_jacobian(self.model, &self.ws, &self.model.tip_point(), &mut self.jacobian);
+        let j = self.jacobian.fixed_rows::<3>(0).into_owned();
+        let gram: Matrix3<f64> = &j * j.transpose() + Matrix3::identity() * DAMPING;
+        let inverse = gram.try_inverse().unwrap_or_else(Matrix3::zeros);
+        j.transpose() * inverse
+    }
+
+    /// One Gauss–Newton step of `q` towards the goal.
+    fn goal_step(&mut self, q: &mut [f64]) {
+        let pinv = self.linear_pseudo_inverse(q);
+        let error = self.settings.goal - point_position(&self.ws, &self.model.tip_point());
+        let step = pinv * error;
+        for (v, s) in q.iter_mut().zip(step.iter()) {
+            *v += s;
+        }
+    }
+
+    /// Entries `k·n + j` (waypoint `k`, joint `j`) of `q` that take part in a broken joint, speed, acceleration or
+    /// goal limit (empty: none).
+    fn limit_offenders(&mut self, q: &[Vec<f64>], goal_bound: f64) -> Vec<usize> {
+        let count = q.len();
+        let (dt, n) = (self.dt, self.model.dof());
+        let mut offenders = Vec::new();
+        for (k, qk) in q.iter().enumerate().skip(1) {
+            for j in 0..n {
+                if !(qk[j] >= self.lower[j] && qk[j] <= self.upper[j]) {
+                    offenders.push(k * n + j);
+                }
+            }
+        }
+        for k in 0..count - 1 {
+            for j in 0..n {
+                let v = (q[k + 1][j] - q[k][j]) / dt;
+                let a_limit = self.limits.max_acceleration[j];
+                let mut bad = !(v.abs() <= self.limits.max_velocity[j]);
+                // Acceleration between interval midpoints, and from rest at both ends over half an interval.
+                let before = if k == 0 { 0.0 } else { (q[k][j] - q[k - 1][j]) / dt };
+                let span = if k == 0 { 0.5 * dt } else { dt };
+                bad |= !((v - before).abs() / span <= a_limit);
+                if k + 2 == count {
+                    bad |= !(v.abs() / (0.5 * dt) <= a_limit);
+                }
+                if bad {
+                    for i in k.saturating_sub(1)..=k + 1 {
+                        offenders.push(i * n + j);
+                    }
+                }
+            }
+        }
+        if !(self.goal_error(&q[count - 1]) <= goal_bound) {
+            offenders.extend((0..n).map(|j| (count - 1) * n + j));
+        }
+        offenders.retain(|&e| e >= n);
+        offenders.sort_unstable();
+        offenders.dedup();
+        offenders
+    }
+
+    /// Entries of the waypoints at either end of a motion of `q` that collides (only motions with a moved end are
+    /// checked, waypoints first).
+    fn collision_offenders(&self, q: &[Vec<f64>], is_valid: &mut dyn FnMut(&[f64]) -> bool) -> Vec<usize> {
+        let n = self.model.dof();
+        let moved = |k: usize| q[k] != self.positions[k];
+        let mut waypoints = Vec::new();
+        for k in 1..q.len() {
+            if moved(k) && !is_valid(&q[k]) {
+                waypoints.push(k);
+            }
+        }
+        if waypoints.is_empty() {
+            let mut sample = vec![0.0; n];
+            for k in 0..q.len() - 1 {
+                if !(moved(k) || moved(k + 1)) {
+                    continue;
+                }
+                let distance = q[k].iter().zip(&q[k + 1]).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
+                let steps = (distance / self.settings.check_resolution).ceil() as usize;
+                for s in 1..steps {
+                    let t = s as f64 / steps as f64;
+                    for j in 0..n {
+                        sample[j] = q[k][j] + t * (q[k + 1][j] - q[k][j]);
+                    }
+                    if !is_valid(&sample) {
+                        waypoints.extend([k, k + 1].iter().filter(|&&i| i >= 1));
+                        break;
+                    }
+                }
+            }
+        }
+        waypoints.iter().flat_map(|&k| (0..n).map(move |j| k * n + j)).collect()
+    }
+
+    /// The descent direction for the entries that are not `held`: the gradient itself, or (`covariant`) through
+    /// the inverse smoothness metric restricted to the free entries, so that waypoints move as smooth bumps that
+    /// vanish at the held ones (the jerk term is stiff when they move one by one, CHOMP's observation). The last
+    /// waypoint moves only in its tip's nullspace, so the goal is kept to first order.
+    fn direction(
+        &mut self,
+        gradient: &[Vec<f64>],
+        held: &[bool],
+        covariant: bool,
+        metric: &DMatrix<f64>,
+    ) -> Vec<Vec<f64>> {
+        let count = gradient.len();
+        let n = self.model.dof();
+        let mut out = vec![vec![0.0; n]; count];
+        for j in 0..n {
+            let free: Vec<usize> = (1..count).filter(|&k| !held[k * n + j]).collect();
+            if free.is_empty() {
+                continue;
+            }
+            if covariant {
+                let sub = DMatrix::from_fn(free.len(), free.len(), |a, b| metric[(free[a] - 1, free[b] - 1)]);
+                let rhs = nalgebra::DVector::from_iterator(free.len(), free.iter().map(|&k| gradient[k][j]));
+                // A principal submatrix of a positive definite matrix is positive definite.
+                let solved = nalgebra::Cholesky::new(sub).map(|c| c.solve(&rhs)).unwrap_or(rhs);
+                for (a, &k) in free.iter().enumerate() {
+                    out[k][j] = -solved[a];
+                }
+            } else {
+                for &k in &free {
+                    out[k][j] = -gradient[k][j];
+                }
+            }
+        }
+        let last = self.positions[count - 1].clone();
+        self.project_to_nullspace(&last, &mut out[count - 1]);
+        out
+    }
+
+    /// The descent; returns (iterations, accepted steps, final score).
+    fn descend(
+        &mut self,
+        mut score: Score,
+        goal_bound: f64,
+        is_valid: &mut dyn FnMut(&[f64]) -> bool,
+    ) -> Result<(usize, usize, Score)> {
+        let count = self.positions.len();
+        let n = self.model.dof();
+        if count < 3 {
+            // Only the start and the goal waypoint: nothing between them to lower.
+            return Ok((0, 0, score));
+        }
+        let mut gradient = vec![vec![0.0; n]; count];
+        let metric = smoothness_metric(count);
+        let mut step_size = INITIAL_STEP;
+        let (mut iterations, mut accepted) = (0, 0);
+        let mut covariant = true;
+        let unheld = || -> Vec<bool> { (0..count * n).map(|e| e < n).collect() };
+        while iterations < self.settings.max_iterations {
+            iterations += 1;
+            self.gradient(&mut gradient)?;
+            let largest = gradient.iter().flatten().fold(0.0_f64, |m, g| m.max(g.abs()));
+            if !(largest > GRADIENT_TOLERANCE) {
+                break; // stationary (or not finite): nothing left to gain
+            }
+            let mut held = unheld();
+            let mut direction = self.direction(&gradient, &held, covariant, &metric);
+            let mut improved = false;
+            let mut rounds = 0;
+            while step_size >= MIN_STEP {
+                let largest = direction.iter().flatten().fold(0.0_f64, |m, d| m.max(d.abs()));
+                if !(largest > 0.0 && largest.is_finite()) {
+                    break;
+                }
+                let scale = step_size / largest;
+                let mut candidate = self.positions.clone();
+                for k in 1..count {
+                    for j in 0..n {
+                        candidate[k][j] += scale * direction[k][j];
+                    }
+                }
+                if direction[count - 1].iter().any(|d| *d != 0.0) {
+                    let mut end = candidate[count - 1].clone();
+                    self.goal_step(&mut end);
+                    candidate[count - 1] = end;
+                }
+                let mut offenders = self.limit_offenders(&candidate, goal_bound);
+                let mut trial = None;
+                if offenders.is_empty() {
+                    let s = self.evaluate(&candidate)?;
+                    if s.total < score.total && self.sign * s.rm <= self.sign * score.rm {
+                        offenders = self.collision_offenders(&candidate, is_valid);
+                        trial = Some(s);
+                    }
+                }
+                let fresh: Vec<usize> = offenders.iter().copied().filter(|&e| !held[e]).collect();
+                if !fresh.is_empty() && rounds < HOLD_ROUNDS {
+                    for e in fresh {
+                        held[e] = true;
+                    }
+                    // The goal step moves every joint of the last waypoint: it is held whole or not at all.
+                    if (0..n).any(|j| held[(count - 1) * n + j]) {
+                        (0..n).for_each(|j| held[(count - 1) * n + j] = true);
+                    }
+                    direction = self.direction(&gradient, &held, covariant, &metric);
+                    rounds += 1;
+                    continue;
+                }
+                match trial {
+                    Some(s) if offenders.is_empty() => {
+                        self.positions = candidate;
+                        score = s;
+                        improved = true;
+                        accepted += 1;
+                        step_size = (step_size * 2.0).min(INITIAL_STEP);
+                        break;
+                    }
+                    _ => {
+                        step_size *= 0.5;
+                        if rounds > 0 {
+                            held = unheld();
+                            direction = self.direction(&gradient, &held, covariant, &metric);
+                            rounds = 0;
+                        }
+                    }
+                }
+            }
+            if !improved {
+                // The smooth step is blocked: try the plain gradient, which moves single entries; stop when that
+                // is blocked too.
+                if !covariant {
+                    break;
+                }
+                covariant = false;
+                step_size = INITIAL_STEP;
+            } else if !covariant {
+                covariant = true;
+            }
+        }
+        Ok((iterations, accepted, score))
+    }
+}
+
+/// The smoothness metric of the free waypoints 1…N−1: `DᵀD + εI` with `D` the third-difference operator (the start
+/// fixed). `ε` keeps it definite: with only the start fixed, ramps and parabolas have no jerk.
+fn smoothness_metric(count: usize) -> DMatrix<f64> {
+    let free = count - 1;
+    let mut metric = DMatrix::<f64>::identity(free, free) * METRIC_REGULARISATION;
+    const STENCIL: [f64; 4] = [-1.0, 3.0, -3.0, 1.0];
+    for i in 0..count.saturating_sub(3) {
+        for (a, sa) in STENCIL.iter().enumerate() {
+            for (b, sb) in STENCIL.iter().enumerate() {
+                let (ka, kb) = (i + a, i + b);
+                if ka >= 1 && kb >= 1 {
+                    metric[(ka - 1, kb - 1)] += sa * sb;
+                }
+            }
+        }
+    }
+    metric
+}
+
+/// `ε` of the smoothness metric.
+const METRIC_REGULARISATION: f64 = 0.05;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planning::metrics::limit_ratios;
+    use crate::planning::plan::timing_limits;
+    use crate::planning::postprocess::smooth_and_time;
+    use crate::robot::ChainSpec;
+
+    fn ur5() -> RobotModel {
+        RobotModel::from_urdf_file(concat!(env!("CARGO_MANIFEST_DIR"), "/robots/ur5.urdf"), &ChainSpec::default())
+            .unwrap()
+    }
+
+    const START: [f64; 6] = [1.383, -0.933, -1.989, -1.790, 1.571, -0.188];
+    const END: [f64; 6] = [0.0, -1.2, -1.6, -1.9, 1.571, 0.3];
+
+    fn tip(model: &RobotModel, q: &[f64]) -> Vector3<f64> {
+        let mut ws = Workspace::new(model);
+        forward_kinematics(model, &mut ws, q);
+        point_position(&ws, &model.tip_point())
+    }
+
+    /// A timed 48-waypoint trajectory from START to END through a bent middle, with its goal settings.
+    fn timed(model: &RobotModel, sense: RmSense) -> (TimedTrajectory, RefineSettings) {
+        let middle: Vec<f64> = START.iter().zip(&END).map(|(a, b)| 0.5 * (a + b) + 0.2).collect();
+        let path = vec![START.to_vec(), middle, END.to_vec()];
+        let lower: Vec<f64> = model.joints().iter().map(|j| j.lower).collect();
+        let upper: Vec<f64> = model.joints().iter().map(|j| j.upper).collect();
+        let (traj, _) =
+            smooth_and_time(&path, &lower, &upper, &timing_limits(model), 48, 0.02, &mut |_: &[f64]| true).unwrap();
+        let settings = RefineSettings::new(Vector3::x(), sense, tip(model, &END), 0.005);
+        (traj, settings)
+    }
+
+    fn cumulative_rm(model: &RobotModel, q: &[Vec<f64>], u: &Vector3<f64>) -> f64 {
+        let mut ws = Workspace::new(model);
+        let options = RmOptions::default();
+        q.iter().map(|q| reflected_mass(model, &mut ws, q, u, &model.tip_point(), &options).unwrap().value).sum()
+    }
+
+    fn check_kept_limits(model: &RobotModel, traj: &TimedTrajectory, settings: &RefineSettings) {
+        let limits = timing_limits(model);
+        let (v, a) = limit_ratios(&traj.times, &traj.positions, &limits.max_velocity, &limits.max_acceleration);
+        assert!(v <= 1.0 + 1e-12 && a <= 1.0 + 1e-12, "speed {v}, acceleration {a} of the limits");
+        assert!(traj.positions.iter().all(|q| model.within_limits(q)));
+        let error = (tip(model, traj.positions.last().unwrap()) - settings.goal).norm();
+        assert!(error <= settings.goal_tolerance, "goal error {error}");
+    }
+
+    #[test]
+    fn lowers_rm_and_jerk_and_keeps_start_goal_and_limits() {
+        let model = ur5();
+        let (traj, settings) = timed(&model, RmSense::Minimize);
+        let (refined, report) = refine(&model, &traj, &timing_limits(&model), &settings, &mut |_| true).unwrap();
+        assert_eq!(refined.positions[0], traj.positions[0]);
+        assert_eq!(refined.times, traj.times);
+        let (before, after) = (cumulative_rm(&model, &traj.positions, &settings.direction), report.cumulative_rm_after);
+        assert!((report.cumulative_rm_before - before).abs() < 1e-9);
+        assert!((cumulative_rm(&model, &refined.positions, &settings.direction) - after).abs() < 1e-9);
+        assert!(after < 0.99 * before, "{before} -> {after}");
+        assert!(report.summed_squared_jerk_after < report.summed_squared_jerk_before, "{report:?}");
+        assert!(report.accepted_steps > 0);
+        check_kept_limits(&model, &refined, &settings);
+        // Deterministic.
+        let (again, _) = refine(&model, &traj, &timing_limits(&model), &settings, &mut |_| true).unwrap();
+        assert_eq!(again, refined);
+    }
+
+    #[test]
+    fn maximising_raises_rm() {
+        let model = ur5();
+        let (traj, settings) = timed(&model, RmSense::Maximize);
+        let (refined, report) = refine(&model, &traj, &timing_limits(&model), &settings, &mut |_| true).unwrap();
+        assert!(report.cumulative_rm_after > 1.01 * report.cumulative_rm_before, "{report:?}");
+        check_kept_limits(&model, &refined, &settings);
+    }
+
+    #[test]
+    fn never_enters_invalid_configurations_or_motions() {
+        let model = ur5();
+        let (traj, settings) = timed(&model, RmSense::Minimize);
+        // Unconstrained, the refinement moves some waypoint away from the original trajectory: forbid a ball
+        // around the one that moves farthest, of half that distance.
+        let (free, _) = refine(&model, &traj, &timing_limits(&model), &settings, &mut |_| true).unwrap();
+        let distance = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt();
+        let fine: Vec<Vec<f64>> = traj
+            .positions
+            .windows(2)
+            .flat_map(|w| {
+                (0..50).map(move |s| {
+                    w[0].iter().zip(&w[1]).map(|(a, b)| a + s as f64 / 50.0 * (b - a)).collect::<Vec<f64>>()
+                })
+            })
+            .collect();
+        let away = |q: &[f64]| fine.iter().map(|p| distance(p, q)).fold(f64::MAX, f64::min);
+        let centre = free.positions.iter().max_by(|a, b| away(a).total_cmp(&away(b))).unwrap().clone();
+        let radius = 0.5 * away(&centre);
+        assert!(radius > 0.005, "the free refinement hardly moves: {radius}");
+        let inside = move |q: &[f64]| distance(q, &centre) > radius;
+        let mut checked = 0usize;
+        let mut wall = |q: &[f64]| {
+            checked += 1;
+            inside(q)
+        };
+        let (refined, report) = refine(&model, &traj, &timing_limits(&model), &settings, &mut wall).unwrap();
+        assert!(checked > 0);
+        for w in refined.positions.windows(2) {
+            for s in 0..=50 {
+                let q: Vec<f64> = w[0].iter().zip(&w[1]).map(|(a, b)| a + s as f64 / 50.0 * (b - a)).collect();
+                assert!(inside(&q), "the refined trajectory enters the ball");
+            }
+        }
+        assert!(report.accepted_steps > 0 && report.cumulative_rm_after < report.cumulative_rm_before);
+        check_kept_limits(&model, &refined, &settings);
+    }
+
+    #[test]
+    fn a_stationary_trajectory_at_an_rm_minimum_is_unchanged() {
+        let model = ur5();
+        let u = Vector3::x();
+        let (mut ws, options, tip_point) = (Workspace::new(&model), RmOptions::default(), model.tip_point());
+        // Gradient descent with backtracking towards a minimum of m_u (a smooth function on the joint torus),
+        // then Newton steps with a finite-difference Hessian of the closed-form gradient to converge.
+        let mut q = START.to_vec();
+        let mut g = vec![0.0; 6];
+        for _ in 0..3000 {
+            let m = reflected_mass_gradient(&model, &mut ws, &q, &u, &tip_point, &options, &mut g).unwrap().value;
+            let mut step = 1.0;
+            loop {
+                let trial: Vec<f64> = q.iter().zip(&g).map(|(a, b)| a - step * b).collect();
+                if reflected_mass(&model, &mut ws, &trial, &u, &tip_point, &options).unwrap().value < m || step < 1e-12
+                {
+                    q = trial;
+                    break;
+                }
+                step *= 0.5;
+            }
+        }
+        for _ in 0..20 {
+            reflected_mass_gradient(&model, &mut ws, &q, &u, &tip_point, &options, &mut g).unwrap();
+            let mut hessian = nalgebra::Matrix6::<f64>::zeros();
+            let mut g2 = vec![0.0; 6];
+            for c in 0..6 {
+                let mut qh = q.clone();
+                qh[c] += 1e-6;
+                reflected_mass_gradient(&model, &mut ws, &qh, &u, &tip_point, &options, &mut g2).unwrap();
+                for r in 0..6 {
+                    hessian[(r, c)] = (g2[r] - g[r]) / 1e-6;
+                }
+            }
+            let hessian = 0.5 * (hessian + hessian.transpose());
+            // Wrist 3 turns about the tip's own axis and leaves m_u unchanged: the Hessian is singular there.
+            let step = hessian.svd(true, true).solve(&nalgebra::Vector6::from_column_slice(&g), 1e-8).unwrap();
+            for (v, s) in q.iter_mut().zip(step.iter()) {
+                *v -= s;
+            }
+        }
+        reflected_mass_gradient(&model, &mut ws, &q, &u, &tip_point, &options, &mut g).unwrap();
+        assert!(g.iter().all(|v| v.abs() < 1e-9), "not stationary: {g:?}");
+        let traj =
+            TimedTrajectory { positions: vec![q.clone(); 48], times: (0..48).map(|k| 2.0 * k as f64 / 47.0).collect() };
+        let settings = RefineSettings::new(u, RmSense::Minimize, tip(&model, &q), 0.005);
+        let (refined, report) = refine(&model, &traj, &timing_limits(&model), &settings, &mut |_| true).unwrap();
+        assert_eq!(refined, traj);
+        assert_eq!(report.accepted_steps, 0);
+    }
+
+    #[test]
+    fn rejects_bad_input() {
+        let model = ur5();
+        let (mut traj, settings) = timed(&model, RmSense::Minimize);
+        traj.times[5] += 0.01;
+        let err = refine(&model, &traj, &timing_limits(&model), &settings, &mut |_| true).unwrap_err();
+        assert!(err.to_string().contains("uniform in time"), "{err}");
+        let (traj, mut settings) = timed(&model, RmSense::Minimize);
+        settings.smoothness_weight = f64::NAN;
+        assert!(refine(&model, &traj, &timing_limits(&model), &settings, &mut |_| true).is_err());
+    }
+}
