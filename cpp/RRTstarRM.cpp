@@ -7,6 +7,7 @@
 #include <ompl/util/Console.h>
 
 #include <algorithm>
+#include <limits>
 #include <stdexcept>
 
 namespace rmplan
@@ -68,8 +69,10 @@ namespace rmplan
     void RRTstarRM::insertSeedPaths()
     {
         const auto *goal = dynamic_cast<const ompl::base::GoalRegion *>(pdef_->getGoal().get());
+        seedCosts_.clear();
         for (const auto &seed : pendingSeeds_)
         {
+            double seedCost = std::numeric_limits<double>::infinity();
             ompl::base::State *first = si_->allocState();
             setValues(*si_, first, seed.front());
             // Hang the seed off the start state nearest to its first waypoint.
@@ -104,6 +107,7 @@ namespace rmplan
                     motion->inGoal = true;
                     goalMotions_.push_back(motion);
                     ++seededGoals_;
+                    seedCost = std::min(seedCost, motion->cost.value());
                     if (!bestGoalMotion_ || opt_->isCostBetterThan(motion->cost, bestCost_))
                     {
                         bestGoalMotion_ = motion;
@@ -113,6 +117,7 @@ namespace rmplan
                 parent = motion;
             }
             seededStates_ += kept;
+            seedCosts_.push_back(seedCost);
             OMPL_INFORM("%s: seed path kept %zu of %zu waypoints", getName().c_str(), kept, seed.size() - begin);
         }
         pendingSeeds_.clear();

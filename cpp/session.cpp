@@ -263,6 +263,9 @@ namespace rmplan
                 }
                 const ob::PlannerStatus status = s.planner->solve(ptc);
                 result.iterations += s.planner->numIterations();
+                if (run == 0)
+                    for (double cost : s.planner->seedCosts())
+                        result.seed_costs.push_back(cost);
                 const bool solved =
                     status == ob::PlannerStatus::EXACT_SOLUTION || status == ob::PlannerStatus::APPROXIMATE_SOLUTION;
                 if (!solved)

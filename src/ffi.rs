@@ -136,6 +136,9 @@ pub mod bridge {
         goal_distance: f64,
         /// Which of the request's start candidates is the start.
         start_index: usize,
+        /// The planner's cost of each seed path (the first run's tree; infinite where a seed did not reach the
+        /// goal region).
+        seed_costs: Vec<f64>,
     }
 
     extern "Rust" {

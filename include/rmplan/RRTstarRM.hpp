@@ -34,6 +34,14 @@ namespace rmplan
             return seededGoals_;
         }
 
+        /// The cost (in the planner's objective) of each seed path inserted by the last solve(), in the order they
+        /// were added; infinite for a seed that was cut short before reaching the goal region (an invalid
+        /// waypoint or motion). The solution's cost is never above the cheapest of them.
+        const std::vector<double> &seedCosts() const
+        {
+            return seedCosts_;
+        }
+
         void clear() override;
 
         /// A local seed for the planner's own random numbers (goal biasing): with seeded samplers and goals,
@@ -49,5 +57,6 @@ namespace rmplan
         std::vector<std::vector<std::vector<double>>> pendingSeeds_;
         std::size_t seededStates_{0};
         std::size_t seededGoals_{0};
+        std::vector<double> seedCosts_;
     };
 }  // namespace rmplan

@@ -38,8 +38,8 @@ pub struct PlanArgs {
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = parse_vector3)]
     pub direction: [f64; 3],
     /// rrtstar (paper baseline: beta = 1, plain CLIK), rrtstar-rm (beta = 0.2, nullspace RM descent), dm (the
-    /// diffusion model, start and goal guidance), dm-rm (plus RM guidance) or clik-rm (the straight tip line by
-    /// CLIK with nullspace RM descent).
+    /// diffusion model, start and goal guidance), dm-rm (plus RM guidance), clik-rm (the straight tip line by
+    /// CLIK with nullspace RM descent) or hybrid (the best dm-rm samples seed rrtstar-rm; then --refine).
     #[arg(long, value_name = "PLANNER", default_value = "rrtstar-rm")]
     pub planner: String,
     /// Maximise RM instead of minimising it.
@@ -56,9 +56,9 @@ pub struct PlanArgs {
     /// uniformly within the limits, OMPL's default sampler).
     #[arg(long, value_name = "SAMPLER", default_value = "clik")]
     pub sampler: String,
-    /// Planning time (s).
-    #[arg(long, value_name = "S", default_value_t = PlanSpec::DEFAULT_TIME, allow_hyphen_values = true)]
-    pub time: f64,
+    /// RRT*'s planning time (s) (default 0.9; hybrid: 0.6, after its diffusion batch).
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
+    pub time: Option<f64>,
     /// Independent RRT* runs that share the budget (--time and --iterations); the cheapest path is kept.
     #[arg(long, value_name = "N", default_value_t = PlanSpec::DEFAULT_RUNS)]
     pub runs: u32,
@@ -103,6 +103,9 @@ pub struct PlanArgs {
     /// cumulative RM and goal error before and after the goal correction).
     #[arg(long, value_name = "FILE")]
     pub samples_out: Option<PathBuf>,
+    /// hybrid: how many of the best valid DM-RM samples seed RRT*-RM.
+    #[arg(long, value_name = "K", default_value_t = PlanSpec::DEFAULT_HYBRID_SEEDS)]
+    pub hybrid_seeds: usize,
     /// Refine the timed trajectory: lower (or with --maximize raise) its cumulative RM and its jerk by a
     /// gradient descent that keeps the start, the goal, the limits and the collision checks.
     #[arg(long)]
@@ -150,7 +153,11 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
         "uniform" => Sampler::Uniform,
         other => return Err(Error::Invalid(format!("unknown sampler '{other}' (choose clik or uniform)"))),
     };
-    spec.time_limit = args.time;
+    spec.time_limit = match (args.time, spec.planner) {
+        (Some(time), _) => time,
+        (None, Planner::Hybrid) => PlanSpec::DEFAULT_HYBRID_TIME,
+        (None, _) => PlanSpec::DEFAULT_TIME,
+    };
     if args.iterations == Some(0) {
         return Err(Error::Invalid("--iterations must be at least 1".into()));
     }
@@ -170,6 +177,7 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
     spec.rm_guidance = args.rm_guidance;
     spec.goal_guidance = args.goal_guidance;
     spec.refine = args.refine;
+    spec.hybrid_seeds = args.hybrid_seeds;
     for path in &args.seed_path {
         spec.seed_paths.push(JointTrajectory::read(path)?);
     }
@@ -192,7 +200,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         outputs.declare(samples, "json")?;
     }
     let spec = spec_from_args(args)?;
-    if args.samples_out.is_some() && !matches!(spec.planner, Planner::Dm | Planner::DmRm) {
+    if args.samples_out.is_some() && !matches!(spec.planner, Planner::Dm | Planner::DmRm | Planner::Hybrid) {
         return Err(Error::Invalid("--samples-out writes the diffusion batch: use it with dm or dm-rm".into()));
     }
     let plan = plan(&spec)?;

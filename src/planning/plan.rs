@@ -16,7 +16,8 @@ use serde::Serialize;
 
 use crate::diffusion::model::DiffusionModel;
 use crate::diffusion::planner::{
-    default_model_path, model_path_beside, plan_with_diffusion, DiffusionReport, DiffusionSettings,
+    default_model_path, model_path_beside, plan_with_diffusion, spline_nodes, DiffusionOutcome, DiffusionReport,
+    DiffusionSettings, SPLINE_NODES,
 };
 use crate::error::{Error, Result};
 use crate::ffi::bridge;
@@ -47,6 +48,9 @@ pub enum Planner {
     /// The straight tip line to the goal by CLIK with the nullspace RM term (a control-method baseline).
     #[serde(rename = "clik-rm")]
     ClikRm,
+    /// DM-RM samples seed RRT*-RM, whose result is refined (`planning::refine`).
+    #[serde(rename = "hybrid")]
+    Hybrid,
 }
 
 impl Planner {
@@ -57,6 +61,7 @@ impl Planner {
             Planner::Dm => "dm",
             Planner::DmRm => "dm-rm",
             Planner::ClikRm => "clik-rm",
+            Planner::Hybrid => "hybrid",
         }
     }
 
@@ -67,8 +72,9 @@ impl Planner {
             "dm" => Ok(Planner::Dm),
             "dm-rm" => Ok(Planner::DmRm),
             "clik-rm" => Ok(Planner::ClikRm),
+            "hybrid" => Ok(Planner::Hybrid),
             other => Err(Error::Invalid(format!(
-                "unknown planner '{other}' (choose rrtstar, rrtstar-rm, dm, dm-rm or clik-rm)"
+                "unknown planner '{other}' (choose rrtstar, rrtstar-rm, dm, dm-rm, clik-rm or hybrid)"
             ))),
         }
     }
@@ -153,8 +159,10 @@ pub struct PlanSpec {
     /// Guidance weights λ₁ (RM) and λ₂ (goal) of dm-rm and dm; `None`: the defaults of `diffusion::sampling`.
     pub rm_guidance: Option<f64>,
     pub goal_guidance: Option<f64>,
-    /// RM-aware refinement of the timed trajectory (`planning::refine`) as the last step.
+    /// RM-aware refinement of the timed trajectory (`planning::refine`) as the last step (hybrid always refines).
     pub refine: bool,
+    /// hybrid: how many of the best valid DM-RM samples seed RRT*-RM.
+    pub hybrid_seeds: usize,
 }
 
 impl PlanSpec {
@@ -168,6 +176,10 @@ impl PlanSpec {
     /// tree avoids the poor routes that one run sometimes commits to early (BENCHMARKS.md, issue 6).
     pub const DEFAULT_RUNS: u32 = 2;
     pub const MAX_RUNS: u32 = 64;
+    /// hybrid: seeds from the DM-RM batch, and RRT*'s share of the plan's time (the batch takes ~0.8 s, so a
+    /// hybrid plan is ready in under 2 s).
+    pub const DEFAULT_HYBRID_SEEDS: usize = 3;
+    pub const DEFAULT_HYBRID_TIME: f64 = 0.6;
 
     pub fn new(urdf: impl Into<PathBuf>, start: Start, goal_position: Vector3<f64>, direction: Vector3<f64>) -> Self {
         PlanSpec {
@@ -201,6 +213,7 @@ impl PlanSpec {
             rm_guidance: None,
             goal_guidance: None,
             refine: false,
+            hybrid_seeds: Self::DEFAULT_HYBRID_SEEDS,
         }
     }
 }
@@ -249,6 +262,28 @@ pub struct Plan {
     /// RM and jerk before and after `--refine`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub refinement: Option<RefineReport>,
+    /// hybrid: the seeds and which route won.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hybrid: Option<HybridReport>,
+}
+
+/// What the hybrid planner did.
+#[derive(Clone, Debug, Serialize)]
+pub struct HybridReport {
+    /// Cumulative RM of each seed (the DM-RM samples, best first).
+    pub seed_cumulative_rm: Vec<f64>,
+    /// RRT*-RM's cost of each seed path (null where a seed did not reach the goal region in its tree).
+    pub seed_path_costs: Vec<f64>,
+    /// RRT*-RM's cost of its path (never above the cheapest seed's).
+    pub rrt_path_cost: f64,
+    /// Cumulative RM after smoothing, timing and refinement: of RRT*'s path (null if its post-processing failed),
+    /// and of the best seed on its own.
+    pub rrt_cumulative_rm: f64,
+    pub best_seed_cumulative_rm: f64,
+    /// "rrt" or "seed": the route with the better cumulative RM, which the plan is.
+    pub chosen: &'static str,
+    pub diffusion_time_s: f64,
+    pub rrt_time_s: f64,
 }
 
 fn lcg(state: &mut u64) -> f64 {
@@ -266,6 +301,7 @@ fn array3(v: &Vector3<f64>) -> [f64; 3] {
 impl PlanSpec {
     /// The most output waypoints a plan may ask for (each is evaluated and written out).
     pub const MAX_WAYPOINTS: usize = 100_000;
+    pub const MAX_HYBRID_SEEDS: usize = 64;
     /// Time limits from this many seconds on mean "no time limit" (a deadline that far ahead would overflow
     /// OMPL's clock).
     pub const UNLIMITED_TIME: f64 = 1e6;
@@ -368,6 +404,24 @@ impl PlanSpec {
                     return Err(Error::Invalid(format!("{flag} must be a number >= 0")));
                 }
             }
+        } else if self.planner == Planner::Hybrid {
+            if self.refine {
+                return Err(Error::Invalid(
+                    "hybrid always refines its trajectory: --refine has no effect on it".into(),
+                ));
+            }
+            if !(1..=Self::MAX_HYBRID_SEEDS).contains(&self.hybrid_seeds) {
+                return Err(Error::Invalid(format!(
+                    "the hybrid planner's seeds must be between 1 and {}, got {}",
+                    Self::MAX_HYBRID_SEEDS,
+                    self.hybrid_seeds
+                )));
+            }
+            for (weight, flag) in [(self.rm_guidance, "--rm-guidance"), (self.goal_guidance, "--goal-guidance")] {
+                if weight.is_some_and(|w| !(w.is_finite() && w >= 0.0)) {
+                    return Err(Error::Invalid(format!("{flag} must be a number >= 0")));
+                }
+            }
         } else if self.model.is_some()
             || self.batch != crate::diffusion::planner::DEFAULT_BATCH
             || self.rm_guidance.is_some()
@@ -376,6 +430,9 @@ impl PlanSpec {
             return Err(Error::Invalid(format!(
                 "--model, --batch and the guidance weights are settings of dm and dm-rm, not of {name}"
             )));
+        }
+        if self.planner != Planner::Hybrid && self.hybrid_seeds != Self::DEFAULT_HYBRID_SEEDS {
+            return Err(Error::Invalid(format!("--hybrid-seeds is a setting of hybrid, not of {name}")));
         }
         if self.sense == RmSense::Maximize && self.planner == Planner::RrtStar && self.beta.unwrap_or(1.0) == 1.0 {
             return Err(Error::Invalid(
@@ -446,6 +503,7 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
         Planner::RrtStar | Planner::RrtStarRm => plan_rrt(spec, model, clik, candidates),
         Planner::Dm | Planner::DmRm => plan_diffusion(spec, model, candidates),
         Planner::ClikRm => plan_clik_rm(spec, model, candidates),
+        Planner::Hybrid => plan_hybrid(spec, model, clik, candidates),
     }
 }
 
@@ -459,6 +517,9 @@ struct Solved {
     tree_size: u64,
     path_cost: f64,
     diffusion: Option<DiffusionReport>,
+    hybrid: Option<HybridReport>,
+    /// RRT*'s cost of each seed path.
+    seed_costs: Vec<f64>,
 }
 
 impl Solved {
@@ -473,17 +534,26 @@ impl Solved {
             tree_size: 0,
             path_cost: f64::NAN,
             diffusion,
+            hybrid: None,
+            seed_costs: Vec::new(),
         }
     }
 }
 
 /// RRT* (rrtstar, rrtstar-rm) in the C++ OMPL session.
-fn plan_rrt(
+fn plan_rrt(spec: &PlanSpec, model: Arc<RobotModel>, clik: ClikSettings, candidates: Vec<Vec<f64>>) -> Result<Plan> {
+    let (solved, session) = solve_rrt(spec, &model, clik, &candidates)?;
+    finish(spec, &model, solved, &mut |q: &[f64]| session.is_valid(q))
+}
+
+/// The RRT* stage: the planner's path, and the session whose validity checker post-processing uses. The
+/// objective and sampler are rrtstar-rm's unless `spec.planner` is rrtstar.
+fn solve_rrt(
     spec: &PlanSpec,
-    model: Arc<RobotModel>,
+    model: &RobotModel,
     mut clik: ClikSettings,
-    candidates: Vec<Vec<f64>>,
-) -> Result<Plan> {
+    candidates: &[Vec<f64>],
+) -> Result<(Solved, cxx::UniquePtr<bridge::PlanningSession>)> {
     let n = model.dof();
     let mut ws = Workspace::new(&model);
     forward_kinematics(&model, &mut ws, &candidates[0]);
@@ -491,8 +561,8 @@ fn plan_rrt(
     let start_tip = point_position(&ws, &tip);
 
     let (rm_planner, default_beta) = match spec.planner {
-        Planner::RrtStarRm => (true, ObjectiveSettings::DEFAULT_BETA),
-        _ => (false, 1.0),
+        Planner::RrtStar => (false, 1.0),
+        _ => (true, ObjectiveSettings::DEFAULT_BETA),
     };
     let beta = spec.beta.unwrap_or(default_beta);
     let collision = spec.collision.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
@@ -583,8 +653,10 @@ fn plan_rrt(
         tree_size: result.tree_size,
         path_cost: result.best_cost,
         diffusion: None,
+        hybrid: None,
+        seed_costs: result.seed_costs.iter().copied().collect(),
     };
-    finish(spec, &model, solved, &mut |q: &[f64]| session.is_valid(q))
+    Ok((solved, session))
 }
 
 /// DM and DM-RM: one guided batch of the diffusion model, checked in the same FCL scene.
@@ -593,6 +665,23 @@ fn plan_diffusion(spec: &PlanSpec, model: Arc<RobotModel>, candidates: Vec<Vec<f
     if !spec.seed_paths.is_empty() {
         return Err(Error::Invalid("seed paths seed RRT*: the dm and dm-rm planners take none".into()));
     }
+    let (_, outcome, checker) = diffusion_batch(spec, &model, &candidates, spec.planner == Planner::DmRm)?;
+    let planning_time_s = t0.elapsed().as_secs_f64();
+    let solved = |path_nodes| Solved::without_tree(path_nodes, planning_time_s, Some(outcome.report.clone()));
+    let mut is_valid = |q: &[f64]| checker.is_valid(&model, q);
+    // The spline through evenly spaced waypoints of the sample; where it (or its polyline) collides, through all.
+    finish(spec, &model, solved(outcome.spline_nodes), &mut is_valid)
+        .or_else(|_| finish(spec, &model, solved(outcome.path), &mut is_valid))
+}
+
+/// One guided batch of the diffusion model (RM guidance when `rm_guided`) from the start among `candidates` that
+/// the model knows and that reaches the goal best; with the chosen start and the scene's checker.
+fn diffusion_batch(
+    spec: &PlanSpec,
+    model: &RobotModel,
+    candidates: &[Vec<f64>],
+    rm_guided: bool,
+) -> Result<(Vec<f64>, DiffusionOutcome, CollisionChecker)> {
     let model_path = match &spec.model {
         Some(path) => path.clone(),
         None => default_model_path(&spec.urdf).ok_or_else(|| {
@@ -604,7 +693,7 @@ fn plan_diffusion(spec: &PlanSpec, model: Arc<RobotModel>, candidates: Vec<Vec<f
     };
     let device = burn::tensor::Device::flex();
     let dm = DiffusionModel::read(&model_path, &device)?;
-    dm.check_robot(&model)?;
+    dm.check_robot(model)?;
     // Diffusion plans keep the model's waypoints, so that they compare waypoint for waypoint (the paper's Table I).
     if spec.waypoints != dm.info.horizon {
         return Err(Error::Invalid(format!(
@@ -612,10 +701,10 @@ fn plan_diffusion(spec: &PlanSpec, model: Arc<RobotModel>, candidates: Vec<Vec<f
             dm.info.horizon, spec.waypoints
         )));
     }
-    let checker = scene_checker(spec, &model)?;
+    let checker = scene_checker(spec, model)?;
     let norm = &dm.info.normalization;
-    let start = choose_start(&model, &candidates, &spec.goal_position, &checker, &|q| norm.start_is_inside(q))?;
-    let rm = (spec.planner == Planner::DmRm).then_some((spec.direction, spec.sense));
+    let start = choose_start(model, candidates, &spec.goal_position, &checker, &|q| norm.start_is_inside(q))?;
+    let rm = rm_guided.then_some((spec.direction, spec.sense));
     let mut settings = DiffusionSettings::new(rm, spec.goal_tolerance, spec.seed);
     settings.batch = spec.batch;
     if let (Some(weight), Some(rm)) = (spec.rm_guidance, settings.guidance.rm.as_mut()) {
@@ -625,7 +714,7 @@ fn plan_diffusion(spec: &PlanSpec, model: Arc<RobotModel>, candidates: Vec<Vec<f
         settings.guidance.goal_weight = weight;
     }
     let outcome = plan_with_diffusion(
-        &model,
+        model,
         &dm,
         &model_path,
         start,
@@ -636,12 +725,78 @@ fn plan_diffusion(spec: &PlanSpec, model: Arc<RobotModel>, candidates: Vec<Vec<f
         &settings,
         &device,
     )?;
-    let planning_time_s = t0.elapsed().as_secs_f64();
-    let solved = |path_nodes| Solved::without_tree(path_nodes, planning_time_s, Some(outcome.report.clone()));
+    Ok((start.to_vec(), outcome, checker))
+}
+
+/// hybrid: the best DM-RM samples seed RRT*-RM, which refines them for its time budget; its path and the best
+/// seed on its own both go through smoothing, timing and refinement, and the one with the better cumulative RM is
+/// the plan. So the plan is never worse than its best seed: in cumulative RM by this choice, in RRT*'s cost
+/// because the seeds are in its tree from the start.
+fn plan_hybrid(spec: &PlanSpec, model: Arc<RobotModel>, clik: ClikSettings, candidates: Vec<Vec<f64>>) -> Result<Plan> {
+    let t0 = std::time::Instant::now();
+    let (start, outcome, checker) = diffusion_batch(spec, &model, &candidates, true)?;
+    let diffusion_time_s = t0.elapsed().as_secs_f64();
+    let better = |a: f64, b: f64| match spec.sense {
+        RmSense::Minimize => a < b,
+        RmSense::Maximize => a > b,
+    };
+    let mut samples = outcome.report.samples.clone();
+    samples.sort_by(|a, b| {
+        if better(a.cumulative_rm, b.cumulative_rm) {
+            std::cmp::Ordering::Less
+        } else if better(b.cumulative_rm, a.cumulative_rm) {
+            std::cmp::Ordering::Greater
+        } else {
+            std::cmp::Ordering::Equal
+        }
+    });
+    samples.truncate(spec.hybrid_seeds);
+    let mut rrt_spec = spec.clone();
+    rrt_spec.start = Start::Configuration(start.clone());
+    let joint_names = model.joint_names();
+    let dm_seeds =
+        samples.iter().map(|s| JointTrajectory { joint_names: joint_names.clone(), positions: s.positions.clone() });
+    rrt_spec.seed_paths = dm_seeds.chain(spec.seed_paths.iter().cloned()).collect();
+    let t_rrt = std::time::Instant::now();
+    let (mut rrt, session) = solve_rrt(&rrt_spec, &model, clik, std::slice::from_ref(&start))?;
+    let rrt_time_s = t_rrt.elapsed().as_secs_f64();
+
+    let mut final_spec = spec.clone();
+    final_spec.refine = true;
+    let seed_costs: Vec<f64> = rrt.seed_costs.clone();
+    rrt.diffusion = Some(outcome.report.clone());
+    let rrt_path_cost = rrt.path_cost;
+    let beta = rrt.beta;
+    let rrt_plan = finish(&final_spec, &model, rrt, &mut |q: &[f64]| session.is_valid(q));
+    // The best seed alone, post-processed as dm-rm does (the spline through a few of its waypoints, else all).
+    let best = &samples[0];
+    let seed_solved = |nodes: Vec<Vec<f64>>| {
+        let mut solved = Solved::without_tree(nodes, 0.0, Some(outcome.report.clone()));
+        solved.beta = beta;
+        solved.path_cost = seed_costs.first().copied().unwrap_or(f64::INFINITY);
+        solved
+    };
     let mut is_valid = |q: &[f64]| checker.is_valid(&model, q);
-    // The spline through evenly spaced waypoints of the sample; where it (or its polyline) collides, through all.
-    finish(spec, &model, solved(outcome.spline_nodes), &mut is_valid)
-        .or_else(|_| finish(spec, &model, solved(outcome.path), &mut is_valid))
+    let seed_plan =
+        finish(&final_spec, &model, seed_solved(spline_nodes(&best.positions, SPLINE_NODES)), &mut is_valid)
+            .or_else(|_| finish(&final_spec, &model, seed_solved(best.positions.clone()), &mut is_valid))?;
+    let rrt_cumulative_rm = rrt_plan.as_ref().map_or(f64::NAN, |p| p.cumulative_rm);
+    let (mut plan, chosen) = match rrt_plan {
+        Ok(rrt_plan) if !better(seed_plan.cumulative_rm, rrt_plan.cumulative_rm) => (rrt_plan, "rrt"),
+        _ => (seed_plan.clone(), "seed"),
+    };
+    plan.hybrid = Some(HybridReport {
+        seed_cumulative_rm: samples.iter().map(|s| s.cumulative_rm).collect(),
+        seed_path_costs: seed_costs,
+        rrt_path_cost,
+        rrt_cumulative_rm,
+        best_seed_cumulative_rm: seed_plan.cumulative_rm,
+        chosen,
+        diffusion_time_s,
+        rrt_time_s,
+    });
+    plan.planning_time_s = t0.elapsed().as_secs_f64();
+    Ok(plan)
 }
 
 /// clik-rm: the straight tip line by CLIK with nullspace RM descent, checked in the same FCL scene.
@@ -792,6 +947,7 @@ fn finish(
         path_cost: solved.path_cost,
         diffusion: solved.diffusion,
         refinement,
+        hybrid: solved.hybrid,
     })
 }
 

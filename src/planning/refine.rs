@@ -3,9 +3,10 @@
 //! The planners optimise their own costs (RRT*'s path cost, the diffusion guidance), not the paper's metric. This
 //! step lowers the metric itself, the cumulative RM over the output waypoints, together with their smoothness:
 //!
-//! `F(Q) = σ Σ_k m_u(q_k) + w Σ_k ‖Δ³q_k‖² / Δt⁵`   (σ = +1 to minimise, −1 to maximise)
+//! `F(Q) = Σ_k m_u(q_k) + w Σ_k ‖Δ³q_k‖² / Δt⁵`
 //!
-//! where the second sum is the trajectory's summed squared jerk ([`crate::planning::metrics::summed_squared_jerk`])
+//! (to maximise, the first sum is the mobility `Σ_k 1/m_u(q_k)`, which stays bounded where `m_u` grows without
+//! bound towards a singularity, so the descent does not run into one) where the second sum is the trajectory's summed squared jerk ([`crate::planning::metrics::summed_squared_jerk`])
 //! at the fixed, uniform waypoint times. It is a projected-gradient descent with backtracking on the waypoints
 //! 1…N−1 (the start is fixed): the RM gradient is the core's closed-form `∂m_u/∂q`, the jerk gradient is linear,
 //! and the last waypoint moves only in the nullspace of its tip Jacobian, followed by a Gauss–Newton step back
@@ -15,6 +16,8 @@
 //! - joint speeds and accelerations between waypoints (the same finite differences as
 //!   [`crate::planning::metrics::limit_ratios`], at rest at both ends) within the timing limits;
 //! - the tip within the goal tolerance and no farther from the goal than before (or than the IK tolerance);
+//! - a distance from singularities: the smallest singular value of the tip's linear Jacobian stays above a
+//!   margin (or the trajectory's own least value), since RM grows without bound towards a singularity;
 //! - every waypoint and the straight joint motion between consecutive waypoints collision-free (the caller's
 //!   validity check, at most `check_resolution` apart).
 //!
@@ -95,6 +98,9 @@ const MIN_STEP: f64 = 1e-7;
 const HOLD_ROUNDS: usize = 8;
 /// The tip may always be this close to the goal (the IK tolerance), even when it started closer.
 const GOAL_SLACK: f64 = 1e-4;
+/// Refined waypoints keep the tip's linear Jacobian's smallest singular value at least this (m/rad), or what
+/// the trajectory had where that is less. The UR5 is at about 0.3 in the middle of its workspace.
+const SINGULARITY_MARGIN: f64 = 0.05;
 /// Damping of the last waypoint's Gauss–Newton goal step (m²).
 const DAMPING: f64 = 1e-8;
 
@@ -113,6 +119,10 @@ pub fn refine(
     let jerk_before = summed_squared_jerk(&trajectory.times, &trajectory.positions);
     let error_before = refiner.goal_error(trajectory.positions.last().unwrap());
     let goal_bound = settings.goal_tolerance.min(error_before.max(GOAL_SLACK));
+    // Towards a singularity RM grows without bound along some directions (and the arm loses a direction of
+    // motion): maximising would run into one. Keep the distance the trajectory has, up to a margin.
+    let least = trajectory.positions.iter().map(|q| refiner.manipulability(q)).fold(f64::INFINITY, f64::min);
+    refiner.manipulability_bound = least.min(SINGULARITY_MARGIN);
     let (iterations, accepted, after) = refiner.descend(before, goal_bound, is_valid)?;
     let positions = std::mem::take(&mut refiner.positions);
     let refined = TimedTrajectory { times: trajectory.times.clone(), positions };
@@ -150,6 +160,8 @@ struct Refiner<'a> {
     ws: Workspace,
     options: RmOptions,
     jacobian: DMatrix<f64>,
+    /// Every waypoint keeps the smallest singular value of its tip's linear Jacobian at least this (m/rad).
+    manipulability_bound: f64,
 }
 
 impl<'a> Refiner<'a> {
@@ -188,7 +200,17 @@ impl<'a> Refiner<'a> {
             ws: Workspace::new(model),
             options: RmOptions::default(),
             jacobian: DMatrix::zeros(6, n),
+            manipulability_bound: 0.0,
         })
+    }
+
+    /// The smallest singular value of the tip's linear Jacobian at `q` (m/rad): 0 at a singularity.
+    fn manipulability(&mut self, q: &[f64]) -> f64 {
+        forward_kinematics(self.model, &mut self.ws, q);
+        point_jacobian(self.model, &self.ws, &self.model.tip_point(), &mut self.jacobian);
+        let j = self.jacobian.fixed_rows::<3>(0);
+        let gram: Matrix3<f64> = j * j.transpose();
+        gram.symmetric_eigenvalues().min().max(0.0).sqrt()
     }
 
     fn goal_error(&mut self, q: &[f64]) -> f64 {
@@ -207,11 +229,14 @@ impl<'a> Refiner<'a> {
 
     fn evaluate(&mut self, q: &[Vec<f64>]) -> Result<Score> {
         let tip = self.model.tip_point();
-        let mut rm = 0.0;
+        let (mut rm, mut mobility) = (0.0, 0.0);
         for qk in q {
-            rm += reflected_mass(self.model, &mut self.ws, qk, &self.settings.direction, &tip, &self.options)?.value;
+            let m = reflected_mass(self.model, &mut self.ws, qk, &self.settings.direction, &tip, &self.options)?.value;
+            rm += m;
+            mobility += 1.0 / m;
         }
-        let total = self.sign * rm + self.settings.smoothness_weight * self.jerk(q);
+        let rm_term = if self.sign > 0.0 { rm } else { mobility };
+        let total = rm_term + self.settings.smoothness_weight * self.jerk(q);
         Ok(Score { rm, total })
     }
 
@@ -223,7 +248,7 @@ impl<'a> Refiner<'a> {
             row.fill(0.0);
         }
         for k in 1..count {
-            reflected_mass_gradient(
+            let m = reflected_mass_gradient(
                 self.model,
                 &mut self.ws,
                 &self.positions[k],
@@ -231,9 +256,13 @@ impl<'a> Refiner<'a> {
                 &tip,
                 &self.options,
                 &mut out[k],
-            )?;
-            for g in out[k].iter_mut() {
-                *g *= self.sign;
+            )?
+            .value;
+            if self.sign < 0.0 {
+                // ∂(1/m)/∂q = −(∂m/∂q) / m²
+                for g in out[k].iter_mut() {
+                    *g *= -1.0 / (m * m);
+                }
             }
         }
         let weight = 2.0 * self.settings.smoothness_weight / self.dt.powi(5);
@@ -298,6 +327,9 @@ impl<'a> Refiner<'a> {
                 if !(qk[j] >= self.lower[j] && qk[j] <= self.upper[j]) {
                     offenders.push(k * n + j);
                 }
+            }
+            if qk != &self.positions[k] && !(self.manipulability(qk) >= self.manipulability_bound) {
+                offenders.extend((0..n).map(|j| k * n + j));
             }
         }
         for k in 0..count - 1 {
