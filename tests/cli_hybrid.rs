@@ -1,0 +1,132 @@
+//! End-to-end tests of `--refine` and `--planner hybrid` (issue 8): on the paper task and on another cube pair,
+//! minimising and maximising.
+
+mod common;
+
+use common::{assert_error, paper_plan, paper_task, repo, rmplan};
+use serde_json::Value;
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("rmplan-cli-hybrid-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn plan(args: &[&str]) -> Value {
+    let o = rmplan(args);
+    assert!(o.status.success(), "rmplan {args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    let out = args[args.iter().position(|a| *a == "--out").unwrap() + 1];
+    serde_json::from_str(&std::fs::read_to_string(out).unwrap()).unwrap()
+}
+
+fn f(v: &Value, key: &str) -> f64 {
+    v[key].as_f64().unwrap_or_else(|| panic!("{key} missing in {v}"))
+}
+
+/// Within the goal tolerance and the speed and acceleration limits, and consistent with its RM profile.
+fn check_plan(plan: &Value, tolerance: f64) {
+    assert!(f(plan, "goal_error_m") <= tolerance, "goal error {}", plan["goal_error_m"]);
+    assert!(f(plan, "max_velocity_ratio") <= 1.0 + 1e-9, "speed {}", plan["max_velocity_ratio"]);
+    assert!(f(plan, "max_acceleration_ratio") <= 1.0 + 1e-9, "acceleration {}", plan["max_acceleration_ratio"]);
+    let rm: f64 = plan["rm"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).sum();
+    assert!((rm - f(plan, "cumulative_rm")).abs() < 1e-9);
+}
+
+#[test]
+fn refine_lowers_rm_and_jerk_and_keeps_the_limits() {
+    let dir = temp_dir("refine");
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    for planner in ["rrtstar-rm", "clik-rm"] {
+        let (plain_out, refined_out) = (dir.join("plain.json"), dir.join("refined.json"));
+        let (plain_out, refined_out) = (plain_out.to_str().unwrap(), refined_out.to_str().unwrap());
+        let budget: &[&str] = if planner == "clik-rm" {
+            &["--planner", planner]
+        } else {
+            &["--planner", planner, "--iterations", "600", "--time", "30"]
+        };
+        let plain = plan(&paper_task(&ur5, &scene, plain_out, budget));
+        let mut with_refine = budget.to_vec();
+        with_refine.push("--refine");
+        let refined = plan(&paper_task(&ur5, &scene, refined_out, &with_refine));
+        let report = &refined["refinement"];
+        assert!(plain["refinement"].is_null());
+        // The same plan before refinement (deterministic), then lower RM and jerk.
+        assert_eq!(f(report, "cumulative_rm_before"), f(&plain, "cumulative_rm"), "{planner}");
+        assert_eq!(f(report, "summed_squared_jerk_before"), f(&plain, "summed_squared_jerk"));
+        assert_eq!(f(report, "cumulative_rm_after"), f(&refined, "cumulative_rm"));
+        assert!(f(&refined, "cumulative_rm") < f(&plain, "cumulative_rm"), "{planner}: {report}");
+        assert!(f(&refined, "summed_squared_jerk") < f(&plain, "summed_squared_jerk"), "{planner}: {report}");
+        assert_eq!(refined["positions"][0], plain["positions"][0]);
+        assert_eq!(refined["times"], plain["times"]);
+        check_plan(&refined, 0.005);
+    }
+    // Maximising raises it.
+    let out = dir.join("max.json");
+    let out = out.to_str().unwrap();
+    let refined = plan(&paper_plan(&ur5, &scene, out, "600", &["--maximize", "--refine"]));
+    let report = &refined["refinement"];
+    assert!(f(report, "cumulative_rm_after") > f(report, "cumulative_rm_before"), "{report}");
+    check_plan(&refined, 0.005);
+}
+
+#[test]
+fn hybrid_is_never_worse_than_its_best_seed() {
+    let dir = temp_dir("hybrid");
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    // The paper task, and C2 -> C8 with RM along z, minimising and maximising.
+    let other: Vec<&str> =
+        vec!["plan", "--robot", &ur5, "--from", "C2", "--to", "C8", "--direction", "0,0,1", "--scene", &scene];
+    let tasks: Vec<(Vec<&str>, &str)> = vec![
+        (paper_task(&ur5, &scene, "OUT", &[]), "min"),
+        (other.clone(), "min"),
+        (paper_task(&ur5, &scene, "OUT", &["--maximize"]), "max"),
+    ];
+    for (i, (task, sense)) in tasks.into_iter().enumerate() {
+        let hybrid_out = dir.join(format!("hybrid-{i}.json")).display().to_string();
+        let seed_out = dir.join(format!("dmrm-{i}.json")).display().to_string();
+        let with = |out: &str, extra: &[&str]| -> Vec<String> {
+            let mut args: Vec<String> = task.iter().map(|a| a.to_string()).collect();
+            if let Some(k) = args.iter().position(|a| a == "--out") {
+                args.drain(k..k + 2);
+            }
+            args.extend(["--out", out, "--seed", "5"].iter().map(|a| a.to_string()));
+            args.extend(extra.iter().map(|a| a.to_string()));
+            args
+        };
+        let hybrid_args = with(&hybrid_out, &["--planner", "hybrid", "--iterations", "400", "--time", "30"]);
+        let hybrid = plan(&hybrid_args.iter().map(String::as_str).collect::<Vec<_>>());
+        // dm-rm with the same seed draws the same batch; refined, it is the hybrid's best seed on its own.
+        let seed_args = with(&seed_out, &["--planner", "dm-rm", "--refine"]);
+        let seed = plan(&seed_args.iter().map(String::as_str).collect::<Vec<_>>());
+        let report = &hybrid["hybrid"];
+        assert_eq!(hybrid["planner"], "hybrid");
+        assert_eq!(f(report, "best_seed_cumulative_rm"), f(&seed, "cumulative_rm"), "task {i}: {report}");
+        let (h, s) = (f(&hybrid, "cumulative_rm"), f(&seed, "cumulative_rm"));
+        if sense == "min" {
+            assert!(h <= s, "task {i}: hybrid {h} above its best seed {s}");
+        } else {
+            assert!(h >= s, "task {i}: hybrid {h} below its best seed {s}");
+        }
+        // RRT*'s path is never costlier than the cheapest seed in its tree.
+        let seed_costs: Vec<f64> =
+            report["seed_path_costs"].as_array().unwrap().iter().filter_map(Value::as_f64).collect();
+        assert!(!seed_costs.is_empty(), "no seed reached the goal in the tree: {report}");
+        let cheapest = seed_costs.iter().cloned().fold(f64::INFINITY, f64::min);
+        assert!(f(report, "rrt_path_cost") <= cheapest + 1e-12, "task {i}: {report}");
+        assert_eq!(report["seed_cumulative_rm"].as_array().unwrap().len(), 3);
+        assert!(hybrid["refinement"].is_object());
+        check_plan(&hybrid, 0.005);
+    }
+}
+
+#[test]
+fn hybrid_settings_are_checked() {
+    let dir = temp_dir("settings");
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let out = dir.join("x.json").display().to_string();
+    assert_error(&paper_task(&ur5, &scene, &out, &["--planner", "hybrid", "--refine"]), "always refines");
+    assert_error(&paper_task(&ur5, &scene, &out, &["--planner", "hybrid", "--hybrid-seeds", "0"]), "seeds");
+    assert_error(&paper_task(&ur5, &scene, &out, &["--planner", "rrtstar-rm", "--hybrid-seeds", "2"]), "hybrid");
+    assert_error(&paper_task(&ur5, &scene, &out, &["--planner", "hybrid", "--waypoints", "20"]), "horizon");
+    assert!(!std::path::Path::new(&out).exists());
+}
