@@ -24,7 +24,7 @@ use crate::ffi::bridge;
 use crate::kinematics::{forward_kinematics, point_position};
 use crate::planning::clik::{self, ClikSettings, ClikWorkspace, NullspaceSettings};
 use crate::planning::objective::{ObjectiveSettings, RmNormalization, RmSense};
-use crate::planning::postprocess::{smooth_and_time, Shape, TimingLimits};
+use crate::planning::postprocess::{smooth_and_time, Shape, TimedTrajectory, TimingLimits};
 use crate::planning::refine::{refine, RefineReport, RefineSettings};
 use crate::planning::validity::{CollisionChecker, ObstacleFilter};
 use crate::reflected_mass::{reflected_mass, RmOptions};
@@ -894,45 +894,24 @@ fn finish(
         refinement = Some(report);
     }
 
-    let mut ws = Workspace::new(model);
-    let tip = model.tip_point();
-    let options = RmOptions::default();
-    let mut rm = Vec::with_capacity(trajectory.positions.len());
-    let mut tip_positions = Vec::with_capacity(trajectory.positions.len());
-    for q in &trajectory.positions {
-        rm.push(reflected_mass(model, &mut ws, q, &spec.direction, &tip, &options)?.value);
-        let p = point_position(&ws, &tip);
-        tip_positions.push([p.x, p.y, p.z]);
-    }
-    let cumulative_rm: f64 = rm.iter().sum();
-    let last = tip_positions.last().copied().unwrap_or([f64::NAN; 3]);
-    let goal_error_m = (Vector3::from(last) - spec.goal_position).norm();
-    let last_five_mean_rm = rm[rm.len().saturating_sub(5)..].iter().sum::<f64>() / rm.len().min(5) as f64;
-    let summed_squared_jerk = crate::planning::metrics::summed_squared_jerk(&trajectory.times, &trajectory.positions);
-    let (max_velocity_ratio, max_acceleration_ratio) = crate::planning::metrics::limit_ratios(
-        &trajectory.times,
-        &trajectory.positions,
-        &timing.max_velocity,
-        &timing.max_acceleration,
-    );
-    Ok(Plan {
-        duration_s: trajectory.times.last().copied().unwrap_or(0.0),
-        max_velocity_ratio,
-        max_acceleration_ratio,
+    let mut plan = Plan {
         joint_names: model.joint_names(),
-        mean_rm: cumulative_rm / rm.len() as f64,
-        max_rm: rm.iter().copied().fold(f64::MIN, f64::max),
-        positions: trajectory.positions,
-        times: trajectory.times,
-        rm,
-        cumulative_rm,
-        goal_error_m,
-        last_five_mean_rm,
-        summed_squared_jerk,
+        positions: Vec::new(),
+        times: Vec::new(),
+        rm: Vec::new(),
+        cumulative_rm: 0.0,
+        mean_rm: 0.0,
+        max_rm: 0.0,
+        goal_error_m: 0.0,
+        last_five_mean_rm: 0.0,
+        summed_squared_jerk: 0.0,
+        duration_s: 0.0,
+        max_velocity_ratio: 0.0,
+        max_acceleration_ratio: 0.0,
         planning_time_s: solved.planning_time_s,
         first_solution_time_s: solved.first_solution_time_s,
         planner: spec.planner.name(),
-        tip_positions,
+        tip_positions: Vec::new(),
         direction: array3(&spec.direction),
         maximize: spec.sense == RmSense::Maximize,
         beta: solved.beta,
@@ -948,7 +927,67 @@ fn finish(
         diffusion: solved.diffusion,
         refinement,
         hybrid: solved.hybrid,
-    })
+    };
+    set_trajectory(&mut plan, spec, model, trajectory)?;
+    Ok(plan)
+}
+
+/// Put `trajectory` into `plan` with everything measured along it (RM profile, tip path, goal error, smoothness,
+/// limit ratios).
+fn set_trajectory(plan: &mut Plan, spec: &PlanSpec, model: &RobotModel, trajectory: TimedTrajectory) -> Result<()> {
+    let timing = timing_limits(model);
+    let mut ws = Workspace::new(model);
+    let tip = model.tip_point();
+    let options = RmOptions::default();
+    let mut rm = Vec::with_capacity(trajectory.positions.len());
+    let mut tip_positions = Vec::with_capacity(trajectory.positions.len());
+    for q in &trajectory.positions {
+        rm.push(reflected_mass(model, &mut ws, q, &spec.direction, &tip, &options)?.value);
+        let p = point_position(&ws, &tip);
+        tip_positions.push([p.x, p.y, p.z]);
+    }
+    let cumulative_rm: f64 = rm.iter().sum();
+    let last = tip_positions.last().copied().unwrap_or([f64::NAN; 3]);
+    plan.goal_error_m = (Vector3::from(last) - spec.goal_position).norm();
+    plan.last_five_mean_rm = rm[rm.len().saturating_sub(5)..].iter().sum::<f64>() / rm.len().min(5) as f64;
+    plan.summed_squared_jerk = crate::planning::metrics::summed_squared_jerk(&trajectory.times, &trajectory.positions);
+    (plan.max_velocity_ratio, plan.max_acceleration_ratio) = crate::planning::metrics::limit_ratios(
+        &trajectory.times,
+        &trajectory.positions,
+        &timing.max_velocity,
+        &timing.max_acceleration,
+    );
+    plan.duration_s = trajectory.times.last().copied().unwrap_or(0.0);
+    plan.mean_rm = cumulative_rm / rm.len() as f64;
+    plan.max_rm = rm.iter().copied().fold(f64::MIN, f64::max);
+    plan.cumulative_rm = cumulative_rm;
+    plan.rm = rm;
+    plan.tip_positions = tip_positions;
+    plan.positions = trajectory.positions;
+    plan.times = trajectory.times;
+    Ok(())
+}
+
+/// `plan` (made from `spec` without `--refine`) refined afterwards, as `--refine` would have: the collision checks
+/// are the scene's FCL checker on the Rust side (the same scene and robot shapes as the planner's). For
+/// benchmarks, which compare a planner with and without refinement on the same plan.
+pub fn refine_plan(spec: &PlanSpec, plan: &Plan) -> Result<Plan> {
+    if plan.refinement.is_some() {
+        return Err(Error::Invalid("the plan is refined already".into()));
+    }
+    let model = RobotModel::from_urdf_file(&spec.urdf, &ChainSpec::new(spec.base.as_deref(), spec.tip.as_deref()))?;
+    let checker = scene_checker(spec, &model)?;
+    let t0 = std::time::Instant::now();
+    let mut settings = RefineSettings::new(spec.direction, spec.sense, spec.goal_position, spec.goal_tolerance);
+    settings.check_resolution = CHECK_RESOLUTION;
+    let trajectory = TimedTrajectory { positions: plan.positions.clone(), times: plan.times.clone() };
+    let (refined, report) =
+        refine(&model, &trajectory, &timing_limits(&model), &settings, &mut |q: &[f64]| checker.is_valid(&model, q))?;
+    let mut out = plan.clone();
+    set_trajectory(&mut out, spec, &model, refined)?;
+    out.refinement = Some(report);
+    out.planning_time_s += t0.elapsed().as_secs_f64();
+    Ok(out)
 }
 
 /// The largest joint-space distance between two collision checks of the post-processing (rad).

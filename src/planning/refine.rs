@@ -465,7 +465,15 @@ impl<'a> Refiner<'a> {
             while step_size >= MIN_STEP {
                 let largest = direction.iter().flatten().fold(0.0_f64, |m, d| m.max(d.abs()));
                 if !(largest > 0.0 && largest.is_finite()) {
-                    break;
+                    if rounds == 0 {
+                        break;
+                    }
+                    // Everything that could move is held: try a shorter step with nothing held.
+                    step_size *= 0.5;
+                    held = unheld();
+                    direction = self.direction(&gradient, &held, covariant, &metric);
+                    rounds = 0;
+                    continue;
                 }
                 let scale = step_size / largest;
                 let mut candidate = self.positions.clone();
