@@ -130,3 +130,68 @@ fn hybrid_settings_are_checked() {
     assert_error(&paper_task(&ur5, &scene, &out, &["--planner", "hybrid", "--waypoints", "20"]), "horizon");
     assert!(!std::path::Path::new(&out).exists());
 }
+
+#[test]
+fn refining_a_plan_afterwards_equals_planning_with_refine() {
+    use rmplan::planning::plan::{plan, refine_plan, PlanSpec, Planner, Start};
+    let mut spec = PlanSpec::new(
+        repo("robots/ur5.urdf"),
+        Start::Configuration(vec![1.383, -0.933, -1.989, -1.790, 1.571, -0.188]),
+        nalgebra::Vector3::new(0.55, 0.0, 0.234),
+        nalgebra::Vector3::x(),
+    );
+    spec.scene = Some(repo("robots/ur5_paper_scene.json").into());
+    spec.planner = Planner::DmRm;
+    let plain = plan(&spec).unwrap();
+    let afterwards = refine_plan(&spec, &plain).unwrap();
+    spec.refine = true;
+    let direct = plan(&spec).unwrap();
+    assert_eq!(afterwards.positions, direct.positions);
+    assert_eq!(afterwards.cumulative_rm, direct.cumulative_rm);
+    assert_eq!(afterwards.refinement.as_ref().unwrap().iterations, direct.refinement.as_ref().unwrap().iterations);
+    assert!(refine_plan(&spec, &direct).is_err(), "a refined plan is not refined twice");
+}
+
+#[test]
+fn bench_paper_writes_the_extended_table_and_figures() {
+    let dir = temp_dir("bench-paper");
+    let out = dir.join("paper");
+    let o = rmplan(&[
+        "bench",
+        "paper",
+        "--runs",
+        "1",
+        "--robot",
+        &repo("robots/ur5.urdf"),
+        "--scene",
+        &repo("robots/ur5_paper_scene.json"),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let table = std::fs::read_to_string(out.join("table.md")).unwrap();
+    for method in ["rrtstar", "rrtstar + refine", "rrtstar-rm", "dm", "dm-rm + refine", "clik-rm", "hybrid"] {
+        assert!(table.contains(&format!("| {method} |")), "{method} missing:\n{table}");
+    }
+    for task in ["paper task (C10 → C14)", "C11 → C12", "C2 → C8", "paper task (maximise)"] {
+        assert!(table.contains(task), "{task} missing");
+    }
+    let csv = std::fs::read_to_string(out.join("table.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    let columns = lines[0].split(',').count();
+    // 3 tasks × 11 methods + 7 maximising rows, each with every column and no failed run.
+    assert_eq!(lines.len(), 1 + 3 * 11 + 7, "{csv}");
+    for line in &lines[1..] {
+        let fields: Vec<&str> = line.split(',').collect();
+        assert_eq!(fields.len(), columns, "{line}");
+        assert_eq!(fields[3], "0", "a failed run: {line}");
+        let limit: f64 = fields[columns - 1].parse().unwrap();
+        assert!(limit <= 1.0 + 1e-9, "a limit exceeded: {line}");
+    }
+    for figure in ["fig_rrt.png", "fig_dm.png", "fig_hybrid.png"] {
+        assert_eq!(&std::fs::read(out.join(figure)).unwrap()[1..4], b"PNG");
+    }
+    let summary: Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["rows"].as_array().unwrap().len(), 40);
+    assert_error(&["bench", "paper", "--runs", "0", "--out", out.to_str().unwrap()], "--runs");
+}

@@ -18,7 +18,10 @@ use super::bench_tasks::{
 };
 
 #[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct BenchArgs {
+    #[command(subcommand)]
+    pub report: Option<BenchReport>,
     /// URDF of the robot (the paper task is defined for the shipped UR5).
     #[arg(long, value_name = "URDF", default_value = "robots/ur5.urdf")]
     pub robot: PathBuf,
@@ -65,6 +68,14 @@ pub struct BenchArgs {
     /// With --tasks set|cube: an iteration budget per run (still capped by --time) instead of the time budget.
     #[arg(long, value_name = "N")]
     pub iterations: Option<u64>,
+}
+
+/// Reports that run many planners and write files.
+#[derive(clap::Subcommand, Debug)]
+pub enum BenchReport {
+    /// The paper's Table I, extended: every planner (and each with --refine) on the paper task and two more cube
+    /// pairs, and maximising; Markdown, CSV, JSON and figures into --out.
+    Paper(super::bench_paper::PaperArgs),
 }
 
 pub struct Stats {
@@ -156,6 +167,9 @@ fn run_tasks(args: &BenchArgs, mut outputs: Outputs) -> Result<()> {
 }
 
 pub fn run(args: &BenchArgs) -> Result<()> {
+    if let Some(BenchReport::Paper(paper)) = &args.report {
+        return super::bench_paper::run(paper);
+    }
     check_args(args)?;
     let mut outputs = Outputs::new();
     if let Some(path) = &args.json {

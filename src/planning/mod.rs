@@ -7,6 +7,7 @@ pub mod metrics;
 pub mod objective;
 pub mod plan;
 pub mod plot;
+pub mod plot_runs;
 pub mod postprocess;
 pub mod refine;
 pub mod scene;

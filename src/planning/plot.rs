@@ -32,10 +32,10 @@ const WIDTH: u32 = 1200;
 const HEIGHT: u32 = 500;
 const FONT_FILE: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 /// The family plotters asks for by default (axis ticks, legends), so registering it covers every text.
-const FONT_FAMILY: &str = "sans-serif";
+pub(crate) const FONT_FAMILY: &str = "sans-serif";
 
 /// Matplotlib's "tab10" colours: distinct, and readable on white.
-const PALETTE: [RGBColor; 10] = [
+pub(crate) const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -55,7 +55,7 @@ pub fn plot_plan(path: &Path, title: &str, series: &[PlotSeries], goal: Option<[
 }
 
 /// Register DejaVu Sans with plotters once per process; `false` if the font file is missing or unreadable.
-fn font_available() -> bool {
+pub(crate) fn font_available() -> bool {
     static AVAILABLE: OnceLock<bool> = OnceLock::new();
     *AVAILABLE.get_or_init(|| match std::fs::read(FONT_FILE) {
         // plotters keeps `&'static` font data; the one leaked copy lives as long as the process anyway.
@@ -108,12 +108,12 @@ fn check_series(path: &Path, series: &[PlotSeries], goal: Option<[f64; 3]>) -> R
     Ok(())
 }
 
-type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
-type DrawResult = Result<(), DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>>;
+pub(crate) type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+pub(crate) type DrawResult = Result<(), DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>>;
 
 /// Robot (x, y, z) → plotters' 3-D (X, Y, Z) = (y, z, x): plotters' Y axis is the vertical one, so robot z is
 /// up, and a cyclic permutation keeps the view right-handed (swapping just y and z would mirror the robot).
-fn view(p: [f64; 3]) -> (f64, f64, f64) {
+pub(crate) fn view(p: [f64; 3]) -> (f64, f64, f64) {
     (p[1], p[2], p[0])
 }
 
@@ -136,7 +136,7 @@ fn cube_ranges(series: &[PlotSeries], goal: Option<[f64; 3]>) -> [std::ops::Rang
 }
 
 /// A tick value in metres: rounded to the µm, which also keeps a rounding-error `-0.0` from showing as "-0.0".
-fn tick(v: &f64) -> String {
+pub(crate) fn tick(v: &f64) -> String {
     format!("{}", (v * 1e6).round() / 1e6 + 0.0)
 }
 

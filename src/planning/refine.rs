@@ -17,7 +17,8 @@
 //!   [`crate::planning::metrics::limit_ratios`], at rest at both ends) within the timing limits;
 //! - the tip within the goal tolerance and no farther from the goal than before (or than the IK tolerance);
 //! - a distance from singularities: the smallest singular value of the tip's linear Jacobian stays above a
-//!   margin (or the trajectory's own least value), since RM grows without bound towards a singularity;
+//!   margin (or the trajectory's own least value), and RM below the cap of `RmOptions`, since RM grows without
+//!   bound towards a singularity;
 //! - every waypoint and the straight joint motion between consecutive waypoints collision-free (the caller's
 //!   validity check, at most `check_resolution` apart).
 //!
@@ -204,6 +205,14 @@ impl<'a> Refiner<'a> {
         })
     }
 
+    /// Whether RM at `q` is beyond the cap of `RmOptions` (a near-singular configuration, where the value is only
+    /// a bound).
+    fn saturated(&mut self, q: &[f64]) -> bool {
+        let tip = self.model.tip_point();
+        reflected_mass(self.model, &mut self.ws, q, &self.settings.direction, &tip, &self.options)
+            .map_or(true, |m| m.saturated)
+    }
+
     /// The smallest singular value of the tip's linear Jacobian at `q` (m/rad): 0 at a singularity.
     fn manipulability(&mut self, q: &[f64]) -> f64 {
         forward_kinematics(self.model, &mut self.ws, q);
@@ -328,7 +337,9 @@ impl<'a> Refiner<'a> {
                     offenders.push(k * n + j);
                 }
             }
-            if qk != &self.positions[k] && !(self.manipulability(qk) >= self.manipulability_bound) {
+            if qk != &self.positions[k]
+                && !(self.manipulability(qk) >= self.manipulability_bound && !self.saturated(qk))
+            {
                 offenders.extend((0..n).map(|j| k * n + j));
             }
         }
