@@ -56,7 +56,7 @@ pub struct PlanArgs {
     /// uniformly within the limits, OMPL's default sampler).
     #[arg(long, value_name = "SAMPLER", default_value = "clik")]
     pub sampler: String,
-    /// RRT*'s planning time (s) (default 0.9; hybrid: 0.6, after its diffusion batch).
+    /// RRT*'s planning time (s) (default 0.9; hybrid: 0.3, after its diffusion batch).
     #[arg(long, value_name = "S", allow_hyphen_values = true)]
     pub time: Option<f64>,
     /// Independent RRT* runs that share the budget (--time and --iterations); the cheapest path is kept.

@@ -176,10 +176,10 @@ impl PlanSpec {
     /// tree avoids the poor routes that one run sometimes commits to early (BENCHMARKS.md, issue 6).
     pub const DEFAULT_RUNS: u32 = 2;
     pub const MAX_RUNS: u32 = 64;
-    /// hybrid: seeds from the DM-RM batch, and RRT*'s share of the plan's time (the batch takes ~0.8 s, so a
-    /// hybrid plan is ready in under 2 s).
+    /// hybrid: seeds from the DM-RM batch, and RRT*'s share of the plan's time (the batch takes ~0.8 s; on the
+    /// paper task 0.2, 0.4 and 0.6 s of RRT* gave the same cumulative RM on seeds 1–5, the refinement does the rest).
     pub const DEFAULT_HYBRID_SEEDS: usize = 3;
-    pub const DEFAULT_HYBRID_TIME: f64 = 0.6;
+    pub const DEFAULT_HYBRID_TIME: f64 = 0.3;
 
     pub fn new(urdf: impl Into<PathBuf>, start: Start, goal_position: Vector3<f64>, direction: Vector3<f64>) -> Self {
         PlanSpec {

@@ -17,8 +17,9 @@
 //!   [`crate::planning::metrics::limit_ratios`], at rest at both ends) within the timing limits;
 //! - the tip within the goal tolerance and no farther from the goal than before (or than the IK tolerance);
 //! - a distance from singularities: the smallest singular value of the tip's linear Jacobian stays above a
-//!   margin (or the trajectory's own least value), and RM below the cap of `RmOptions`, since RM grows without
-//!   bound towards a singularity;
+//!   margin (or the trajectory's own least value), and RM below the cap of `RmOptions` — when maximising, below
+//!   the robot's 99th percentile of RM over its joint space (or the trajectory's own highest) — since RM grows
+//!   without bound towards a singularity;
 //! - every waypoint and the straight joint motion between consecutive waypoints collision-free (the caller's
 //!   validity check, at most `check_resolution` apart).
 //!
@@ -32,7 +33,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, point_jacobian, point_position};
 use crate::planning::metrics::summed_squared_jerk;
-use crate::planning::objective::RmSense;
+use crate::planning::objective::{RmNormalization, RmSense};
 use crate::planning::postprocess::{TimedTrajectory, TimingLimits};
 use crate::reflected_mass::{reflected_mass, reflected_mass_gradient, RmOptions};
 use crate::robot::RobotModel;
@@ -124,6 +125,19 @@ pub fn refine(
     // motion): maximising would run into one. Keep the distance the trajectory has, up to a margin.
     let least = trajectory.positions.iter().map(|q| refiner.manipulability(q)).fold(f64::INFINITY, f64::min);
     refiner.manipulability_bound = least.min(SINGULARITY_MARGIN);
+    if settings.sense == RmSense::Maximize {
+        // Maximising, RM may rise to what the robot reaches at its 99th percentile over the joint space (or the
+        // trajectory's own highest), not into the near-singular values that only a singularity gives.
+        let mobility = RmNormalization::estimate(
+            model,
+            &settings.direction,
+            &model.tip_point(),
+            RmSense::Maximize,
+            &refiner.options,
+        )?;
+        let highest = before.rm_values_max;
+        refiner.rm_ceiling = (1.0 / mobility.offset).max(highest);
+    }
     let (iterations, accepted, after) = refiner.descend(before, goal_bound, is_valid)?;
     let positions = std::mem::take(&mut refiner.positions);
     let refined = TimedTrajectory { times: trajectory.times.clone(), positions };
@@ -145,6 +159,8 @@ pub fn refine(
 struct Score {
     /// Cumulative RM (kg).
     rm: f64,
+    /// The largest RM of a waypoint (kg).
+    rm_values_max: f64,
     /// `F`.
     total: f64,
 }
@@ -163,6 +179,8 @@ struct Refiner<'a> {
     jacobian: DMatrix<f64>,
     /// Every waypoint keeps the smallest singular value of its tip's linear Jacobian at least this (m/rad).
     manipulability_bound: f64,
+    /// and its RM at most this (kg).
+    rm_ceiling: f64,
 }
 
 impl<'a> Refiner<'a> {
@@ -202,15 +220,16 @@ impl<'a> Refiner<'a> {
             options: RmOptions::default(),
             jacobian: DMatrix::zeros(6, n),
             manipulability_bound: 0.0,
+            rm_ceiling: f64::INFINITY,
         })
     }
 
-    /// Whether RM at `q` is beyond the cap of `RmOptions` (a near-singular configuration, where the value is only
-    /// a bound).
-    fn saturated(&mut self, q: &[f64]) -> bool {
+    /// Whether RM at `q` is above the ceiling, or beyond the cap of `RmOptions` (a near-singular configuration,
+    /// where the value is only a bound).
+    fn above_ceiling(&mut self, q: &[f64]) -> bool {
         let tip = self.model.tip_point();
         reflected_mass(self.model, &mut self.ws, q, &self.settings.direction, &tip, &self.options)
-            .map_or(true, |m| m.saturated)
+            .map_or(true, |m| m.saturated || !(m.value <= self.rm_ceiling))
     }
 
     /// The smallest singular value of the tip's linear Jacobian at `q` (m/rad): 0 at a singularity.
@@ -238,15 +257,16 @@ impl<'a> Refiner<'a> {
 
     fn evaluate(&mut self, q: &[Vec<f64>]) -> Result<Score> {
         let tip = self.model.tip_point();
-        let (mut rm, mut mobility) = (0.0, 0.0);
+        let (mut rm, mut mobility, mut rm_values_max) = (0.0, 0.0, 0.0_f64);
         for qk in q {
             let m = reflected_mass(self.model, &mut self.ws, qk, &self.settings.direction, &tip, &self.options)?.value;
             rm += m;
             mobility += 1.0 / m;
+            rm_values_max = rm_values_max.max(m);
         }
         let rm_term = if self.sign > 0.0 { rm } else { mobility };
         let total = rm_term + self.settings.smoothness_weight * self.jerk(q);
-        Ok(Score { rm, total })
+        Ok(Score { rm, rm_values_max, total })
     }
 
     /// `∂F/∂q_k` for k ≥ 1 (row 0 stays zero: the start is fixed).
@@ -338,7 +358,7 @@ impl<'a> Refiner<'a> {
                 }
             }
             if qk != &self.positions[k]
-                && !(self.manipulability(qk) >= self.manipulability_bound && !self.saturated(qk))
+                && !(self.manipulability(qk) >= self.manipulability_bound && !self.above_ceiling(qk))
             {
                 offenders.extend((0..n).map(|j| k * n + j));
             }
