@@ -87,10 +87,11 @@ fn unguided_samples_are_within_limits_and_as_smooth_as_the_data() {
          raw waypoint jerk {r95:.5} (data {dr95:.5})"
     );
     assert!(s95 <= d95, "max joint step: samples {s95:.4} vs data {d95:.4}");
-    // Measured with the shipped model: 1.24× the data's timed jerk at the 95th percentile (and 9× its raw
-    // waypoint jerk) — the issue's "no worse than the data" is not reached by a model trained for 48 minutes on
-    // two cores (BENCHMARKS.md); this guards the measured level against regressions.
-    assert!(j95 <= 1.5 * dj95, "timed jerk: samples {j95:.0} vs data {dj95:.0}");
+    // Measured with the shipped model: 1.11× the data's timed jerk at the 95th percentile with the
+    // curvature-aware timing (1.24× with the former one; 9× its raw waypoint jerk) — the issue's "no worse than
+    // the data" is not reached by a model trained for 48 minutes on two cores (BENCHMARKS.md); this guards the
+    // measured level against regressions.
+    assert!(j95 <= 1.3 * dj95, "timed jerk: samples {j95:.0} vs data {dj95:.0}");
 }
 
 #[test]
