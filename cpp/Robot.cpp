@@ -24,6 +24,15 @@ namespace rmplan
         return std::shared_ptr<Robot>(new Robot(std::make_unique<Impl>(Impl{std::move(handle)})));
     }
 
+    std::shared_ptr<Robot> Robot::load(const std::string &urdf, const std::string &base, const std::string &tip,
+                                       const Payload &payload)
+    {
+        auto handle = callRust([&] {
+            return ffi::load_robot_with_payload(urdf, base, tip, payload.mass, payload.com, payload.inertia);
+        });
+        return std::shared_ptr<Robot>(new Robot(std::make_unique<Impl>(Impl{std::move(handle)})));
+    }
+
     std::size_t Robot::dof() const
     {
         return jointNames_.size();

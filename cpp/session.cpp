@@ -135,7 +135,12 @@ namespace rmplan
             if (request.runs < 1)
                 throw std::runtime_error("the number of RRT* runs must be at least 1");
             s.runs = request.runs;
-            s.robot = Robot::load(std::string(request.urdf), std::string(request.base), std::string(request.tip));
+            const Payload payload{request.payload_mass,
+                                  {request.payload_com[0], request.payload_com[1], request.payload_com[2]},
+                                  {request.payload_inertia[0], request.payload_inertia[1], request.payload_inertia[2],
+                                   request.payload_inertia[3], request.payload_inertia[4], request.payload_inertia[5]}};
+            s.robot = Robot::load(std::string(request.urdf), std::string(request.base), std::string(request.tip),
+                                  payload);
             const std::size_t n = s.robot->dof();
             if (request.start_candidates.empty() || request.start_candidates.size() % n != 0)
                 throw std::runtime_error("start needs " + std::to_string(n) + " joint values");

@@ -92,6 +92,10 @@ pub mod bridge {
         urdf: String,
         base: String,
         tip: String,
+        /// A payload on the tip link (mass 0: none), as in `load_robot_with_payload`.
+        payload_mass: f64,
+        payload_com: [f64; 3],
+        payload_inertia: [f64; 6],
         /// Start configurations (`dof` values each), tried in order: the first within the limits and
         /// collision-free is the start.
         start_candidates: Vec<f64>,
@@ -144,6 +148,16 @@ pub mod bridge {
     extern "Rust" {
         type RobotHandle;
         fn load_robot(urdf: &str, base: &str, tip: &str) -> Result<Box<RobotHandle>>;
+        /// The chain with a rigid payload on the tip link (mass kg; centre of mass m and inertia about it kg m²,
+        /// Ixx, Iyy, Izz, Ixy, Ixz, Iyz, in the tip link's frame).
+        fn load_robot_with_payload(
+            urdf: &str,
+            base: &str,
+            tip: &str,
+            mass: f64,
+            com: [f64; 3],
+            inertia: [f64; 6],
+        ) -> Result<Box<RobotHandle>>;
         fn dof(self: &RobotHandle) -> usize;
         fn joint_names(self: &RobotHandle) -> Vec<String>;
         fn lower_limits(self: &RobotHandle) -> Vec<f64>;
@@ -238,9 +252,24 @@ pub struct RobotHandle {
 }
 
 fn load_robot(urdf: &str, base: &str, tip: &str) -> Result<Box<RobotHandle>> {
+    load_robot_with_payload(urdf, base, tip, 0.0, [0.0; 3], [0.0; 6])
+}
+
+fn load_robot_with_payload(
+    urdf: &str,
+    base: &str,
+    tip: &str,
+    mass: f64,
+    com: [f64; 3],
+    inertia: [f64; 6],
+) -> Result<Box<RobotHandle>> {
     no_panic_result(|| {
         let spec = ChainSpec::new((!base.is_empty()).then_some(base), (!tip.is_empty()).then_some(tip));
-        let model = RobotModel::from_urdf_file(urdf, &spec)?;
+        let mut model = RobotModel::from_urdf_file(urdf, &spec)?;
+        let payload = crate::robot::Payload::new(mass, Vector3::from(com), inertia)?;
+        if payload.mass > 0.0 || payload.inertia.iter().any(|v| *v != 0.0) {
+            model.attach_payload(&payload);
+        }
         Ok(Box::new(RobotHandle::new(Arc::new(model), PathBuf::from(urdf))))
     })
 }

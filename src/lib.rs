@@ -28,5 +28,5 @@ pub use reflected_mass::{
     inverse_linear_inertia, reflected_mass, reflected_mass_gradient, unit_direction, worst_case, ReflectedMass,
     RmOptions, WorstCase, DEFAULT_RM_CAP_KG,
 };
-pub use robot::{BodyPoint, ChainSpec, Joint, JointKind, RobotModel};
+pub use robot::{BodyPoint, ChainSpec, Joint, JointKind, Payload, RobotModel};
 pub use workspace::Workspace;

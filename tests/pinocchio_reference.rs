@@ -177,3 +177,77 @@ fn rm_is_even_in_direction_and_invariant_to_world_rotation() {
         }
     }
 }
+
+/// Payloads (`tests/reference/pinocchio_payload.py`): Pinocchio's UR5 with the body appended at `tool0`.
+#[derive(Deserialize)]
+struct PayloadFixture {
+    urdf: String,
+    base: String,
+    tip: String,
+    cases: Vec<PayloadCase>,
+}
+
+#[derive(Deserialize)]
+struct PayloadCase {
+    payload: PayloadSpec,
+    samples: Vec<PayloadSample>,
+}
+
+#[derive(Deserialize)]
+struct PayloadSpec {
+    mass: f64,
+    com: [f64; 3],
+    inertia: [f64; 6],
+}
+
+#[derive(Deserialize)]
+struct PayloadSample {
+    q: Vec<f64>,
+    #[serde(rename = "M")]
+    mass_matrix: Vec<Vec<f64>>,
+    rm: Vec<DirectionalRm>,
+}
+
+#[test]
+fn payload_rm_matches_pinocchio() {
+    let dir = env!("CARGO_MANIFEST_DIR");
+    let text = std::fs::read_to_string(format!("{dir}/tests/fixtures/pinocchio_ur5_payload.json")).unwrap();
+    let fixture: PayloadFixture = serde_json::from_str(&text).unwrap();
+    let plain = RobotModel::from_urdf_file(
+        format!("{dir}/{}", fixture.urdf),
+        &ChainSpec::new(Some(&fixture.base), Some(&fixture.tip)),
+    )
+    .unwrap();
+    let options = RmOptions::default();
+    for case in &fixture.cases {
+        let p = &case.payload;
+        let payload = rmplan::robot::Payload::new(p.mass, Vector3::from(p.com), p.inertia).unwrap();
+        let mut model = plain.clone();
+        model.attach_payload(&payload);
+        let (mut ws, mut plain_ws) = (Workspace::new(&model), Workspace::new(&plain));
+        let tip = model.tip_point();
+        let mut gradient = vec![0.0; model.dof()];
+        for s in &case.samples {
+            rmplan::crba::mass_matrix(&model, {
+                kinematics::forward_kinematics(&model, &mut ws, &s.q);
+                &mut ws
+            });
+            for r in 0..6 {
+                for c in 0..6 {
+                    assert!((ws.mass_matrix()[(r, c)] - s.mass_matrix[r][c]).abs() < 1e-10, "M[{r}][{c}]");
+                }
+            }
+            for d in &s.rm {
+                let u = unit_direction(d.u).unwrap();
+                let m = reflected_mass_gradient(&model, &mut ws, &s.q, &u, &tip, &options, &mut gradient).unwrap();
+                assert!(rel_close(m.value, d.rm, 1e-10), "payload {} kg: RM {} vs {}", p.mass, m.value, d.rm);
+                for k in 0..6 {
+                    assert!((gradient[k] - d.grad_fd[k]).abs() < 1e-6 * (1.0 + d.rm), "gradient {k}");
+                }
+                // The payload is felt: RM differs from the bare arm's.
+                let bare = reflected_mass(&plain, &mut plain_ws, &s.q, &u, &tip, &options).unwrap().value;
+                assert!(m.value > bare + 1e-3, "payload {} kg: {} vs bare {bare}", p.mass, m.value);
+            }
+        }
+    }
+}

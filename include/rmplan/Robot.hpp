@@ -9,6 +9,15 @@
 
 namespace rmplan
 {
+    /// A rigid body attached to the tip link (a gripper, tool or workpiece): mass (kg), centre of mass (m) and
+    /// rotational inertia about it (kg m²: Ixx, Iyy, Izz, Ixy, Ixz, Iyz), in the tip link's frame.
+    struct Payload
+    {
+        double mass = 0.0;
+        std::array<double, 3> com{};
+        std::array<double, 6> inertia{};
+    };
+
     /// A serial chain loaded from a URDF. Read-only and safe to share; all math runs in the Rust core.
     class Robot
     {
@@ -17,6 +26,10 @@ namespace rmplan
         /// deepest link). Throws std::runtime_error with a one-line message on any problem.
         static std::shared_ptr<Robot> load(const std::string &urdf, const std::string &base = "",
                                            const std::string &tip = "");
+        /// The same chain carrying `payload` on its tip link: M, RM and everything downstream include it.
+        /// Throws std::runtime_error for a negative or non-finite mass or an unphysical inertia.
+        static std::shared_ptr<Robot> load(const std::string &urdf, const std::string &base, const std::string &tip,
+                                           const Payload &payload);
         ~Robot();
         Robot(const Robot &) = delete;
         Robot &operator=(const Robot &) = delete;

@@ -4,12 +4,14 @@ use clap::Args;
 use rmplan::{JointKind, Result};
 use serde_json::json;
 
-use super::args::RobotArgs;
+use super::args::{PayloadArgs, RobotArgs};
 
 #[derive(Args, Debug)]
 pub struct InfoArgs {
     #[command(flatten)]
     pub robot: RobotArgs,
+    #[command(flatten)]
+    pub payload: PayloadArgs,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -24,7 +26,7 @@ fn kind_name(kind: JointKind) -> &'static str {
 }
 
 pub fn run(args: &InfoArgs) -> Result<()> {
-    let model = args.robot.load()?;
+    let model = args.robot.load_with(&args.payload)?;
     // JSON has no infinity: continuous joints print null limits.
     let finite = |v: f64| if v.is_finite() { json!(v) } else { json!(null) };
     if args.json {

@@ -6,12 +6,14 @@ use rmplan::iso15066::speed_limits;
 use rmplan::{reflected_mass, unit_direction, worst_case, Result, RmOptions, Workspace, DEFAULT_RM_CAP_KG};
 use serde_json::json;
 
-use super::args::{parse_numbers, parse_vector3, Numbers, RobotArgs};
+use super::args::{parse_numbers, parse_vector3, Numbers, PayloadArgs, RobotArgs};
 
 #[derive(Args, Debug)]
 pub struct IsoArgs {
     #[command(flatten)]
     pub robot: RobotArgs,
+    #[command(flatten)]
+    pub payload: PayloadArgs,
     /// Joint values Q1,...,Qn (rad, m).
     #[arg(long, value_name = "Q1,...,Qn", allow_hyphen_values = true, value_parser = parse_numbers)]
     pub q: Numbers,
@@ -27,7 +29,7 @@ pub struct IsoArgs {
 }
 
 pub fn run(args: &IsoArgs) -> Result<()> {
-    let model = args.robot.load()?;
+    let model = args.robot.load_with(&args.payload)?;
     let options = RmOptions::with_cap(args.cap)?;
     let tip = model.tip_point();
     let mut ws = Workspace::new(&model);

@@ -11,12 +11,14 @@ use rmplan::planning::task::parse_point;
 use rmplan::trajectory::JointTrajectory;
 use rmplan::{unit_direction, Error, Result};
 
-use super::args::{parse_numbers, parse_vector3, Numbers, RobotArgs};
+use super::args::{parse_numbers, parse_vector3, Numbers, PayloadArgs, RobotArgs};
 
 #[derive(Args, Debug)]
 pub struct PlanArgs {
     #[command(flatten)]
     pub robot: RobotArgs,
+    #[command(flatten)]
+    pub payload: PayloadArgs,
     /// Start configuration Q1,...,Qn (rad, m).
     #[arg(long, value_name = "Q1,...,Qn", allow_hyphen_values = true, value_parser = parse_numbers,
           conflicts_with = "from", required_unless_present = "from")]
@@ -178,6 +180,7 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
     spec.goal_guidance = args.goal_guidance;
     spec.refine = args.refine;
     spec.hybrid_seeds = args.hybrid_seeds;
+    spec.payload = args.payload.payload()?;
     for path in &args.seed_path {
         spec.seed_paths.push(JointTrajectory::read(path)?);
     }

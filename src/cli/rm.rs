@@ -12,12 +12,14 @@ use rmplan::{
 };
 use serde_json::json;
 
-use super::args::{parse_numbers, parse_vector3, Numbers, RobotArgs};
+use super::args::{parse_numbers, parse_vector3, Numbers, PayloadArgs, RobotArgs};
 
 #[derive(Args, Debug)]
 pub struct RmArgs {
     #[command(flatten)]
     pub robot: RobotArgs,
+    #[command(flatten)]
+    pub payload: PayloadArgs,
     /// Collision direction X,Y,Z in base axes (normalised).
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = parse_vector3)]
     pub direction: [f64; 3],
@@ -56,7 +58,7 @@ fn evaluation_point(model: &RobotModel, args: &RmArgs) -> Result<BodyPoint> {
 }
 
 pub fn run(args: &RmArgs) -> Result<()> {
-    let model = args.robot.load()?;
+    let model = args.robot.load_with(&args.payload)?;
     let u = unit_direction(args.direction)?;
     let options = RmOptions::with_cap(args.cap)?;
     let point = evaluation_point(&model, args)?;

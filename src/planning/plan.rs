@@ -28,7 +28,7 @@ use crate::planning::postprocess::{smooth_and_time, Shape, TimedTrajectory, Timi
 use crate::planning::refine::{refine, RefineReport, RefineSettings};
 use crate::planning::validity::{CollisionChecker, ObstacleFilter};
 use crate::reflected_mass::{reflected_mass, RmOptions};
-use crate::robot::{ChainSpec, RobotModel};
+use crate::robot::{ChainSpec, Payload, RobotModel};
 use crate::trajectory::JointTrajectory;
 use crate::workspace::Workspace;
 
@@ -163,6 +163,8 @@ pub struct PlanSpec {
     pub refine: bool,
     /// hybrid: how many of the best valid DM-RM samples seed RRT*-RM.
     pub hybrid_seeds: usize,
+    /// A rigid payload on the tip link: in M, RM and every planner's cost.
+    pub payload: Option<Payload>,
 }
 
 impl PlanSpec {
@@ -214,6 +216,7 @@ impl PlanSpec {
             goal_guidance: None,
             refine: false,
             hybrid_seeds: Self::DEFAULT_HYBRID_SEEDS,
+            payload: None,
         }
     }
 }
@@ -474,10 +477,21 @@ pub fn start_candidates(model: &RobotModel, target: &Vector3<f64>, count: usize)
     found
 }
 
+impl PlanSpec {
+    /// The robot of the plan: the chain from the URDF, with the payload attached.
+    pub fn load_model(&self) -> Result<RobotModel> {
+        let mut model =
+            RobotModel::from_urdf_file(&self.urdf, &ChainSpec::new(self.base.as_deref(), self.tip.as_deref()))?;
+        if let Some(payload) = &self.payload {
+            model.attach_payload(payload);
+        }
+        Ok(model)
+    }
+}
+
 /// Plan, smooth, time and evaluate.
 pub fn plan(spec: &PlanSpec) -> Result<Plan> {
-    let model =
-        Arc::new(RobotModel::from_urdf_file(&spec.urdf, &ChainSpec::new(spec.base.as_deref(), spec.tip.as_deref()))?);
+    let model = Arc::new(spec.load_model()?);
     let clik = ClikSettings::new(&model);
     spec.validate(clik.tolerance)?;
     let candidates = match &spec.start {
@@ -583,6 +597,9 @@ fn solve_rrt(
         urdf: spec.urdf.display().to_string(),
         base: spec.base.clone().unwrap_or_default(),
         tip: spec.tip.clone().unwrap_or_default(),
+        payload_mass: spec.payload.map_or(0.0, |p| p.mass),
+        payload_com: spec.payload.map_or([0.0; 3], |p| [p.com.x, p.com.y, p.com.z]),
+        payload_inertia: spec.payload.map_or([0.0; 6], |p| p.inertia),
         start_candidates: candidates.iter().flatten().copied().collect(),
         goal_position: array3(&spec.goal_position),
         goal_tolerance: spec.goal_tolerance,
@@ -975,7 +992,7 @@ pub fn refine_plan(spec: &PlanSpec, plan: &Plan) -> Result<Plan> {
     if plan.refinement.is_some() {
         return Err(Error::Invalid("the plan is refined already".into()));
     }
-    let model = RobotModel::from_urdf_file(&spec.urdf, &ChainSpec::new(spec.base.as_deref(), spec.tip.as_deref()))?;
+    let model = spec.load_model()?;
     let checker = scene_checker(spec, &model)?;
     let t0 = std::time::Instant::now();
     let mut settings = RefineSettings::new(spec.direction, spec.sense, spec.goal_position, spec.goal_tolerance);
