@@ -37,6 +37,9 @@ pub enum Error {
     Invalid(String),
     #[error("{path}: {reason}")]
     Io { path: PathBuf, reason: String },
+    /// A check found a limit exceeded (not a usage error: the command line exits with 1).
+    #[error("{0}")]
+    LimitExceeded(String),
 }
 
 pub type Result<T> = std::result::Result<T, Error>;

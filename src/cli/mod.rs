@@ -84,6 +84,11 @@ pub fn run() -> i32 {
             eprintln!("error: {e} with --tip");
             EXIT_ERROR
         }
+        // A check that ran and found a limit exceeded: exit 1, as a test that failed.
+        Err(rmplan::Error::LimitExceeded(message)) => {
+            eprintln!("{message}");
+            1
+        }
         Err(e) => {
             eprintln!("error: {e}");
             EXIT_ERROR

@@ -7,6 +7,7 @@ use rmplan::output::Outputs;
 use rmplan::planning::objective::{RmNormalization, RmSense};
 use rmplan::planning::plan::{plan, Plan, PlanSpec, Planner, Sampler, Start};
 use rmplan::planning::plot::{plot_plan, PlotSeries};
+use rmplan::planning::speed_limit::{body_region, ContactDirection, SpeedLimit};
 use rmplan::planning::task::parse_point;
 use rmplan::trajectory::JointTrajectory;
 use rmplan::{unit_direction, Error, Result};
@@ -112,6 +113,13 @@ pub struct PlanArgs {
     /// gradient descent that keeps the start, the goal, the limits and the collision checks.
     #[arg(long)]
     pub refine: bool,
+    /// Time the trajectory so that the tip never exceeds the ISO/TS 15066 permissible transient-contact speed of
+    /// this body region (a name of `rmplan iso15066`, or a unique start of one: hands, chest, ...).
+    #[arg(long, value_name = "REGION")]
+    pub region: Option<String>,
+    /// With --region: the contact direction, motion (the tip's direction of motion at each instant) or X,Y,Z.
+    #[arg(long, value_name = "motion|X,Y,Z", requires = "region", allow_hyphen_values = true)]
+    pub contact_direction: Option<String>,
     /// Output trajectory JSON.
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
@@ -181,6 +189,11 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
     spec.refine = args.refine;
     spec.hybrid_seeds = args.hybrid_seeds;
     spec.payload = args.payload.payload()?;
+    if let Some(region) = &args.region {
+        let contact =
+            args.contact_direction.as_deref().map_or(Ok(ContactDirection::Motion), ContactDirection::parse)?;
+        spec.speed_limit = Some(SpeedLimit { region: body_region(region)?, contact });
+    }
     for path in &args.seed_path {
         spec.seed_paths.push(JointTrajectory::read(path)?);
     }

@@ -11,5 +11,6 @@ pub mod plot_runs;
 pub mod postprocess;
 pub mod refine;
 pub mod scene;
+pub mod speed_limit;
 pub mod task;
 pub mod validity;

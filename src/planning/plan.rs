@@ -24,8 +24,9 @@ use crate::ffi::bridge;
 use crate::kinematics::{forward_kinematics, point_position};
 use crate::planning::clik::{self, ClikSettings, ClikWorkspace, NullspaceSettings};
 use crate::planning::objective::{ObjectiveSettings, RmNormalization, RmSense};
-use crate::planning::postprocess::{smooth_and_time, Shape, TimedTrajectory, TimingLimits};
+use crate::planning::postprocess::{smooth, smooth_and_time, Shape, TimedTrajectory, TimingLimits};
 use crate::planning::refine::{refine, RefineReport, RefineSettings};
+use crate::planning::speed_limit::{time_with_speed_limit, SpeedLimit, SpeedProfile};
 use crate::planning::validity::{CollisionChecker, ObstacleFilter};
 use crate::reflected_mass::{reflected_mass, RmOptions};
 use crate::robot::{ChainSpec, Payload, RobotModel};
@@ -165,6 +166,8 @@ pub struct PlanSpec {
     pub hybrid_seeds: usize,
     /// A rigid payload on the tip link: in M, RM and every planner's cost.
     pub payload: Option<Payload>,
+    /// Time the final path so that the tip never exceeds the ISO/TS 15066 permissible speed of this body region.
+    pub speed_limit: Option<SpeedLimit>,
 }
 
 impl PlanSpec {
@@ -217,6 +220,7 @@ impl PlanSpec {
             refine: false,
             hybrid_seeds: Self::DEFAULT_HYBRID_SEEDS,
             payload: None,
+            speed_limit: None,
         }
     }
 }
@@ -268,6 +272,9 @@ pub struct Plan {
     /// hybrid: the seeds and which route won.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hybrid: Option<HybridReport>,
+    /// `--region`: the permissible and the actual tip speed per waypoint, and the durations with and without it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iso15066: Option<SpeedProfile>,
 }
 
 /// What the hybrid planner did.
@@ -910,6 +917,14 @@ fn finish(
         trajectory = refined;
         refinement = Some(report);
     }
+    let mut iso15066 = None;
+    if let Some(limit) = &spec.speed_limit {
+        // The final path (refined or not) through all its waypoints, timed again within the permissible speed.
+        let (curve, curve_shape) = smooth(&trajectory.positions, &lower, &upper, CHECK_RESOLUTION, is_valid)?;
+        let (timed, profile) = time_with_speed_limit(model, &curve, curve_shape, &timing, limit, spec.waypoints)?;
+        trajectory = timed;
+        iso15066 = Some(profile);
+    }
 
     let mut plan = Plan {
         joint_names: model.joint_names(),
@@ -944,6 +959,7 @@ fn finish(
         diffusion: solved.diffusion,
         refinement,
         hybrid: solved.hybrid,
+        iso15066,
     };
     set_trajectory(&mut plan, spec, model, trajectory)?;
     Ok(plan)

@@ -74,24 +74,7 @@ pub fn smooth_and_time(
     is_valid: &mut dyn FnMut(&[f64]) -> bool,
 ) -> Result<(TimedTrajectory, Shape), Error> {
     check_inputs(path, lower, upper, limits, waypoints, check_resolution)?;
-    let nodes = dedup_nodes(path);
-    if nodes.len() < 2 {
-        return Err(Error::Invalid("the path has zero length: all its nodes coincide".into()));
-    }
-
-    let spline = Curve::natural_spline(nodes.clone());
-    let (curve, shape) = if curve_is_valid(&spline, lower, upper, check_resolution, is_valid) {
-        (spline, Shape::CubicSpline)
-    } else {
-        let linear = Curve::polyline(nodes);
-        if !curve_is_valid(&linear, lower, upper, check_resolution, is_valid) {
-            return Err(Error::Invalid(
-                "neither the smoothed nor the piecewise-linear path is valid (collision or joint limit)".into(),
-            ));
-        }
-        (linear, Shape::Linear)
-    };
-
+    let (curve, shape) = smooth(path, lower, upper, check_resolution, is_valid)?;
     let timing = match shape {
         Shape::CubicSpline => {
             Timing::single(Profile::new(curve.length(), path_limits(&curve, 0..curve.segments(), limits)))
@@ -99,6 +82,35 @@ pub fn smooth_and_time(
         Shape::Linear => Timing::rest_at_corners(&curve, limits),
     };
     Ok((resample(&curve, &timing, waypoints, lower, upper), shape))
+}
+
+/// Steps 1–2 alone: the natural cubic spline through the nodes of `path` (duplicates dropped), or the polyline
+/// where the spline fails the position-limit or validity checks at `check_resolution`; for a timing of one's own.
+pub fn smooth(
+    path: &[Vec<f64>],
+    lower: &[f64],
+    upper: &[f64],
+    check_resolution: f64,
+    is_valid: &mut dyn FnMut(&[f64]) -> bool,
+) -> Result<(Curve, Shape), Error> {
+    if path.len() < 2 || path.iter().any(|q| q.len() != lower.len() || q.iter().any(|v| !v.is_finite())) {
+        return Err(Error::Invalid("the path needs at least 2 nodes of finite joint values".into()));
+    }
+    let nodes = dedup_nodes(path);
+    if nodes.len() < 2 {
+        return Err(Error::Invalid("the path has zero length: all its nodes coincide".into()));
+    }
+    let spline = Curve::natural_spline(nodes.clone());
+    if curve_is_valid(&spline, lower, upper, check_resolution, is_valid) {
+        return Ok((spline, Shape::CubicSpline));
+    }
+    let linear = Curve::polyline(nodes);
+    if !curve_is_valid(&linear, lower, upper, check_resolution, is_valid) {
+        return Err(Error::Invalid(
+            "neither the smoothed nor the piecewise-linear path is valid (collision or joint limit)".into(),
+        ));
+    }
+    Ok((linear, Shape::Linear))
 }
 
 fn check_inputs(
@@ -176,7 +188,7 @@ fn distance(a: &[f64], b: &[f64]) -> f64 {
 
 /// A joint-space curve through `nodes`, piecewise cubic in the chord-length parameter `s`. With all second
 /// derivatives zero it is exactly the polyline, so the spline and the fallback share one evaluator.
-struct Curve {
+pub struct Curve {
     /// `knots[i]` = cumulative chord length at node `i`; `knots[0] = 0`.
     knots: Vec<f64>,
     nodes: Vec<Vec<f64>>,
@@ -281,16 +293,51 @@ impl Curve {
         curve
     }
 
-    fn length(&self) -> f64 {
+    /// Total length `L` in `s` (joint-space chord length).
+    pub fn length(&self) -> f64 {
         *self.knots.last().unwrap()
     }
 
-    fn segments(&self) -> usize {
+    pub fn segments(&self) -> usize {
         self.knots.len() - 1
     }
 
-    fn segment_length(&self, i: usize) -> f64 {
+    /// `s` at node `i`.
+    pub fn knot(&self, i: usize) -> f64 {
+        self.knots[i]
+    }
+
+    pub fn segment_length(&self, i: usize) -> f64 {
         self.knots[i + 1] - self.knots[i]
+    }
+
+    /// `max |θ_j'|` and `max |θ_j''|` over `[t0, t1]` into segment `i` (exact: the first is a quadratic, the second
+    /// linear there).
+    pub fn derivative_bounds(&self, i: usize, t0: f64, t1: f64, slope: &mut [f64], curvature: &mut [f64]) {
+        for j in 0..slope.len() {
+            let c = self.cubic(i, j);
+            slope[j] = c.max_abs_slope_on(t0, t1);
+            curvature[j] = c.max_abs_curvature_on(t0, t1);
+        }
+    }
+
+    /// `θ(s)`, `θ'(s)` at `t` into segment `i`.
+    pub fn point_and_slope(&self, i: usize, t: f64, q: &mut [f64], slope: &mut [f64]) {
+        self.eval_in_segment(i, t, q);
+        for j in 0..slope.len() {
+            slope[j] = self.cubic(i, j).slope(t);
+        }
+    }
+
+    /// The segment holding `s` and the offset into it.
+    pub fn locate(&self, s: f64) -> (usize, f64) {
+        let i = self.knots.partition_point(|&k| k <= s).clamp(1, self.segments()) - 1;
+        (i, s - self.knots[i])
+    }
+
+    /// The first and last nodes.
+    pub fn ends(&self) -> (&[f64], &[f64]) {
+        (&self.nodes[0], self.nodes.last().unwrap())
     }
 
     fn cubic(&self, i: usize, j: usize) -> Cubic {
@@ -315,14 +362,14 @@ impl Curve {
     }
 
     /// The configuration at arc parameter `s`, clamped to `[0, L]`.
-    fn eval(&self, s: f64, out: &mut [f64]) {
+    pub fn eval(&self, s: f64, out: &mut [f64]) {
         // The segment whose start is the last knot ≤ s.
         let i = self.knots.partition_point(|&k| k <= s).clamp(1, self.segments()) - 1;
         self.eval_in_segment(i, s - self.knots[i], out);
     }
 
     /// Whether the tangent turns at interior node `i` (only a polyline has corners; the spline is C2).
-    fn is_corner(&self, i: usize) -> bool {
+    pub fn is_corner(&self, i: usize) -> bool {
         let (h0, h1) = (self.segment_length(i - 1), self.segment_length(i));
         (0..self.nodes[i].len()).any(|j| (self.cubic(i - 1, j).slope(h0) - self.cubic(i, j).slope(0.0)).abs() > 1e-9)
             && h0 > 0.0

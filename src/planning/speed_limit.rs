@@ -1,0 +1,599 @@
+//! Safety-rated timing: a time parameterisation of a joint path that keeps the joint speed and acceleration
+//! limits and, at every instant, the tip speed along the contact direction within the ISO/TS 15066 permissible
+//! speed `v_max = F_max / sqrt(μ k)` of a body region, where `μ` depends on the RM in that direction at that
+//! instant (`crate::iso15066`). A low-RM path may therefore run faster beside a person.
+//!
+//! The path parameter `s` (the curve's chord length) is timed on a grid of pieces (every spline segment cut into
+//! pieces of about `L / GRID`) with a constant `s̈` per piece and `x = ṡ²` at the grid points, by the
+//! forward–backward passes of time-optimal path parameterisation (Bobrow; the discrete form of TOPP-RA's
+//! controllable sets):
+//! - joint speed and acceleration: with `P` and `C` the exact maxima of `|θ'|` and `|θ''|` on a piece, a piece keeps
+//!   `|θ' ṡ| ≤ v_max` and `|θ'' ṡ² + θ' s̈| ≤ a_max` everywhere on it when `P² x ≤ v_max²`, and
+//!   `C max(x₀, x₁) + P |s̈| ≤ a_max`; both are linear in `x`, so each pass has a closed form;
+//! - the permissible contact speed: `c(s) ṡ ≤ v_ISO(s)` with `c = |u · J θ'|` (or `|J θ'|` along the direction of
+//!   motion), imposed at the grid points with a 2% margin and then **verified** on a resampling every
+//!   millisecond (and at the output waypoints); where a sample exceeds it, the caps of its piece are lowered and
+//!   the passes repeated, so the result is checked, not assumed, between the grid points.
+//!
+//! Rest to rest; a polyline stops at its corners. The waypoints are uniform in time.
+
+use nalgebra::{DMatrix, Vector3};
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::iso15066::{max_transient_speed, BodyRegion, BODY_REGIONS};
+use crate::kinematics::{forward_kinematics, point_jacobian};
+use crate::planning::postprocess::{Curve, Shape, TimedTrajectory, TimingLimits};
+use crate::reflected_mass::{reflected_mass, unit_direction, RmOptions};
+use crate::robot::RobotModel;
+use crate::workspace::Workspace;
+
+/// Along which direction a contact would happen.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ContactDirection {
+    /// The tip's direction of motion at each instant (RM and speed along it).
+    Motion,
+    /// A fixed unit direction in base axes.
+    Fixed(Vector3<f64>),
+}
+
+impl ContactDirection {
+    /// `motion` or `X,Y,Z`.
+    pub fn parse(text: &str) -> Result<ContactDirection> {
+        if text.eq_ignore_ascii_case("motion") {
+            return Ok(ContactDirection::Motion);
+        }
+        let v: Vec<f64> = text
+            .split(',')
+            .map(|p| p.trim().parse::<f64>())
+            .collect::<std::result::Result<_, _>>()
+            .map_err(|_| Error::Invalid(format!("--contact-direction takes 'motion' or X,Y,Z, got '{text}'")))?;
+        match v.as_slice() {
+            [x, y, z] => Ok(ContactDirection::Fixed(unit_direction([*x, *y, *z])?)),
+            _ => Err(Error::Invalid(format!("--contact-direction takes 'motion' or X,Y,Z, got '{text}'"))),
+        }
+    }
+
+    pub fn describe(&self) -> String {
+        match self {
+            ContactDirection::Motion => "motion".into(),
+            ContactDirection::Fixed(u) => format!("{:.4},{:.4},{:.4}", u.x, u.y, u.z),
+        }
+    }
+}
+
+/// The body region (a name of `rmplan iso15066`, case-insensitive; a unique prefix such as `hands` will do).
+pub fn body_region(name: &str) -> Result<BodyRegion> {
+    let wanted = name.trim().to_lowercase();
+    if let Some(r) = BODY_REGIONS.iter().find(|r| r.name == wanted) {
+        return Ok(*r);
+    }
+    let matches: Vec<&BodyRegion> =
+        BODY_REGIONS.iter().filter(|r| !wanted.is_empty() && r.name.starts_with(&wanted)).collect();
+    match matches.as_slice() {
+        [one] => Ok(**one),
+        _ => Err(Error::Invalid(format!(
+            "unknown body region '{name}' (choose one of: {})",
+            BODY_REGIONS.iter().map(|r| r.name).collect::<Vec<_>>().join(", ")
+        ))),
+    }
+}
+
+/// The permissible-speed constraint of one body region.
+#[derive(Clone, Copy, Debug)]
+pub struct SpeedLimit {
+    pub region: BodyRegion,
+    pub contact: ContactDirection,
+}
+
+/// Along the timed trajectory, per waypoint, and the finest check.
+#[derive(Clone, Debug, Serialize)]
+pub struct SpeedProfile {
+    pub region: &'static str,
+    pub contact_direction: String,
+    /// RM along the contact direction (kg).
+    pub contact_rm: Vec<f64>,
+    /// Permissible speed (m/s).
+    pub v_max: Vec<f64>,
+    /// Tip speed along the contact direction (m/s).
+    pub tip_speed: Vec<f64>,
+    pub ratio: Vec<f64>,
+    /// The largest tip speed / v_max on the 1 ms resampling (≤ 1).
+    pub worst_ratio: f64,
+    pub duration_s: f64,
+    /// The duration of the same path by the same timing with the joint limits alone: what the permissible speed
+    /// costs.
+    pub duration_without_limit_s: f64,
+    /// Samples checked (every millisecond and the waypoints), and passes needed until all passed.
+    pub checked_samples: usize,
+    pub passes: usize,
+}
+
+/// Pieces of the grid in `s` (about; each segment gets at least one).
+const GRID: usize = 400;
+/// The speed limit is imposed at the grid points with this margin, then verified between them.
+const MARGIN: f64 = 0.98;
+/// How often the caps may be lowered after a failed verification.
+const MAX_PASSES: usize = 30;
+/// The verification's time step (s).
+const CHECK_STEP: f64 = 1e-3;
+
+/// Evaluates the contact speed coefficient `c(s)` and the permissible speed at configurations.
+struct ContactEvaluator<'a> {
+    model: &'a RobotModel,
+    limit: &'a SpeedLimit,
+    ws: Workspace,
+    jacobian: DMatrix<f64>,
+    options: RmOptions,
+    q: Vec<f64>,
+    slope: Vec<f64>,
+}
+
+impl<'a> ContactEvaluator<'a> {
+    fn new(model: &'a RobotModel, limit: &'a SpeedLimit) -> Self {
+        let n = model.dof();
+        ContactEvaluator {
+            model,
+            limit,
+            ws: Workspace::new(model),
+            jacobian: DMatrix::zeros(6, n),
+            options: RmOptions::default(),
+            q: vec![0.0; n],
+            slope: vec![0.0; n],
+        }
+    }
+
+    /// At `(segment, t)` of `curve`: (tip speed per unit ṡ along the contact direction, RM along it, v_max).
+    fn at(&mut self, curve: &Curve, segment: usize, t: f64) -> Result<(f64, f64, f64)> {
+        curve.point_and_slope(segment, t, &mut self.q, &mut self.slope);
+        forward_kinematics(self.model, &mut self.ws, &self.q);
+        point_jacobian(self.model, &self.ws, &self.model.tip_point(), &mut self.jacobian);
+        let mut velocity = Vector3::zeros();
+        for k in 0..self.model.dof() {
+            for r in 0..3 {
+                velocity[r] += self.jacobian[(r, k)] * self.slope[k];
+            }
+        }
+        let (coefficient, u) = match self.limit.contact {
+            ContactDirection::Fixed(u) => (u.dot(&velocity).abs(), u),
+            ContactDirection::Motion => {
+                let speed = velocity.norm();
+                // Where the tip does not move (pure nullspace motion) there is no contact speed; any direction.
+                (speed, if speed > 1e-12 { velocity / speed } else { Vector3::x() })
+            }
+        };
+        let rm = reflected_mass(self.model, &mut self.ws, &self.q, &u, &self.model.tip_point(), &self.options)?.value;
+        Ok((coefficient, rm, max_transient_speed(&self.limit.region, rm)))
+    }
+}
+
+/// One piece of the grid: segment, offsets into it, length, and the derivative bounds.
+struct Piece {
+    segment: usize,
+    t0: f64,
+    t1: f64,
+    slope: Vec<f64>,
+    curvature: Vec<f64>,
+}
+
+/// Time `curve` (the output of `postprocess::smooth`) within `limits` and the permissible speed of `limit`, and
+/// resample it at `waypoints` instants uniform in time.
+pub fn time_with_speed_limit(
+    model: &RobotModel,
+    curve: &Curve,
+    shape: Shape,
+    limits: &TimingLimits,
+    limit: &SpeedLimit,
+    waypoints: usize,
+) -> Result<(TimedTrajectory, SpeedProfile)> {
+    let n = model.dof();
+    if waypoints < 2 || limits.max_velocity.len() != n || limits.max_acceleration.len() != n {
+        return Err(Error::Invalid("speed-limited timing needs 2 waypoints or more and limits for every joint".into()));
+    }
+    let step = curve.length() / GRID as f64;
+    let mut pieces = Vec::new();
+    for i in 0..curve.segments() {
+        let h = curve.segment_length(i);
+        let count = ((h / step).ceil() as usize).max(1);
+        for k in 0..count {
+            let (t0, t1) =
+                (h * k as f64 / count as f64, if k + 1 == count { h } else { h * (k + 1) as f64 / count as f64 });
+            let (mut slope, mut curvature) = (vec![0.0; n], vec![0.0; n]);
+            curve.derivative_bounds(i, t0, t1, &mut slope, &mut curvature);
+            pieces.push(Piece { segment: i, t0, t1, slope, curvature });
+        }
+    }
+    let points = pieces.len() + 1;
+    // Caps on x = ṡ² at the grid points: joint speeds and curvature (from both neighbouring pieces), rest at the
+    // ends and at polyline corners, and the permissible contact speed.
+    let mut cap = vec![f64::INFINITY; points];
+    for (g, piece) in pieces.iter().enumerate() {
+        for j in 0..n {
+            let (p, c) = (piece.slope[j], piece.curvature[j]);
+            let mut bound = f64::INFINITY;
+            if p > 0.0 {
+                bound = bound.min((limits.max_velocity[j] / p).powi(2));
+            }
+            if c > 0.0 {
+                bound = bound.min(limits.max_acceleration[j] / c);
+            }
+            cap[g] = cap[g].min(bound);
+            cap[g + 1] = cap[g + 1].min(bound);
+        }
+    }
+    cap[0] = 0.0;
+    cap[points - 1] = 0.0;
+    if shape == Shape::Linear {
+        for (g, piece) in pieces.iter().enumerate().skip(1) {
+            if piece.t0 == 0.0 && curve.is_corner(piece.segment) {
+                cap[g] = 0.0;
+            }
+        }
+    }
+    let mut contact = ContactEvaluator::new(model, limit);
+    let mut iso_cap = vec![f64::INFINITY; points];
+    for g in 0..points {
+        let (segment, t) = if g < pieces.len() {
+            (pieces[g].segment, pieces[g].t0)
+        } else {
+            (pieces[g - 1].segment, pieces[g - 1].t1)
+        };
+        let (c, _, v) = contact.at(curve, segment, t)?;
+        if c > 1e-12 {
+            iso_cap[g] = (MARGIN * v / c).powi(2);
+        }
+    }
+    let unlimited = TimeLaw::new(&pieces, &passes_over(&pieces, &cap, limits))?.duration;
+    let mut passes = 0;
+    loop {
+        passes += 1;
+        let caps: Vec<f64> = cap.iter().zip(&iso_cap).map(|(a, b)| a.min(*b)).collect();
+        let x = passes_over(&pieces, &caps, limits);
+        let law = TimeLaw::new(&pieces, &x)?;
+        // Verify the contact speed every millisecond and at the waypoints.
+        let mut worst = (0.0_f64, 0usize);
+        let mut samples = 0usize;
+        let checks = (law.duration / CHECK_STEP).ceil() as usize;
+        let waypoint_times = (0..waypoints).map(|k| law.duration * k as f64 / (waypoints - 1) as f64);
+        for t in (0..=checks).map(|k| (k as f64 * CHECK_STEP).min(law.duration)).chain(waypoint_times) {
+            let (g, tau) = law.locate(t);
+            let (_, s_dot) = law.state(g, tau);
+            let piece = &pieces[g];
+            let offset = (piece.t0 + law.distance(g, tau)).min(piece.t1);
+            let (c, _, v) = contact.at(curve, piece.segment, offset)?;
+            samples += 1;
+            let ratio = c * s_dot / v;
+            if ratio > worst.0 {
+                worst = (ratio, g);
+            }
+        }
+        if worst.0 <= 1.0 {
+            let (trajectory, profile) = law.resample(curve, &pieces, &mut contact, waypoints, limit)?;
+            let mut profile = profile;
+            profile.worst_ratio = worst.0;
+            profile.duration_without_limit_s = unlimited;
+            profile.checked_samples = samples;
+            profile.passes = passes;
+            return Ok((trajectory, profile));
+        }
+        if passes >= MAX_PASSES {
+            return Err(Error::Invalid(format!(
+                "the speed-limited timing did not converge: the tip still reaches {:.3}× the permissible speed",
+                worst.0
+            )));
+        }
+        // Lower the caps around the offending piece by the excess (x scales with the square of the speed).
+        let factor = (MARGIN / worst.0).powi(2);
+        for g in worst.1.saturating_sub(1)..=(worst.1 + 2).min(points - 1) {
+            let current = iso_cap[g].min(cap[g]).min(x[g].max(1e-300));
+            iso_cap[g] = current * factor;
+        }
+    }
+}
+
+/// The forward–backward passes: the largest `x` at every grid point that the caps and the pieces' acceleration
+/// limits allow, rest to rest.
+fn passes_over(pieces: &[Piece], cap: &[f64], limits: &TimingLimits) -> Vec<f64> {
+    let points = cap.len();
+    // From x_from at one end of a piece, the largest x at its other end: (x_from + 2Δ A/P) / (1 + 2Δ C/P) over the
+    // joints (accelerating forwards or, read backwards, decelerating).
+    let reach = |piece: &Piece, from: f64| -> f64 {
+        let delta = piece.t1 - piece.t0;
+        let mut best = f64::INFINITY;
+        for j in 0..piece.slope.len() {
+            let (p, c, a) = (piece.slope[j], piece.curvature[j], limits.max_acceleration[j]);
+            if p > 0.0 {
+                best = best.min((from + 2.0 * delta * a / p) / (1.0 + 2.0 * delta * c / p));
+            }
+        }
+        best
+    };
+    let mut backward = vec![0.0; points];
+    backward[points - 1] = cap[points - 1];
+    for g in (0..points - 1).rev() {
+        backward[g] = cap[g].min(reach(&pieces[g], backward[g + 1])).max(0.0);
+    }
+    let mut x = vec![0.0; points];
+    x[0] = backward[0];
+    for g in 0..points - 1 {
+        x[g + 1] = backward[g + 1].min(reach(&pieces[g], x[g])).max(0.0);
+    }
+    x
+}
+
+/// `s(t)` from the grid: constant `s̈` per piece.
+struct TimeLaw {
+    /// Time at each grid point.
+    times: Vec<f64>,
+    x: Vec<f64>,
+    lengths: Vec<f64>,
+    duration: f64,
+}
+
+impl TimeLaw {
+    fn new(pieces: &[Piece], x: &[f64]) -> Result<TimeLaw> {
+        let mut times = vec![0.0; x.len()];
+        let lengths: Vec<f64> = pieces.iter().map(|p| p.t1 - p.t0).collect();
+        for g in 0..pieces.len() {
+            let speeds = x[g].sqrt() + x[g + 1].sqrt();
+            if !(speeds > 0.0) {
+                return Err(Error::Invalid(
+                    "the limits stop the motion: a piece of the path cannot be traversed".into(),
+                ));
+            }
+            times[g + 1] = times[g] + 2.0 * lengths[g] / speeds;
+        }
+        let duration = *times.last().unwrap();
+        if !duration.is_finite() {
+            return Err(Error::Invalid("the speed-limited timing has no finite duration".into()));
+        }
+        Ok(TimeLaw { times, x: x.to_vec(), lengths, duration })
+    }
+
+    /// The piece holding time `t`, and the time into it.
+    fn locate(&self, t: f64) -> (usize, f64) {
+        let g = self.times.partition_point(|&k| k <= t).clamp(1, self.times.len() - 1) - 1;
+        (g, (t - self.times[g]).max(0.0))
+    }
+
+    fn acceleration(&self, g: usize) -> f64 {
+        (self.x[g + 1] - self.x[g]) / (2.0 * self.lengths[g])
+    }
+
+    /// (s̈, ṡ) at `tau` into piece `g`.
+    fn state(&self, g: usize, tau: f64) -> (f64, f64) {
+        let a = self.acceleration(g);
+        (a, (self.x[g].sqrt() + a * tau).max(0.0))
+    }
+
+    /// Distance along `s` travelled `tau` into piece `g`.
+    fn distance(&self, g: usize, tau: f64) -> f64 {
+        (self.x[g].sqrt() * tau + 0.5 * self.acceleration(g) * tau * tau).clamp(0.0, self.lengths[g])
+    }
+
+    fn resample(
+        &self,
+        curve: &Curve,
+        pieces: &[Piece],
+        contact: &mut ContactEvaluator,
+        waypoints: usize,
+        limit: &SpeedLimit,
+    ) -> Result<(TimedTrajectory, SpeedProfile)> {
+        let n = contact.model.dof();
+        let (mut positions, mut times) = (Vec::with_capacity(waypoints), Vec::with_capacity(waypoints));
+        let (mut contact_rm, mut v_max, mut tip_speed, mut ratio) = (vec![], vec![], vec![], vec![]);
+        for k in 0..waypoints {
+            let t = if k + 1 == waypoints { self.duration } else { self.duration * k as f64 / (waypoints - 1) as f64 };
+            let (g, tau) = self.locate(t);
+            let (_, s_dot) = self.state(g, tau);
+            let piece = &pieces[g];
+            let offset = (piece.t0 + self.distance(g, tau)).min(piece.t1);
+            let (c, rm, v) = contact.at(curve, piece.segment, offset)?;
+            let mut q = vec![0.0; n];
+            let (first, last) = curve.ends();
+            if k == 0 {
+                q.copy_from_slice(first);
+            } else if k + 1 == waypoints {
+                q.copy_from_slice(last);
+            } else {
+                q.copy_from_slice(&contact.q);
+            }
+            positions.push(q);
+            times.push(t);
+            contact_rm.push(rm);
+            v_max.push(v);
+            tip_speed.push(c * s_dot);
+            ratio.push(c * s_dot / v);
+        }
+        let profile = SpeedProfile {
+            region: limit.region.name,
+            contact_direction: limit.contact.describe(),
+            contact_rm,
+            v_max,
+            tip_speed,
+            ratio,
+            worst_ratio: 0.0,
+            duration_s: self.duration,
+            duration_without_limit_s: f64::NAN,
+            checked_samples: 0,
+            passes: 0,
+        };
+        Ok((TimedTrajectory { positions, times }, profile))
+    }
+}
+
+/// One waypoint of a trajectory against the permissible speed.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct WaypointSpeed {
+    pub time_s: f64,
+    /// RM along the contact direction (kg).
+    pub rm: f64,
+    pub v_max: f64,
+    /// Tip speed along the contact direction (m/s), by differences of the tip positions: central between
+    /// neighbours, one-sided at the ends.
+    pub tip_speed: f64,
+    pub ratio: f64,
+}
+
+/// The permissible and the actual speed at every waypoint of a timed trajectory (any source: only positions and
+/// strictly increasing times are used).
+pub fn check_trajectory(
+    model: &RobotModel,
+    positions: &[Vec<f64>],
+    times: &[f64],
+    limit: &SpeedLimit,
+) -> Result<Vec<WaypointSpeed>> {
+    if positions.len() < 2 || times.len() != positions.len() {
+        return Err(Error::Invalid(format!(
+            "the trajectory needs at least 2 waypoints with one time each, got {} waypoints and {} times",
+            positions.len(),
+            times.len()
+        )));
+    }
+    if let Some(k) = times.windows(2).position(|w| !(w[1] > w[0]) || !w[0].is_finite() || !w[1].is_finite()) {
+        return Err(Error::Invalid(format!(
+            "the times must be finite and strictly increasing (at waypoint {})",
+            k + 1
+        )));
+    }
+    let mut ws = Workspace::new(model);
+    let tip = model.tip_point();
+    let mut tips = Vec::with_capacity(positions.len());
+    for q in positions {
+        model.check_configuration(q)?;
+        forward_kinematics(model, &mut ws, q);
+        tips.push(crate::kinematics::point_position(&ws, &tip));
+    }
+    let options = RmOptions::default();
+    let last = positions.len() - 1;
+    let mut out = Vec::with_capacity(positions.len());
+    for k in 0..=last {
+        let (a, b) = (k.saturating_sub(1), (k + 1).min(last));
+        let velocity = (tips[b] - tips[a]) / (times[b] - times[a]);
+        let (speed, u) = match limit.contact {
+            ContactDirection::Fixed(u) => (u.dot(&velocity).abs(), u),
+            ContactDirection::Motion => {
+                let speed = velocity.norm();
+                (speed, if speed > 1e-12 { velocity / speed } else { Vector3::x() })
+            }
+        };
+        let rm = reflected_mass(model, &mut ws, &positions[k], &u, &tip, &options)?.value;
+        let v_max = max_transient_speed(&limit.region, rm);
+        out.push(WaypointSpeed { time_s: times[k], rm, v_max, tip_speed: speed, ratio: speed / v_max });
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planning::plan::timing_limits;
+    use crate::planning::postprocess::smooth;
+    use crate::robot::ChainSpec;
+
+    fn ur5() -> RobotModel {
+        RobotModel::from_urdf_file(concat!(env!("CARGO_MANIFEST_DIR"), "/robots/ur5.urdf"), &ChainSpec::default())
+            .unwrap()
+    }
+
+    fn paper_curve(model: &RobotModel) -> (Curve, Shape) {
+        let path = vec![
+            vec![1.383, -0.933, -1.989, -1.790, 1.571, -0.188],
+            vec![0.8, -1.1, -1.8, -1.8, 1.571, 0.0],
+            vec![0.0, -1.2, -1.6, -1.9, 1.571, 0.3],
+        ];
+        let lower: Vec<f64> = model.joints().iter().map(|j| j.lower).collect();
+        let upper: Vec<f64> = model.joints().iter().map(|j| j.upper).collect();
+        smooth(&path, &lower, &upper, 0.02, &mut |_: &[f64]| true).unwrap()
+    }
+
+    /// Resample the timed path every `dt` by finite differences of the output is not enough (the check must see
+    /// between the waypoints): re-time with many waypoints and check those.
+    #[test]
+    fn never_exceeds_the_permissible_speed_or_the_joint_limits() {
+        let model = ur5();
+        let (curve, shape) = paper_curve(&model);
+        let limits = timing_limits(&model);
+        for (region, contact) in [
+            ("hands", ContactDirection::Motion),
+            ("chest", ContactDirection::Fixed(Vector3::x())),
+            ("face", ContactDirection::Motion),
+        ] {
+            let limit = SpeedLimit { region: body_region(region).unwrap(), contact };
+            let (coarse, profile) = time_with_speed_limit(&model, &curve, shape, &limits, &limit, 48).unwrap();
+            assert!(profile.worst_ratio <= 1.0, "{region}: {}", profile.worst_ratio);
+            assert!(profile.ratio.iter().all(|r| *r <= 1.0));
+            assert!(profile.checked_samples as f64 >= profile.duration_s / CHECK_STEP);
+            // A dense resampling (about 1 ms apart) of the same time law: joint limits by finite differences.
+            let dense = ((profile.duration_s / 1e-3).ceil() as usize + 1).max(48);
+            let (fine, fine_profile) = time_with_speed_limit(&model, &curve, shape, &limits, &limit, dense).unwrap();
+            assert!((fine_profile.duration_s - profile.duration_s).abs() < 1e-12);
+            assert!(fine_profile.ratio.iter().all(|r| *r <= 1.0), "{region}");
+            let (v, a) = crate::planning::metrics::limit_ratios(
+                &fine.times,
+                &fine.positions,
+                &limits.max_velocity,
+                &limits.max_acceleration,
+            );
+            assert!(v <= 1.0 + 1e-9 && a <= 1.0 + 1e-6, "{region}: speed {v}, acceleration {a}");
+            assert_eq!(coarse.positions[0], fine.positions[0]);
+            assert_eq!(coarse.positions.last(), fine.positions.last());
+        }
+    }
+
+    #[test]
+    fn a_binding_limit_slows_the_motion_and_a_loose_one_does_not() {
+        let model = ur5();
+        let (curve, shape) = paper_curve(&model);
+        let limits = timing_limits(&model);
+        let time = |region: &str| {
+            let limit = SpeedLimit { region: body_region(region).unwrap(), contact: ContactDirection::Motion };
+            time_with_speed_limit(&model, &curve, shape, &limits, &limit, 48).unwrap().1
+        };
+        // The face allows the least speed, the thighs much more: the face's timing is slower and it binds.
+        let (face, thighs) = (time("face"), time("thighs"));
+        assert!(face.duration_s > thighs.duration_s, "{} vs {}", face.duration_s, thighs.duration_s);
+        assert!(face.worst_ratio > 0.95, "the face's limit should bind: {}", face.worst_ratio);
+        assert!(face.duration_s > face.duration_without_limit_s);
+        // The thighs' limit does not bind: the same duration as without it.
+        assert!(thighs.worst_ratio < 0.95);
+        assert!((thighs.duration_s - thighs.duration_without_limit_s).abs() < 1e-9);
+    }
+
+    #[test]
+    fn trajectory_check_measures_tip_speed_by_differences() {
+        let model = ur5();
+        let (curve, shape) = paper_curve(&model);
+        let limits = timing_limits(&model);
+        let limit = SpeedLimit { region: body_region("face").unwrap(), contact: ContactDirection::Motion };
+        let (traj, profile) = time_with_speed_limit(&model, &curve, shape, &limits, &limit, 400).unwrap();
+        let checked = check_trajectory(&model, &traj.positions, &traj.times, &limit).unwrap();
+        // With many waypoints the differences approach the exact speeds of the timing.
+        for (c, exact) in checked.iter().zip(&profile.tip_speed).skip(1).take(398) {
+            assert!((c.tip_speed - exact).abs() < 0.02, "{} vs {exact}", c.tip_speed);
+        }
+        // The same trajectory twice as fast breaks the face's limit.
+        let fast: Vec<f64> = traj.times.iter().map(|t| 0.5 * t).collect();
+        let fast_check = check_trajectory(&model, &traj.positions, &fast, &limit).unwrap();
+        assert!(fast_check.iter().any(|w| w.ratio > 1.0));
+        assert!(check_trajectory(&model, &traj.positions, &traj.times[..10], &limit).is_err());
+        let mut backwards = traj.times.clone();
+        backwards[3] = backwards[2];
+        assert!(check_trajectory(&model, &traj.positions, &backwards, &limit).is_err());
+    }
+
+    #[test]
+    fn region_names_and_directions_parse() {
+        assert_eq!(body_region("hands").unwrap().name, "hands and fingers");
+        assert_eq!(body_region("Chest").unwrap().name, "chest");
+        assert_eq!(body_region("lower arms and wrist joints").unwrap().name, "lower arms and wrist joints");
+        assert!(body_region("lower").is_err(), "ambiguous");
+        assert!(body_region("elbow").is_err());
+        assert!(body_region("").is_err());
+        assert_eq!(ContactDirection::parse("motion").unwrap(), ContactDirection::Motion);
+        assert_eq!(ContactDirection::parse("0,0,2").unwrap(), ContactDirection::Fixed(Vector3::z()));
+        assert!(ContactDirection::parse("0,0,0").is_err());
+        assert!(ContactDirection::parse("1,nan,0").is_err());
+        assert!(ContactDirection::parse("up").is_err());
+    }
+}
