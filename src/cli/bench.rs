@@ -76,6 +76,9 @@ pub enum BenchReport {
     /// The paper's Table I, extended: every planner (and each with --refine) on the paper task and two more cube
     /// pairs, and maximising; Markdown, CSV, JSON and figures into --out.
     Paper(super::bench_paper::PaperArgs),
+    /// What RM buys under ISO/TS 15066: every planner's plans (with payloads) timed to every body region's
+    /// permissible contact speed; Markdown, JSON and a speed figure into --out.
+    Iso(super::bench_iso::IsoBenchArgs),
 }
 
 pub struct Stats {
@@ -167,8 +170,10 @@ fn run_tasks(args: &BenchArgs, mut outputs: Outputs) -> Result<()> {
 }
 
 pub fn run(args: &BenchArgs) -> Result<()> {
-    if let Some(BenchReport::Paper(paper)) = &args.report {
-        return super::bench_paper::run(paper);
+    match &args.report {
+        Some(BenchReport::Paper(paper)) => return super::bench_paper::run(paper),
+        Some(BenchReport::Iso(iso)) => return super::bench_iso::run(iso),
+        None => {}
     }
     check_args(args)?;
     let mut outputs = Outputs::new();

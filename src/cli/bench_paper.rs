@@ -258,7 +258,7 @@ fn spec_for(args: &PaperArgs, task: &Task, planner: Planner, seed: u64) -> PlanS
 }
 
 /// The CPU and its core count, for the table's header.
-fn machine() -> String {
+pub(super) fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|t| {

@@ -4,6 +4,7 @@
 mod args;
 mod bench;
 mod bench_dm;
+mod bench_iso;
 mod bench_paper;
 mod bench_tasks;
 mod dataset;

@@ -1001,6 +1001,18 @@ fn set_trajectory(plan: &mut Plan, spec: &PlanSpec, model: &RobotModel, trajecto
     Ok(())
 }
 
+/// The path of `plan` (made from `spec`) timed again within the permissible speed of `limit`, as `--region` would
+/// time it: for benchmarks that compare regions and payloads on the same plans. `spec.payload` is the robot's.
+pub fn speed_limited(spec: &PlanSpec, plan: &Plan, limit: &SpeedLimit) -> Result<(TimedTrajectory, SpeedProfile)> {
+    let model = spec.load_model()?;
+    let checker = scene_checker(spec, &model)?;
+    let lower: Vec<f64> = model.joints().iter().map(|j| j.lower).collect();
+    let upper: Vec<f64> = model.joints().iter().map(|j| j.upper).collect();
+    let (curve, shape) =
+        smooth(&plan.positions, &lower, &upper, CHECK_RESOLUTION, &mut |q: &[f64]| checker.is_valid(&model, q))?;
+    time_with_speed_limit(&model, &curve, shape, &timing_limits(&model), limit, plan.positions.len())
+}
+
 /// `plan` (made from `spec` without `--refine`) refined afterwards, as `--refine` would have: the collision checks
 /// are the scene's FCL checker on the Rust side (the same scene and robot shapes as the planner's). For
 /// benchmarks, which compare a planner with and without refinement on the same plan.

@@ -370,14 +370,30 @@ pub struct Curve<'a> {
 
 /// An x–y line chart with a logarithmic y axis (e.g. a training loss curve) as a PNG of 900×500; every y must be
 /// positive.
-pub fn plot_lines(path: &Path, title: &str, (x_label, y_label): (&str, &str), series: &[Curve]) -> Result<(), Error> {
+pub fn plot_lines(path: &Path, title: &str, labels: (&str, &str), series: &[Curve]) -> Result<(), Error> {
+    line_chart(path, title, labels, series, true)
+}
+
+/// The same chart with a linear y axis from 0 (e.g. speeds over time); every y must be finite and ≥ 0.
+pub fn plot_linear(path: &Path, title: &str, labels: (&str, &str), series: &[Curve]) -> Result<(), Error> {
+    line_chart(path, title, labels, series, false)
+}
+
+fn line_chart(
+    path: &Path,
+    title: &str,
+    (x_label, y_label): (&str, &str),
+    series: &[Curve],
+    log: bool,
+) -> Result<(), Error> {
     let png = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("png"));
     if !png {
         return Err(Error::Invalid(format!("the figure file {} must end in .png", path.display())));
     }
     let points = || series.iter().flat_map(|s| s.points.iter());
-    if points().next().is_none() || points().any(|(x, y)| !x.is_finite() || !y.is_finite() || *y <= 0.0) {
-        return Err(Error::Invalid("nothing to plot, or a non-finite or non-positive value".into()));
+    let bad = |y: f64| if log { y <= 0.0 } else { y < 0.0 };
+    if points().next().is_none() || points().any(|(x, y)| !x.is_finite() || !y.is_finite() || bad(*y)) {
+        return Err(Error::Invalid("nothing to plot, or a non-finite or out-of-range value".into()));
     }
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for (x, y) in points() {
@@ -385,6 +401,10 @@ pub fn plot_lines(path: &Path, title: &str, (x_label, y_label): (&str, &str), se
     }
     if x1 <= x0 {
         x1 = x0 + 1.0;
+    }
+    if !log {
+        y0 = 0.0;
+        y1 *= 1.25; // room for the legend
     }
     if y1 <= y0 {
         y1 = y0 * 1.1 + 1e-9;
@@ -400,25 +420,48 @@ pub fn plot_lines(path: &Path, title: &str, (x_label, y_label): (&str, &str), se
         if text {
             builder.caption(title, (FONT_FAMILY, 22)).x_label_area_size(40).y_label_area_size(70);
         }
-        let mut chart = builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale())?;
-        if text {
-            chart
-                .configure_mesh()
-                .x_desc(x_label)
-                .y_desc(y_label)
-                .x_label_formatter(&|x| format!("{x:.0}"))
-                .y_label_formatter(&|y| format!("{y:.3}"))
-                .draw()?;
-        }
-        for (i, s) in series.iter().enumerate() {
-            let colour = PALETTE[i % PALETTE.len()];
-            let line = chart.draw_series(LineSeries::new(s.points.iter().copied(), colour.stroke_width(2)))?;
+        if log {
+            let mut chart = builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale())?;
             if text {
-                line.label(s.label).legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour));
+                chart
+                    .configure_mesh()
+                    .x_desc(x_label)
+                    .y_desc(y_label)
+                    .x_label_formatter(&|x| format!("{x:.0}"))
+                    .y_label_formatter(&|y| format!("{y:.3}"))
+                    .draw()?;
             }
-        }
-        if text {
-            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+            for (i, s) in series.iter().enumerate() {
+                let colour = PALETTE[i % PALETTE.len()];
+                let line = chart.draw_series(LineSeries::new(s.points.iter().copied(), colour.stroke_width(2)))?;
+                if text {
+                    line.label(s.label).legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour));
+                }
+            }
+            if text {
+                chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+            }
+        } else {
+            let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1)?;
+            if text {
+                chart
+                    .configure_mesh()
+                    .x_desc(x_label)
+                    .y_desc(y_label)
+                    .x_label_formatter(&|x| format!("{x:.2}"))
+                    .y_label_formatter(&|y| format!("{y:.2}"))
+                    .draw()?;
+            }
+            for (i, s) in series.iter().enumerate() {
+                let colour = PALETTE[i % PALETTE.len()];
+                let line = chart.draw_series(LineSeries::new(s.points.iter().copied(), colour.stroke_width(2)))?;
+                if text {
+                    line.label(s.label).legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour));
+                }
+            }
+            if text {
+                chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+            }
         }
         Ok(())
     };

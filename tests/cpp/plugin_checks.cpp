@@ -54,6 +54,22 @@ int main()
     CHECK(contains(ambiguous, "name the tip link"));
     CHECK(!contains(ambiguous, "--"));
 
+    // A payload on the tip link raises RM; an unphysical one throws a one-line std::runtime_error.
+    {
+        const auto bare = rmplan::Robot::load(ur5);
+        const auto loaded = rmplan::Robot::load(ur5, "", "", rmplan::Payload{1.0, {0.0, 0.0, 0.05}, {}});
+        const double q[6] = {1.383, -0.933, -1.989, -1.790, 1.571, -0.188};
+        const double withPayload = loaded->reflectedMass(q, {1.0, 0.0, 0.0});
+        const double without = bare->reflectedMass(q, {1.0, 0.0, 0.0});
+        CHECK(withPayload > without + 0.5);
+        const std::string negative = runtimeError([&] { rmplan::Robot::load(ur5, "", "", rmplan::Payload{-1.0, {}, {}}); });
+        CHECK(contains(negative, "payload mass"));
+        CHECK(negative.find('\n') == std::string::npos);
+        const std::string inertia =
+            runtimeError([&] { rmplan::Robot::load(ur5, "", "", rmplan::Payload{1.0, {}, {1.0, 1.0, 5.0, 0.0, 0.0, 0.0}}); });
+        CHECK(contains(inertia, "not physical"));
+    }
+
     // Obstacles but no robot shapes: nothing could ever collide, so every check throws instead of passing.
     {
         // The UR5's URDF has only meshes: away from its collision file, it has no collision shapes.
