@@ -69,6 +69,7 @@ pub fn run(args: &IsoBenchArgs) -> Result<()> {
     );
     let mut report = Vec::new();
     let mut figure: Option<(Vec<f64>, Vec<f64>, Vec<f64>)> = None;
+    let mut timing_times = Vec::new();
     for payload in &payloads {
         // durations[planner][region] over the runs; unlimited[planner] likewise.
         let mut durations = vec![vec![Vec::new(); BODY_REGIONS.len()]; PLANNERS.len()];
@@ -99,6 +100,7 @@ pub fn run(args: &IsoBenchArgs) -> Result<()> {
                     let limit = SpeedLimit { region: *region, contact: ContactDirection::Motion };
                     let (trajectory, profile) = speed_limited(&spec, &planned, &limit)?;
                     durations[p][r].push(profile.duration_s);
+                    timing_times.push(profile.time_s);
                     if r == 0 {
                         unlimited[p].push(profile.duration_without_limit_s);
                     }
@@ -145,6 +147,14 @@ pub fn run(args: &IsoBenchArgs) -> Result<()> {
                            "joint_limits_only_s": free, "regions": regions_report, "failures": failures}));
     }
     bar.finish_and_clear();
+    let timing = stats(&timing_times);
+    markdown += &format!(
+        "\nOne speed-limited timing of 48 waypoints (passes and the 1 ms verification): {:.2} ms mean, {:.2} ms max \
+         over {} timings.\n",
+        timing.mean * 1e3,
+        timing.max * 1e3,
+        timing_times.len()
+    );
     markdown += &format!(
         "\nDurations: the mean over the runs of each plan's path timed to the region's permissible speed (or, \"joint \
          limits only\", by the same timing without it). \"binds for\": the planners whose duration the region's \

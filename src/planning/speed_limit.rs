@@ -107,6 +107,8 @@ pub struct SpeedProfile {
     /// Samples checked (every millisecond and the waypoints), and passes needed until all passed.
     pub checked_samples: usize,
     pub passes: usize,
+    /// Wall time of the timing, verification included (s).
+    pub time_s: f64,
 }
 
 /// Pieces of the grid in `s` (about; each segment gets at least one).
@@ -186,6 +188,7 @@ pub fn time_with_speed_limit(
     limit: &SpeedLimit,
     waypoints: usize,
 ) -> Result<(TimedTrajectory, SpeedProfile)> {
+    let started = std::time::Instant::now();
     let n = model.dof();
     if waypoints < 2 || limits.max_velocity.len() != n || limits.max_acceleration.len() != n {
         return Err(Error::Invalid("speed-limited timing needs 2 waypoints or more and limits for every joint".into()));
@@ -272,6 +275,7 @@ pub fn time_with_speed_limit(
             let mut profile = profile;
             profile.worst_ratio = worst.0;
             profile.duration_without_limit_s = unlimited;
+            profile.time_s = started.elapsed().as_secs_f64();
             profile.checked_samples = samples;
             profile.passes = passes;
             return Ok((trajectory, profile));
@@ -417,6 +421,7 @@ impl TimeLaw {
             duration_without_limit_s: f64::NAN,
             checked_samples: 0,
             passes: 0,
+            time_s: 0.0,
         };
         Ok((TimedTrajectory { positions, times }, profile))
     }
