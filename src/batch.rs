@@ -1,10 +1,13 @@
 //! Many configurations at once, in parallel (rayon), one workspace per worker thread.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::reflected_mass::{reflected_mass, reflected_mass_gradient, ReflectedMass, RmOptions};
+use crate::kinematics::{forward_kinematics, tip_pose};
+use crate::reflected_mass::{
+    reflected_mass, reflected_mass_gradient, worst_case, ReflectedMass, RmOptions, WorstCase,
+};
 use crate::robot::{BodyPoint, RobotModel};
 use crate::workspace::Workspace;
 
@@ -53,6 +56,36 @@ pub fn reflected_mass_gradient_batch(
         .collect()
 }
 
+/// Worst-case direction and its RM for each configuration (row-major, `dof` values per row).
+pub fn worst_case_batch(
+    model: &RobotModel,
+    configurations: &[f64],
+    point: &BodyPoint,
+    options: &RmOptions,
+) -> Result<Vec<WorstCase>> {
+    rows(model, configurations)?;
+    configurations
+        .par_chunks(model.dof())
+        .map_init(|| Workspace::new(model), |ws, q| worst_case(model, ws, q, point, options))
+        .collect()
+}
+
+/// World placement (rotation, position) of the tip link frame for each configuration.
+pub fn tip_pose_batch(model: &RobotModel, configurations: &[f64]) -> Result<Vec<(Matrix3<f64>, Vector3<f64>)>> {
+    rows(model, configurations)?;
+    configurations
+        .par_chunks(model.dof())
+        .map_init(
+            || Workspace::new(model),
+            |ws, q| {
+                model.check_configuration(q)?;
+                forward_kinematics(model, ws, q);
+                Ok(tip_pose(model, ws))
+            },
+        )
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -79,5 +112,13 @@ mod tests {
             assert_eq!(&g[..], &grads[i * 6..i * 6 + 6]);
         }
         assert!(reflected_mass_batch(&model, &qs[..7], &u, &tip, &opts).is_err());
+        let worst = worst_case_batch(&model, &qs, &tip, &opts).unwrap();
+        let poses = tip_pose_batch(&model, &qs).unwrap();
+        for (i, q) in qs.chunks(6).enumerate() {
+            assert_eq!(worst_case(&model, &mut ws, q, &tip, &opts).unwrap(), worst[i]);
+            forward_kinematics(&model, &mut ws, q);
+            assert_eq!(tip_pose(&model, &ws), poses[i]);
+        }
+        assert!(tip_pose_batch(&model, &[f64::NAN; 6]).is_err());
     }
 }
