@@ -74,7 +74,8 @@ class ReflectedMassObjective(ob.OptimizationObjective):
 
     Both ``stateCost`` and ``motionCost`` are overridden (in ompl 2.0.1 an override of ``stateCost`` on
     ``StateCostIntegralObjective`` is ignored) and evaluated in Rust with the C++ objective's per-state cache.
-    States the model cannot evaluate cost infinity.
+    States the model cannot evaluate cost infinity. (ompl 2.0.1 cannot take a cost-to-go heuristic from Python,
+    so unlike the C++ objective this one has none: the informed planners fall back to OMPL's trivial bound.)
 
     ``rm_normalization``: ``"auto"`` (from the robot's RM range along ``direction``), ``"paper"`` (RM / 1 kg) or
     ``(offset, scale)``. ``link`` and ``point`` move the evaluation point off the tip.
@@ -102,14 +103,6 @@ class ReflectedMassObjective(ob.OptimizationObjective):
         self.direction = np.array(direction, dtype=float) / np.linalg.norm(direction)
         self.maximize = bool(maximize)
         self.at_tip = link is None and (point is None or not np.any(point))
-
-        def cost_to_go(state, goal, core=core):
-            # The C++ objective's heuristic: beta x the tip's distance beyond a TipPositionGoal's tolerance.
-            if isinstance(goal, TipPositionGoal) and goal.robot is robot:
-                return _Cost(core.tip_cost_to_go(state, goal.position, goal.getThreshold()))
-            return _Cost(0.0)
-
-        self.setCostToGoHeuristic(cost_to_go)
 
     def stateCost(self, s):  # noqa: N802 - OMPL's name
         """Cost density ``beta + (1 - beta) r(q)`` at state ``s``."""

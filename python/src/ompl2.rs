@@ -7,12 +7,14 @@
 //!
 //! # Reading OMPL states without a Python call
 //! RRT* calls `motionCost` hundreds of times per iteration, so the costs read the joint values straight from the
-//! C++ state behind the nanobind object (`RealVectorStateSpace::StateType` starts with `double *values`), the
-//! way nanobind's own `inst_ptr` finds it. That layout is checked once per accessor on a probe state; where the
-//! check fails (another nanobind version), states are read and written through `state[0:n]` instead.
+//! C++ state behind the nanobind object (`RealVectorStateSpace::StateType` holds `double *values` after its vtable pointer), the
+//! way nanobind's own `inst_ptr` finds it. That layout is checked once per accessor, on the first state it sees,
+//! against `state[0:n]`; where the check fails (another nanobind version), states are read and written through
+//! `state[0:n]` instead.
 
 use std::ffi::{c_char, c_ulong, c_void};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
 
 use nalgebra::Vector3;
@@ -67,10 +69,15 @@ fn ompl_base(py: Python<'_>) -> PyResult<Bound<'_, PyModule>> {
 /// Reads and writes the joint values of `RealVectorStateSpace` states of one dimension.
 struct StateAccess {
     dof: usize,
-    /// `ompl.base.RealVectorStateType` when its layout passed the probe: states of exactly this type are read
-    /// through the C++ pointer.
-    direct_type: Option<Py<PyType>>,
+    /// `ompl.base.RealVectorStateType`: states of exactly this type are read through the C++ pointer once the
+    /// layout has passed the check on the first such state.
+    state_type: Option<Py<PyType>>,
+    layout: AtomicU8,
 }
+
+const LAYOUT_UNCHECKED: u8 = 0;
+const LAYOUT_DIRECT: u8 = 1;
+const LAYOUT_PYTHON: u8 = 2;
 
 impl StateAccess {
     /// For the states of `space` (a `StateSpace` or `SpaceInformation`), which must have `dof` dimensions.
@@ -85,26 +92,17 @@ impl StateAccess {
                 "the state space has dimension {dimension}, but the robot has {dof} joints"
             )));
         }
-        let mut access = StateAccess { dof, direct_type: None };
-        let state_type = ompl_base(py)?.getattr("RealVectorStateType")?.cast_into::<PyType>()?;
-        let probe = space.call_method0("allocState")?;
-        if probe.get_type().is(&state_type) {
-            let written: Vec<f64> = (0..dof).map(|k| 0.25 + k as f64).collect();
-            access.write_slow(&probe, &written)?;
-            // SAFETY: `probe` is a live RealVectorStateType of `dof` values (the space says so).
-            let through_pointer = unsafe { Self::values_pointer(&probe) }
-                .map(|p| unsafe { std::slice::from_raw_parts(p, dof) }.to_vec());
-            if through_pointer.as_deref() == Some(&written[..]) {
-                let mirrored: Vec<f64> = written.iter().map(|v| -v).collect();
-                // SAFETY: as above; the pointer was just checked against the Python view of the same values.
-                unsafe { std::ptr::copy_nonoverlapping(mirrored.as_ptr(), Self::values_pointer(&probe).unwrap(), dof) };
-                if access.read_slow(&probe)? == mirrored {
-                    access.direct_type = Some(state_type.unbind());
-                }
-            }
-        }
-        space.call_method1("freeState", (probe,))?;
-        Ok(access)
+        let state_type = ompl_base(py)?.getattr("RealVectorStateType").ok().and_then(|t| t.cast_into::<PyType>().ok());
+        Ok(StateAccess { dof, state_type: state_type.map(Bound::unbind), layout: AtomicU8::new(LAYOUT_UNCHECKED) })
+    }
+
+    /// Whether the C++ pointer of `state` (a RealVectorStateType) shows the same values as `state[0:n]`.
+    fn layout_matches(&self, state: &Bound<'_, PyAny>) -> bool {
+        let Ok(through_python) = self.read_slow(state) else { return false };
+        // SAFETY: `state` is a live RealVectorStateType of a space with `dof` dimensions.
+        let Some(pointer) = (unsafe { Self::values_pointer(state) }) else { return false };
+        let through_pointer = unsafe { std::slice::from_raw_parts(pointer, self.dof) };
+        through_pointer.iter().zip(&through_python).all(|(a, b)| a.to_bits() == b.to_bits())
     }
 
     /// `values` of the C++ `RealVectorStateSpace::StateType` behind `state`.
@@ -116,17 +114,26 @@ impl StateAccess {
         if object.is_null() {
             return None;
         }
-        let values = object.cast::<*mut f64>().read();
+        // `State` has a virtual destructor: `double *values` follows the vtable pointer.
+        let values = object.cast::<u8>().add(std::mem::size_of::<*const c_void>()).cast::<*mut f64>().read();
         (!values.is_null()).then_some(values)
     }
 
-    fn direct<'py>(&self, state: &Bound<'py, PyAny>) -> Option<*mut f64> {
-        let direct_type = self.direct_type.as_ref()?;
-        if !state.get_type().is(direct_type.bind(state.py())) {
+    fn direct(&self, state: &Bound<'_, PyAny>) -> Option<*mut f64> {
+        let state_type = self.state_type.as_ref()?;
+        if !state.get_type().is(state_type.bind(state.py())) {
             return None;
         }
-        // SAFETY: the type is exactly RealVectorStateType, whose layout passed the probe.
-        unsafe { Self::values_pointer(state) }
+        let layout = match self.layout.load(Ordering::Relaxed) {
+            LAYOUT_UNCHECKED => {
+                let layout = if self.layout_matches(state) { LAYOUT_DIRECT } else { LAYOUT_PYTHON };
+                self.layout.store(layout, Ordering::Relaxed);
+                layout
+            }
+            layout => layout,
+        };
+        // SAFETY: the type is exactly RealVectorStateType, whose layout passed the check.
+        (layout == LAYOUT_DIRECT).then(|| unsafe { Self::values_pointer(state) }).flatten()
     }
 
     fn slice<'py>(&self, py: Python<'py>) -> Bound<'py, PySlice> {
@@ -145,16 +152,6 @@ impl StateAccess {
 
     fn write_slow(&self, state: &Bound<'_, PyAny>, values: &[f64]) -> PyResult<()> {
         state.set_item(self.slice(state.py()), PyList::new(state.py(), values)?)
-    }
-
-    /// The state's joint values into `out` (`dof` long).
-    fn read(&self, state: &Bound<'_, PyAny>, out: &mut [f64]) -> PyResult<()> {
-        match self.direct(state) {
-            // SAFETY: `dof` values: the space's dimension was checked when the accessor was made.
-            Some(p) => out.copy_from_slice(unsafe { std::slice::from_raw_parts(p, self.dof) }),
-            None => out.copy_from_slice(&self.read_slow(state)?),
-        }
-        Ok(())
     }
 
     fn write(&self, state: &Bound<'_, PyAny>, values: &[f64]) -> PyResult<()> {
@@ -198,16 +195,21 @@ impl Joints {
 /// Read a state or, for calls from Python with arrays, a `(dof,)` array.
 fn read_joints(access: &StateAccess, robot: Option<&Robot>, value: &Bound<'_, PyAny>) -> PyResult<Joints> {
     let mut joints = Joints::new(access.dof);
-    if access.direct(value).is_none() && value.cast::<numpy::PyUntypedArray>().is_ok() {
-        if let Some(robot) = robot {
-            if let Configurations::One(q) = robot.configurations(value)? {
-                joints.values().copy_from_slice(q.as_slice()?);
-                return Ok(joints);
-            }
-            return Err(PyValueError::new_err("expected one configuration of shape (dof,)"));
-        }
+    if let Some(pointer) = access.direct(value) {
+        // SAFETY: `dof` values: the space's dimension was checked when the accessor was made.
+        joints.values().copy_from_slice(unsafe { std::slice::from_raw_parts(pointer, access.dof) });
+        return Ok(joints);
     }
-    access.read(value, joints.values())?;
+    if let (Some(robot), true) = (robot, value.cast::<numpy::PyUntypedArray>().is_ok()) {
+        return match robot.configurations(value)? {
+            Configurations::One(q) => {
+                joints.values().copy_from_slice(q.as_slice()?);
+                Ok(joints)
+            }
+            Configurations::Many(..) => Err(PyValueError::new_err("expected one configuration of shape (dof,)")),
+        };
+    }
+    joints.values().copy_from_slice(&access.read_slow(value)?);
     Ok(joints)
 }
 
@@ -322,10 +324,10 @@ impl ObjectiveCore {
         self.objective.cache_statistics()
     }
 
-    /// Whether states are read through the C++ pointer (false: through `state[0:n]`).
+    /// Whether states are read through the C++ pointer (false: through `state[0:n]`, or no state seen yet).
     #[getter]
     fn direct_state_access(&self) -> bool {
-        self.access.direct_type.is_some()
+        self.access.layout.load(Ordering::Relaxed) == LAYOUT_DIRECT
     }
 }
 
