@@ -141,9 +141,10 @@ impl StateAccess {
     }
 
     fn read_slow(&self, state: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
-        let values: Vec<f64> = state.get_item(self.slice(state.py()))?.extract().map_err(|_| {
-            PyTypeError::new_err(format!("expected an OMPL RealVectorStateSpace state, got {}", type_name(state)))
-        })?;
+        let values: Vec<f64> =
+            state.get_item(self.slice(state.py())).and_then(|v| v.extract().map_err(PyErr::from)).map_err(|_| {
+                PyTypeError::new_err(format!("expected an OMPL RealVectorStateSpace state, got {}", type_name(state)))
+            })?;
         if values.len() != self.dof {
             return Err(PyValueError::new_err(format!("expected a state of {} values, got {}", self.dof, values.len())));
         }

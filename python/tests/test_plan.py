@@ -1,0 +1,150 @@
+"""rmplan.plan: the command line's JSON (keys and values), the C++ objective's path cost, seed paths, and
+Ctrl-C."""
+
+import json
+import signal
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import ompl.base as ob
+import pytest
+
+import rmplan
+import rmplan.ompl as rom
+from conftest import PAPER_GOAL, PAPER_SCENE, PAPER_START, ROOT, UR5, cli, numbers
+
+# The iteration budget binds (not the clock), so the command line and Python plan the same path.
+BUDGET = dict(iterations=120, time=60.0, seed=3)
+TIMING_KEYS = {"planning_time_s", "first_solution_time_s"}
+
+
+def cli_plan(tmp_path, *extra):
+    out = tmp_path / "plan.json"
+    cli("plan", "--robot", str(UR5), f"--start={numbers(PAPER_START)}", f"--goal-position={numbers(PAPER_GOAL)}",
+        "--direction=1,0,0", "--scene", str(PAPER_SCENE), f"--iterations={BUDGET['iterations']}",
+        f"--time={BUDGET['time']}", f"--seed={BUDGET['seed']}", "--out", str(out), *extra)
+    return json.loads(out.read_text())
+
+
+def assert_same(ours, theirs, path=""):
+    if isinstance(theirs, dict):
+        assert set(ours) == set(theirs), path
+        for key in theirs:
+            if key not in TIMING_KEYS:
+                assert_same(ours[key], theirs[key], f"{path}.{key}")
+    elif isinstance(theirs, list) and theirs and all(isinstance(v, (int, float)) or isinstance(v, list) for v in theirs):
+        assert isinstance(ours, np.ndarray), path
+        np.testing.assert_array_equal(ours, np.array(theirs, dtype=float), err_msg=path)
+    else:
+        assert ours == theirs, path
+
+
+@pytest.fixture(scope="module")
+def planned(ur5):
+    return rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], scene=PAPER_SCENE, **BUDGET)
+
+
+def test_plan_equals_the_command_line(planned, tmp_path):
+    theirs = cli_plan(tmp_path)
+    assert_same(planned, theirs)
+    assert planned["positions"].shape == (48, 6) and planned["tip_positions"].shape == (48, 3)
+    assert planned["planner"] == "rrtstar-rm" and planned["goal_error_m"] < 0.005
+
+
+def test_path_cost_equals_the_objective_of_rmplan_ompl(ur5, planned):
+    # The command line plans with the C++ rmplan::ReflectedMassObjective; its path cost is the sum of the
+    # motion costs over the planner's own path, which rmplan.ompl's objective must reproduce.
+    space = rom.joint_space(ur5)
+    si = ob.SpaceInformation(space)
+    si.setStateValidityChecker(lambda state: True)
+    si.setup()
+    objective = rom.ReflectedMassObjective(si, ur5, [1, 0, 0], beta=planned["beta"])
+    states = []
+    for node in planned["path_nodes"]:
+        state = si.allocState()
+        for k, v in enumerate(node):
+            state[k] = float(v)
+        states.append(state)
+    total = 0.0
+    for a, b in zip(states, states[1:]):
+        total += objective.motionCost(a, b).value()
+    assert objective.direct_state_access
+    assert total == pytest.approx(planned["path_cost"], rel=1e-12)
+    # Arrays give the same costs as OMPL states.
+    assert objective.motionCost(planned["path_nodes"][0], planned["path_nodes"][1]).value() == \
+        objective.motionCost(states[0], states[1]).value()
+    # stateCost is beta + (1 - beta) r(q) with the resolved normalisation, r from the core's RM.
+    offset, scale = objective.normalization
+    rm = ur5.reflected_mass(planned["path_nodes"][1], [1, 0, 0])
+    expected = planned["beta"] + (1 - planned["beta"]) * max(0.0, rm - offset) / scale
+    assert objective.stateCost(states[1]).value() == pytest.approx(expected, rel=1e-14)
+    assert objective.reflected_mass(states[1]) == rm
+
+
+def test_options_reach_the_planner(ur5, planned, tmp_path):
+    seeded = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], scene=PAPER_SCENE, seed_paths=[planned],
+                         waypoints=20, beta=0.5, rm_normalization="paper", **BUDGET)
+    path_file = tmp_path / "seed.json"
+    path_file.write_text(json.dumps({"joint_names": planned["joint_names"],
+                                     "positions": planned["positions"].tolist()}))
+    theirs = cli_plan(tmp_path, f"--seed-path={path_file}", "--waypoints=20", "--beta=0.5",
+                      "--rm-normalization=paper")
+    assert_same(seeded, theirs)
+    assert seeded["positions"].shape == (20, 6) and seeded["beta"] == 0.5
+    maximized = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="rrtstar", maximize=True, beta=0.5,
+                            iterations=400, time=60.0, seed=2)
+    assert maximized["maximize"] and maximized["planner"] == "rrtstar"
+
+
+def test_other_planners(ur5):
+    line = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", scene=PAPER_SCENE)
+    assert line["planner"] == "clik-rm" and line["goal_error_m"] < 0.005
+    diffusion = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="dm-rm", scene=PAPER_SCENE, batch=8)
+    assert diffusion["planner"] == "dm-rm" and diffusion["diffusion"]["batch"] == 8
+    assert set(rmplan.planner_names()) >= {"rrtstar", "rrtstar-rm", "dm", "dm-rm", "clik-rm"}
+
+
+def test_ctrl_c_interrupts_planning():
+    # A long plan in a child process: SIGINT must end it with KeyboardInterrupt long before its budget.
+    code = textwrap.dedent(f"""
+        import sys, rmplan
+        robot = rmplan.Robot.from_urdf({str(UR5)!r})
+        print("planning", flush=True)
+        try:
+            rmplan.plan(robot, {PAPER_START.tolist()}, {PAPER_GOAL.tolist()}, [1, 0, 0], time=300.0, runs=1)
+        except KeyboardInterrupt:
+            print("interrupted", flush=True)
+            sys.exit(3)
+    """)
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, cwd=ROOT)
+    assert child.stdout.readline().strip() == "planning"
+    try:
+        import time
+        time.sleep(1.0)  # inside plan()
+        child.send_signal(signal.SIGINT)
+        out, _ = child.communicate(timeout=120)  # far below the 300 s budget
+    finally:
+        child.kill()
+    assert child.returncode == 3 and "interrupted" in out
+
+
+def test_planning_releases_the_gil(ur5):
+    import threading
+
+    ticks = []
+    done = threading.Event()
+
+    def count():
+        while not done.is_set():
+            ticks.append(1)
+            done.wait(0.01)
+
+    counter = threading.Thread(target=count)
+    counter.start()
+    rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], time=0.5, runs=1)
+    done.set()
+    counter.join()
+    # The counter ticks every 10 ms while the plan holds no GIL; with the GIL held it could tick once or twice.
+    assert len(ticks) > 10
