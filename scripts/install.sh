@@ -4,7 +4,8 @@
 # reachable, so this script checks for it rather than installing it.
 set -euo pipefail
 
-packages=(build-essential pkg-config cmake libompl-dev libfcl-dev libeigen3-dev fonts-dejavu-core)
+# python3-venv: the Python package's tests run in a virtual environment (scripts/python_tests.sh).
+packages=(build-essential pkg-config cmake libompl-dev libfcl-dev libeigen3-dev fonts-dejavu-core python3 python3-venv)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
