@@ -5,8 +5,9 @@
    the same loop with OMPL's PathLengthOptimizationObjective (all C++) and with a Python objective that returns
    a constant (Python's own floor).
 2. RRT* iterations per second with rmplan.ompl.ReflectedMassObjective against the same RRT* with OMPL's
-   PathLengthOptimizationObjective: the paper task with rmplan's CLIK sampler, goal and scene, and a bare
-   problem (uniform sampler, no obstacles) where the objective is all there is.
+   PathLengthOptimizationObjective (and with path length returned through a Python override, Python's floor):
+   the paper task with rmplan's CLIK sampler, goal and scene, and a bare problem (uniform sampler, no obstacles)
+   where the objective is all there is.
 3. Batch RM, gradient, worst case and forward kinematics of 10^5 UR5 configurations from numpy.
 
 Run: ``python python/bench/bench_python.py [--seconds S] [--repeats N]``.
@@ -43,6 +44,20 @@ class ConstantObjective(ob.OptimizationObjective):
 
     def motionCost(self, a, b):  # noqa: N802
         return ob.Cost(1.0)
+
+
+class PythonPathLength(ob.OptimizationObjective):
+    """Python's floor for RRT*: joint-space path length, computed by OMPL but returned through a Python override."""
+
+    def __init__(self, si):
+        super().__init__(si)
+        self._distance = si.distance
+
+    def stateCost(self, s):  # noqa: N802
+        return ob.Cost(1.0)
+
+    def motionCost(self, a, b):  # noqa: N802
+        return ob.Cost(self._distance(a, b))
 
 
 def best_of(repeats, run):
@@ -84,8 +99,10 @@ def iterations_per_second(robot, seconds):
     for label, kwargs in [("paper task: CLIK sampler, goal, scene", {}), ("bare: uniform sampler, no obstacles",
                                                                            {"sampler": False, "scene": False})]:
         rates = {}
-        for objective in ("path-length", "rm"):
-            si, pdef, _, _ = paper_problem(robot, objective=objective, **kwargs)
+        for objective in ("path-length", "python-path-length", "rm"):
+            si, pdef, _, _ = paper_problem(robot, objective="rm" if objective == "rm" else "path-length", **kwargs)
+            if objective == "python-path-length":
+                pdef.setOptimizationObjective(PythonPathLength(si))
             planner = og.RRTstar(si)
             planner.setRange(0.5)
             planner.setProblemDefinition(pdef)
@@ -95,7 +112,8 @@ def iterations_per_second(robot, seconds):
             elapsed = time.perf_counter() - t
             rates[objective] = planner.numIterations() / elapsed
         ratio = rates["path-length"] / rates["rm"]
-        print(f"   {label:<40} path length {rates['path-length']:8.0f}/s, RM {rates['rm']:8.0f}/s: {ratio:.2f}x")
+        print(f"   {label:<40} path length {rates['path-length']:6.0f}/s, path length in Python "
+              f"{rates['python-path-length']:6.0f}/s, RM {rates['rm']:6.0f}/s: {ratio:.2f}x fewer with RM")
 
 
 def batches(robot, repeats):
