@@ -5,9 +5,7 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, tip_pose};
-use crate::reflected_mass::{
-    reflected_mass, reflected_mass_gradient, worst_case, ReflectedMass, RmOptions, WorstCase,
-};
+use crate::reflected_mass::{reflected_mass, reflected_mass_gradient, worst_case, ReflectedMass, RmOptions, WorstCase};
 use crate::robot::{BodyPoint, RobotModel};
 use crate::workspace::Workspace;
 

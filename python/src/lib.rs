@@ -19,7 +19,9 @@ pub(crate) fn to_py_err(error: rmplan::Error) -> PyErr {
     use rmplan::Error;
     let message = error.to_string();
     match &error {
-        Error::UrdfRead { path, .. } | Error::Io { path, .. } if !path.exists() => PyFileNotFoundError::new_err(message),
+        Error::UrdfRead { path, .. } | Error::Io { path, .. } if !path.exists() => {
+            PyFileNotFoundError::new_err(message)
+        }
         Error::Invalid(text) if text.starts_with("no solution") => PyRuntimeError::new_err(message),
         _ => PyValueError::new_err(message),
     }

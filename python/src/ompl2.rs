@@ -146,7 +146,11 @@ impl StateAccess {
                 PyTypeError::new_err(format!("expected an OMPL RealVectorStateSpace state, got {}", type_name(state)))
             })?;
         if values.len() != self.dof {
-            return Err(PyValueError::new_err(format!("expected a state of {} values, got {}", self.dof, values.len())));
+            return Err(PyValueError::new_err(format!(
+                "expected a state of {} values, got {}",
+                self.dof,
+                values.len()
+            )));
         }
         Ok(values)
     }
@@ -287,12 +291,7 @@ impl ObjectiveCore {
 
     /// Admissible lower bound on the cost from `state` to "tip within `tolerance` of `goal`" (0 when RM is
     /// evaluated away from the tip).
-    fn tip_cost_to_go(
-        &self,
-        state: &Bound<'_, PyAny>,
-        goal: &Bound<'_, PyAny>,
-        tolerance: f64,
-    ) -> PyResult<f64> {
+    fn tip_cost_to_go(&self, state: &Bound<'_, PyAny>, goal: &Bound<'_, PyAny>, tolerance: f64) -> PyResult<f64> {
         if !self.at_tip {
             return Ok(0.0);
         }
@@ -793,7 +792,8 @@ fn set_state_sampler_allocator(
     // A weak reference: the allocator lives in the space, and a strong one would keep the space alive forever.
     let weak_space = PyModule::import(py, "weakref")?.getattr("ref")?.call1((space,))?;
     let context = PyTuple::new(py, [allocator.clone(), weak_space])?;
-    let callbacks = SamplerCallbacks { context: context.into_ptr().cast(), make: make_sampler, release: release_object };
+    let callbacks =
+        SamplerCallbacks { context: context.into_ptr().cast(), make: make_sampler, release: release_object };
     let path = std::ffi::CString::new(libompl).map_err(|_| PyValueError::new_err("bad library path"))?;
     let mut error = [0 as c_char; 512];
     // SAFETY: the callbacks match the C++ declarations; the C++ side takes over the context reference.

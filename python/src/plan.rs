@@ -81,7 +81,9 @@ fn seed_path(robot: &Robot, value: &Bound<'_, PyAny>) -> PyResult<JointTrajector
 
 fn rows(robot: &Robot, value: &Bound<'_, PyAny>) -> PyResult<Vec<Vec<f64>>> {
     match robot.configurations(value)? {
-        Configurations::Many(array, _) => Ok(array.as_slice()?.chunks(robot.model.dof()).map(<[f64]>::to_vec).collect()),
+        Configurations::Many(array, _) => {
+            Ok(array.as_slice()?.chunks(robot.model.dof()).map(<[f64]>::to_vec).collect())
+        }
         Configurations::One(_) => Err(PyValueError::new_err("a seed path must have shape (M, dof)")),
     }
 }
@@ -108,7 +110,9 @@ fn to_python<'py>(py: Python<'py>, value: &serde_json::Value) -> PyResult<Bound<
             if let Some(matrix) = matrix.filter(|m| m.iter().all(|row| row.len() == m[0].len())) {
                 let (r, c) = (matrix.len(), matrix[0].len());
                 let flat: Vec<f64> = matrix.into_iter().flatten().collect();
-                return Ok(PyArray2::from_owned_array(py, Array2::from_shape_vec((r, c), flat).expect("r × c")).into_any());
+                return Ok(
+                    PyArray2::from_owned_array(py, Array2::from_shape_vec((r, c), flat).expect("r × c")).into_any()
+                );
             }
             let list = PyList::empty(py);
             for item in items {
@@ -166,10 +170,15 @@ pub fn plan<'py>(
     rm_guidance: Option<f64>,
     goal_guidance: Option<f64>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let direction = unit_direction(vector3(direction, "direction").map_err(|_| to_py_err(rmplan::Error::BadDirection))?)
-        .map_err(to_py_err)?;
-    let mut spec =
-        PlanSpec::new(robot.urdf.clone(), self::start(robot, start)?, point(goal_position, "goal_position")?, direction);
+    let direction =
+        unit_direction(vector3(direction, "direction").map_err(|_| to_py_err(rmplan::Error::BadDirection))?)
+            .map_err(to_py_err)?;
+    let mut spec = PlanSpec::new(
+        robot.urdf.clone(),
+        self::start(robot, start)?,
+        point(goal_position, "goal_position")?,
+        direction,
+    );
     spec.base = robot.base.clone();
     spec.tip = robot.tip.clone();
     spec.goal_tolerance = goal_tolerance;

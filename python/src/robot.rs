@@ -108,8 +108,8 @@ impl Robot {
     #[pyo3(signature = (path, base=None, tip=None))]
     fn from_urdf(path: PathBuf, base: Option<String>, tip: Option<String>) -> PyResult<Robot> {
         require_file(&path, "URDF file")?;
-        let model = RobotModel::from_urdf_file(&path, &ChainSpec::new(base.as_deref(), tip.as_deref()))
-            .map_err(to_py_err)?;
+        let model =
+            RobotModel::from_urdf_file(&path, &ChainSpec::new(base.as_deref(), tip.as_deref())).map_err(to_py_err)?;
         Ok(Robot::new(model, path, base, tip))
     }
 
@@ -196,10 +196,14 @@ impl Robot {
                     let rm = self
                         .with_workspace(|ws| reflected_mass_gradient(model, ws, q, &u, &at, &options, &mut gradient))
                         .map_err(to_py_err)?;
-                    Ok(PyTuple::new(py, [rm.value.into_pyobject(py)?.into_any(), PyArray1::from_vec(py, gradient).into_any()])?
-                        .into_any())
+                    Ok(PyTuple::new(
+                        py,
+                        [rm.value.into_pyobject(py)?.into_any(), PyArray1::from_vec(py, gradient).into_any()],
+                    )?
+                    .into_any())
                 } else {
-                    let rm = self.with_workspace(|ws| reflected_mass(model, ws, q, &u, &at, &options)).map_err(to_py_err)?;
+                    let rm =
+                        self.with_workspace(|ws| reflected_mass(model, ws, q, &u, &at, &options)).map_err(to_py_err)?;
                     Ok(rm.value.into_pyobject(py)?.into_any())
                 }
             }
@@ -215,8 +219,7 @@ impl Robot {
                     Ok(PyTuple::new(py, [values.into_any(), PyArray2::from_owned_array(py, gradients).into_any()])?
                         .into_any())
                 } else {
-                    let values =
-                        py.detach(|| reflected_mass_batch(model, qs, &u, &at, &options)).map_err(to_py_err)?;
+                    let values = py.detach(|| reflected_mass_batch(model, qs, &u, &at, &options)).map_err(to_py_err)?;
                     Ok(PyArray1::from_iter(py, values.iter().map(|rm| rm.value)).into_any())
                 }
             }
