@@ -72,6 +72,29 @@ def test_bad_files(tmp_path):
         rmplan.Robot.from_urdf(tmp_path)  # a directory
 
 
+def test_bad_scene_and_model_files(ur5, tmp_path):
+    not_json = tmp_path / "scene.json"
+    not_json.write_text("{ this is not a scene")
+    with pytest.raises(ValueError, match="scene.json"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, X, scene=not_json)
+    with pytest.raises(ValueError, match="scene.json"):
+        rom.SceneValidityChecker(rom_space_information(ur5), ur5, not_json)
+    not_a_model = tmp_path / "model.dm"
+    not_a_model.write_bytes(b"not a diffusion model")
+    with pytest.raises(ValueError, match="model.dm"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, X, planner="dm", model=not_a_model)
+    not_a_trajectory = tmp_path / "seed.json"
+    not_a_trajectory.write_text("[1, 2, 3]")
+    with pytest.raises(ValueError, match="not a trajectory"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, X, seed_paths=[not_a_trajectory])
+
+
+def rom_space_information(robot):
+    si = ob.SpaceInformation(rom.joint_space(robot))
+    si.setStateValidityChecker(lambda state: True)
+    return si
+
+
 def test_bad_plan_inputs(ur5, tmp_path):
     with pytest.raises(ValueError, match="unknown planner 'rrt'"):
         rmplan.plan(ur5, PAPER_START, PAPER_GOAL, X, planner="rrt")
