@@ -706,6 +706,9 @@ extern "C" {
 }
 
 fn write_message(message: &str, buffer: *mut c_char, size: c_ulong) {
+    if buffer.is_null() || size == 0 {
+        return;
+    }
     let bytes = message.as_bytes();
     let n = bytes.len().min(size as usize - 1);
     // SAFETY: the C++ caller passes a buffer of `size` bytes.
