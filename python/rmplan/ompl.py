@@ -289,11 +289,12 @@ def clik_state_sampler_allocator(
 
 
 class TipPositionGoal(ob.GoalSampleableRegion):
-    """"Tip within ``tolerance`` of ``position``", sampled by CLIK like the C++ ``rmplan::TipPositionGoal``: the
-    first goal sample from the known configuration whose tip is nearest, later ones from random perturbations of
-    earlier samples (other states on the same IK branch), then from random configurations; every other sample
-    uses the solver's nullspace RM descent. A sample counts when, within the bounds, it satisfies the goal, is
-    valid and differs from earlier samples; a failed sample lies outside the bounds (planners reject it)."""
+    """The goal region "tip within ``tolerance`` of ``position``", sampled by CLIK like the C++
+    ``rmplan::TipPositionGoal``: the first goal sample from the known configuration whose tip is nearest, later
+    ones from random perturbations of earlier samples (other states on the same IK branch), then from random
+    configurations; every other sample uses the solver's nullspace RM descent. A sample counts when, within the
+    bounds, it satisfies the goal, is valid and differs from earlier samples; a failed sample lies outside the
+    bounds (planners reject it). ``seed``: the random restarts' own numbers."""
 
     #: Goal samples planners may take (OMPL's planners loop over ``maxSampleCount`` of them).
     DEFAULT_MAX_SAMPLE_COUNT = 10
