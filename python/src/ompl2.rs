@@ -141,10 +141,9 @@ impl StateAccess {
     }
 
     fn read_slow(&self, state: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
-        let values: Vec<f64> =
-            state.get_item(self.slice(state.py())).and_then(|v| v.extract().map_err(PyErr::from)).map_err(|_| {
-                PyTypeError::new_err(format!("expected an OMPL RealVectorStateSpace state, got {}", type_name(state)))
-            })?;
+        let values: Vec<f64> = state.get_item(self.slice(state.py())).and_then(|v| v.extract()).map_err(|_| {
+            PyTypeError::new_err(format!("expected an OMPL RealVectorStateSpace state, got {}", type_name(state)))
+        })?;
         if values.len() != self.dof {
             return Err(PyValueError::new_err(format!(
                 "expected a state of {} values, got {}",
@@ -474,7 +473,10 @@ impl ClikSamplerCore {
     ) -> PyResult<ClikSamplerCore> {
         let dof = clik.get().robot.get().model.dof();
         let access = StateAccess::new(space, dof)?;
-        if lower.len() != dof || upper.len() != dof || lower.iter().zip(&upper).any(|(l, u)| !(l <= u)) {
+        if lower.len() != dof
+            || upper.len() != dof
+            || lower.iter().zip(&upper).any(|(l, u)| l.partial_cmp(u).is_none_or(|o| o.is_gt()))
+        {
             return Err(PyValueError::new_err(format!("bounds must be {dof} pairs with lower <= upper")));
         }
         if lower.iter().chain(&upper).any(|v| !v.is_finite()) {
@@ -531,8 +533,8 @@ impl ClikSamplerCore {
         }
         let mut p = self.progress();
         p.fallbacks += 1;
-        for k in 0..dof {
-            q[k] = p.rng.random_range(self.lower[k]..=self.upper[k]);
+        for (k, v) in q.iter_mut().enumerate() {
+            *v = p.rng.random_range(self.lower[k]..=self.upper[k]);
         }
         drop(p);
         self.access.write(state, &q)
@@ -543,9 +545,9 @@ impl ClikSamplerCore {
         let mut q = read_joints(&self.access, None, near)?;
         let q = q.values();
         let mut p = self.progress();
-        for k in 0..q.len() {
-            let (lo, hi) = ((q[k] - distance).max(self.lower[k]), (q[k] + distance).min(self.upper[k]));
-            q[k] = if lo < hi { p.rng.random_range(lo..=hi) } else { lo };
+        for (k, v) in q.iter_mut().enumerate() {
+            let (lo, hi) = ((*v - distance).max(self.lower[k]), (*v + distance).min(self.upper[k]));
+            *v = if lo < hi { p.rng.random_range(lo..=hi) } else { lo };
         }
         drop(p);
         self.clamp(q);

@@ -174,6 +174,7 @@ impl Robot {
     /// frame of `link`, or of the tip link when `link` is None). Near singularities the value saturates
     /// smoothly at `cap` (at most 2·cap).
     #[pyo3(signature = (q, u, grad=false, link=None, point=None, cap=DEFAULT_RM_CAP_KG))]
+    #[allow(clippy::too_many_arguments)]
     fn reflected_mass<'py>(
         &self,
         py: Python<'py>,
