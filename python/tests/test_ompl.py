@@ -100,3 +100,33 @@ def test_objective_evaluates_both_costs_in_rust(ur5):
     with pytest.raises(ValueError, match="beta"):
         rom.ReflectedMassObjective(si, ur5, [1, 0, 0], beta=-0.1)
     assert isinstance(objective, ob.OptimizationObjective)
+
+
+def test_gaussian_samples_stay_within_the_bounds(ur5):
+    si, _, _, _ = paper_problem(ur5, scene=False)
+    sampler = si.allocStateSampler()
+    mean, state = si.allocState(), si.allocState()
+    for k in range(6):
+        mean[k] = float(PAPER_START[k])
+    lower, upper = (np.array(b) for b in rom._rmplan.joint_space_bounds(ur5))
+    moved = []
+    for _ in range(20):
+        sampler.sampleGaussian(state, mean, 0.5)
+        q = rom.state_values(si.getStateSpace(), state)
+        assert np.all(q >= lower) and np.all(q <= upper)
+        moved.append(np.linalg.norm(q - PAPER_START))
+    assert 0.0 < np.mean(moved) < 5.0
+
+
+def test_maximizing_prefers_the_higher_rm(ur5):
+    space = rom.joint_space(ur5)
+    si = ob.SpaceInformation(space)
+    si.setStateValidityChecker(lambda state: True)
+    low = rom.ReflectedMassObjective(si, ur5, [1, 0, 0], beta=0.0)
+    high = rom.ReflectedMassObjective(si, ur5, [1, 0, 0], beta=0.0, maximize=True)
+    a = PAPER_START
+    b = np.array([0.0, -1.2, 1.6, -0.4, 1.571, 0.0])
+    heavier, lighter = (a, b) if ur5.reflected_mass(a, [1, 0, 0]) > ur5.reflected_mass(b, [1, 0, 0]) else (b, a)
+    assert low.stateCost(heavier).value() > low.stateCost(lighter).value()
+    assert high.stateCost(heavier).value() < high.stateCost(lighter).value()
+    assert high.maximize and not low.maximize
