@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The Python package's tests (python/tests/, pytest) in a virtual environment of their own (target/pyenv, made
 # here): maturin, pytest, numpy and PyPI ompl 2.0.1, then the package built from source with `pip install
-# ./python`. The package's Rust build shares the core's target directory, so the core is not compiled twice.
+# ./python`. The package's Rust build shares the core's target directory; pyo3 and numpy turn on a few more
+# features of shared crates, so cargo compiles the core (and burn) once more there, but only once.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 root="$(pwd)"
