@@ -46,9 +46,9 @@ __all__ = [
 _LIBOMPL = os.path.join(os.path.dirname(_ompl_package.__file__), "libompl.so")
 _Cost = ob.Cost
 
-#: Default distance weight of :class:`ReflectedMassObjective` (the paper's setting; the command line's
-#: rrtstar-rm uses 0.2).
-DEFAULT_BETA = 0.5
+#: Default distance weight of :class:`ReflectedMassObjective`: the C++ objective's and the command line's
+#: rrtstar-rm's (0.2, with RM normalised from the robot); the paper's is ``beta=0.5, rm_normalization="paper"``.
+DEFAULT_BETA = 0.2
 #: Joint-space weight of the travelled distance (m/rad), as in the C++ objective.
 DEFAULT_JOINT_WEIGHT = 0.05
 #: Joint travel (rad) between two motion checks of :func:`joint_space`, as in ``rmplan plan``.
