@@ -307,38 +307,68 @@ impl Row {
     }
 }
 
-/// The figures of one row, formatted: (waypoint RM, cumulative RM, change, last 5, goal error, jerk, duration,
-/// planning time, limits, failures).
-fn cells(row: &Row, rows: &[Row]) -> Vec<String> {
-    if row.plans.is_empty() {
-        let mut out = vec!["—".to_string(); 9];
-        out.push(format!("{}/{}", row.failures.len(), row.failures.len()));
-        return out;
+/// The statistics of one row's successful runs.
+struct Figures {
+    waypoint: super::bench::Stats,
+    cumulative: super::bench::Stats,
+    /// Mean cumulative RM over the baseline row's, minus 1.
+    change: Option<f64>,
+    last_five: f64,
+    goal: super::bench::Stats,
+    jerk: f64,
+    duration: f64,
+    time: super::bench::Stats,
+    /// The largest speed or acceleration ratio of any run.
+    limit: f64,
+}
+
+impl Row {
+    fn figures(&self, rows: &[Row]) -> Option<Figures> {
+        if self.plans.is_empty() {
+            return None;
+        }
+        let waypoint: Vec<f64> = self.plans.iter().flat_map(|p| p.rm.iter().copied()).collect();
+        let cumulative = stats(&self.values(|p| p.cumulative_rm));
+        let change = self
+            .baseline
+            .as_ref()
+            .and_then(|b| rows.iter().find(|r| r.task == self.task && &r.method == b))
+            .map(|b| cumulative.mean / b.mean(|p| p.cumulative_rm) - 1.0)
+            .filter(|v| v.is_finite());
+        Some(Figures {
+            waypoint: stats(&waypoint),
+            cumulative,
+            change,
+            last_five: self.mean(|p| p.last_five_mean_rm),
+            goal: stats(&self.values(|p| p.goal_error_m)),
+            jerk: self.mean(|p| p.summed_squared_jerk),
+            duration: self.mean(|p| p.duration_s),
+            time: stats(&self.values(|p| p.planning_time_s)),
+            limit: self.values(|p| p.max_velocity_ratio.max(p.max_acceleration_ratio)).into_iter().fold(0.0, f64::max),
+        })
     }
-    let waypoint: Vec<f64> = row.plans.iter().flat_map(|p| p.rm.iter().copied()).collect();
-    let (w, c) = (stats(&waypoint), stats(&row.values(|p| p.cumulative_rm)));
-    let change = row
-        .baseline
-        .as_ref()
-        .and_then(|b| rows.iter().find(|r| r.task == row.task && &r.method == b))
-        .map(|b| b.mean(|p| p.cumulative_rm))
-        .filter(|m| m.is_finite())
-        .map_or("—".to_string(), |m| format!("{:+.1}%", 100.0 * (c.mean / m - 1.0)));
-    let goal = stats(&row.values(|p| p.goal_error_m));
-    let jerk = stats(&row.values(|p| p.summed_squared_jerk));
-    let time = stats(&row.values(|p| p.planning_time_s));
-    let limit = row.values(|p| p.max_velocity_ratio.max(p.max_acceleration_ratio)).into_iter().fold(0.0, f64::max);
+}
+
+/// The cells of one row of the Markdown table.
+fn cells(row: &Row, rows: &[Row]) -> Vec<String> {
+    let failed = format!("{}/{}", row.failures.len(), row.failures.len() + row.plans.len());
+    let Some(f) = row.figures(rows) else {
+        let mut out = vec!["—".to_string(); 9];
+        out.push(failed);
+        return out;
+    };
+    let (w, c) = (&f.waypoint, &f.cumulative);
     vec![
         format!("{:.3} ± {:.3} ({:.3}–{:.3})", w.mean, w.std, w.min, w.max),
         format!("{:.2} ± {:.2} ({:.2}–{:.2})", c.mean, c.std, c.min, c.max),
-        change,
-        format!("{:.3}", row.mean(|p| p.last_five_mean_rm)),
-        format!("{:.2} / {:.2}", goal.mean * 1e3, goal.max * 1e3),
-        format!("{:.0}", jerk.mean),
-        format!("{:.2}", row.mean(|p| p.duration_s)),
-        format!("{:.2} ({:.2})", time.mean, time.max),
-        format!("{limit:.3}"),
-        format!("{}/{}", row.failures.len(), row.failures.len() + row.plans.len()),
+        f.change.map_or("—".to_string(), |v| format!("{:+.1}%", 100.0 * v)),
+        format!("{:.3}", f.last_five),
+        format!("{:.2} / {:.2}", f.goal.mean * 1e3, f.goal.max * 1e3),
+        format!("{:.0}", f.jerk),
+        format!("{:.2}", f.duration),
+        format!("{:.2} ({:.2})", f.time.mean, f.time.max),
+        format!("{:.3}", f.limit),
+        failed,
     ]
 }
 
@@ -376,24 +406,13 @@ fn csv_table(rows: &[Row]) -> String {
     );
     for row in rows {
         let runs = row.plans.len() + row.failures.len();
-        if row.plans.is_empty() {
+        let Some(f) = row.figures(rows) else {
             out += &format!("{},{},{runs},{}{}\n", row.task, row.method, row.failures.len(), ",".repeat(17));
             continue;
-        }
-        let waypoint: Vec<f64> = row.plans.iter().flat_map(|p| p.rm.iter().copied()).collect();
-        let (w, c) = (stats(&waypoint), stats(&row.values(|p| p.cumulative_rm)));
-        let change = row
-            .baseline
-            .as_ref()
-            .and_then(|b| rows.iter().find(|r| r.task == row.task && &r.method == b))
-            .map(|b| c.mean / b.mean(|p| p.cumulative_rm) - 1.0)
-            .filter(|v| v.is_finite())
-            .map_or(String::new(), |v| format!("{v:.6}"));
-        let goal = stats(&row.values(|p| p.goal_error_m));
-        let time = stats(&row.values(|p| p.planning_time_s));
-        let limit = row.values(|p| p.max_velocity_ratio.max(p.max_acceleration_ratio)).into_iter().fold(0.0, f64::max);
+        };
+        let (w, c) = (&f.waypoint, &f.cumulative);
         out += &format!(
-            "{},{},{runs},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{change},{:.6},{:.6e},{:.6e},{:.3},{:.4},{:.4},{:.4},{:.6}\n",
+            "{},{},{runs},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{:.6},{:.6e},{:.6e},{:.3},{:.4},{:.4},{:.4},{:.6}\n",
             row.task,
             row.method,
             row.failures.len(),
@@ -405,14 +424,15 @@ fn csv_table(rows: &[Row]) -> String {
             c.std,
             c.min,
             c.max,
-            row.mean(|p| p.last_five_mean_rm),
-            goal.mean,
-            goal.max,
-            row.mean(|p| p.summed_squared_jerk),
-            row.mean(|p| p.duration_s),
-            time.mean,
-            time.max,
-            limit
+            f.change.map_or(String::new(), |v| format!("{v:.6}")),
+            f.last_five,
+            f.goal.mean,
+            f.goal.max,
+            f.jerk,
+            f.duration,
+            f.time.mean,
+            f.time.max,
+            f.limit
         );
     }
     out

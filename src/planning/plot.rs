@@ -119,15 +119,19 @@ pub(crate) fn view(p: [f64; 3]) -> (f64, f64, f64) {
 
 /// Axis ranges of equal length centred on the data (tip paths and goal), so that the cube shows true proportions.
 fn cube_ranges(series: &[PlotSeries], goal: Option<[f64; 3]>) -> [std::ops::Range<f64>; 3] {
+    equal_ranges(series.iter().flat_map(|s| s.tip_positions.iter()).chain(goal.iter()))
+}
+
+/// Axis ranges of equal length centred on `points`: 10 % margin, and a single point still gets a 10 cm cube.
+pub(crate) fn equal_ranges<'a>(points: impl Iterator<Item = &'a [f64; 3]>) -> [std::ops::Range<f64>; 3] {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
-    for p in series.iter().flat_map(|s| s.tip_positions.iter()).chain(goal.iter()) {
+    for p in points {
         for a in 0..3 {
             lo[a] = lo[a].min(p[a]);
             hi[a] = hi[a].max(p[a]);
         }
     }
-    // 10 % margin; a single point still gets a 10 cm cube.
     let span = (0..3).map(|a| hi[a] - lo[a]).fold(0.0, f64::max).max(0.1) * 1.1;
     [0, 1, 2].map(|a| {
         let mid = 0.5 * (lo[a] + hi[a]);
@@ -135,18 +139,27 @@ fn cube_ranges(series: &[PlotSeries], goal: Option<[f64; 3]>) -> [std::ops::Rang
     })
 }
 
-/// A tick value in metres: rounded to the µm, which also keeps a rounding-error `-0.0` from showing as "-0.0".
-pub(crate) fn tick(v: &f64) -> String {
-    format!("{}", (v * 1e6).round() / 1e6 + 0.0)
-}
+/// The 3-D chart of tip paths (robot z up, the ranges of `equal_ranges`), with its axes drawn.
+pub(crate) type TipChart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    plotters::coord::ranged3d::Cartesian3d<
+        plotters::coord::types::RangedCoordf64,
+        plotters::coord::types::RangedCoordf64,
+        plotters::coord::types::RangedCoordf64,
+    >,
+>;
 
-fn draw_tip_paths(area: &Area, series: &[PlotSeries], goal: Option<[f64; 3]>, text: bool) -> DrawResult {
-    let [xr, yr, zr] = cube_ranges(series, goal);
-    let floor = zr.start;
+pub(crate) fn tip_chart<'a, 'b>(
+    area: &'a Area<'b>,
+    [xr, yr, zr]: &[std::ops::Range<f64>; 3],
+    caption: &str,
+    text: bool,
+) -> Result<TipChart<'a, 'b>, DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>> {
     let mut builder = ChartBuilder::on(area);
     builder.margin(20);
     if text {
-        builder.caption("tip path [m]", (FONT_FAMILY, 18));
+        builder.caption(caption, (FONT_FAMILY, 18));
     }
     let mut chart = builder.build_cartesian_3d(yr.clone(), zr.clone(), xr.clone())?;
     chart.with_projection(|mut p| {
@@ -168,6 +181,19 @@ fn draw_tip_paths(area: &Area, series: &[PlotSeries], goal: Option<[f64; 3]>, te
         .y_formatter(&tick)
         .z_formatter(&tick)
         .draw()?;
+    Ok(chart)
+}
+
+/// A tick value in metres: rounded to the µm, which also keeps a rounding-error `-0.0` from showing as "-0.0".
+pub(crate) fn tick(v: &f64) -> String {
+    format!("{}", (v * 1e6).round() / 1e6 + 0.0)
+}
+
+fn draw_tip_paths(area: &Area, series: &[PlotSeries], goal: Option<[f64; 3]>, text: bool) -> DrawResult {
+    let ranges = cube_ranges(series, goal);
+    let [xr, yr, zr] = ranges.clone();
+    let floor = zr.start;
+    let mut chart = tip_chart(area, &ranges, "tip path [m]", text)?;
 
     for (k, s) in series.iter().enumerate() {
         let colour = PALETTE[k % PALETTE.len()];
@@ -421,50 +447,47 @@ fn line_chart(
             builder.caption(title, (FONT_FAMILY, 22)).x_label_area_size(40).y_label_area_size(70);
         }
         if log {
-            let mut chart = builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale())?;
-            if text {
-                chart
-                    .configure_mesh()
-                    .x_desc(x_label)
-                    .y_desc(y_label)
-                    .x_label_formatter(&|x| format!("{x:.0}"))
-                    .y_label_formatter(&|y| format!("{y:.3}"))
-                    .draw()?;
-            }
-            for (i, s) in series.iter().enumerate() {
-                let colour = PALETTE[i % PALETTE.len()];
-                let line = chart.draw_series(LineSeries::new(s.points.iter().copied(), colour.stroke_width(2)))?;
-                if text {
-                    line.label(s.label).legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour));
-                }
-            }
-            if text {
-                chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
-            }
+            let chart = builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale())?;
+            draw_lines(chart, text, (x_label, y_label), series, 3)
         } else {
-            let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1)?;
-            if text {
-                chart
-                    .configure_mesh()
-                    .x_desc(x_label)
-                    .y_desc(y_label)
-                    .x_label_formatter(&|x| format!("{x:.2}"))
-                    .y_label_formatter(&|y| format!("{y:.2}"))
-                    .draw()?;
-            }
-            for (i, s) in series.iter().enumerate() {
-                let colour = PALETTE[i % PALETTE.len()];
-                let line = chart.draw_series(LineSeries::new(s.points.iter().copied(), colour.stroke_width(2)))?;
-                if text {
-                    line.label(s.label).legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour));
-                }
-            }
-            if text {
-                chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
-            }
+            let chart = builder.build_cartesian_2d(x0..x1, y0..y1)?;
+            draw_lines(chart, text, (x_label, y_label), series, 2)
         }
-        Ok(())
     };
     draw(&root).map_err(|e| io(e.to_string()))?;
     root.present().map_err(|e| io(e.to_string()))
+}
+
+/// The mesh, the lines and the legend of a line chart, whatever its y axis (linear or logarithmic).
+fn draw_lines<'a, 'b: 'a, Y>(
+    mut chart: ChartContext<'a, BitMapBackend<'b>, Cartesian2d<plotters::coord::types::RangedCoordf64, Y>>,
+    text: bool,
+    (x_label, y_label): (&str, &str),
+    series: &[Curve],
+    y_digits: usize,
+) -> DrawResult
+where
+    Y: Ranged<ValueType = f64> + plotters::coord::ranged1d::ValueFormatter<f64>,
+{
+    if text {
+        let whole_x = y_digits == 3; // the loss curve's x is a step count
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .x_label_formatter(&|x| if whole_x { format!("{x:.0}") } else { format!("{x:.2}") })
+            .y_label_formatter(&|y| format!("{y:.*}", y_digits))
+            .draw()?;
+    }
+    for (i, s) in series.iter().enumerate() {
+        let colour = PALETTE[i % PALETTE.len()];
+        let line = chart.draw_series(LineSeries::new(s.points.iter().copied(), colour.stroke_width(2)))?;
+        if text {
+            line.label(s.label).legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour));
+        }
+    }
+    if text {
+        chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+    }
+    Ok(())
 }

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use crate::planning::plot::{font_available, tick, view, Area, DrawResult, FONT_FAMILY, PALETTE};
+use crate::planning::plot::{equal_ranges, font_available, tip_chart, view, Area, DrawResult, FONT_FAMILY, PALETTE};
 use crate::Error;
 
 /// The runs of one method: per run its tip positions and RM per waypoint (all runs the same length).
@@ -64,44 +64,8 @@ fn waypoint_stats(rm: &[&[f64]]) -> Vec<(f64, f64)> {
 }
 
 fn draw_paths(area: &Area, groups: &[RunGroup], goal: [f64; 3], text: bool) -> DrawResult {
-    let points = || groups.iter().flat_map(|g| g.tip_paths.iter().flat_map(|p| p.iter())).chain(std::iter::once(&goal));
-    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    for p in points() {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
-    let span = (0..3).map(|a| hi[a] - lo[a]).fold(0.0, f64::max).max(0.1) * 1.1;
-    let [xr, yr, zr] = [0, 1, 2].map(|a| {
-        let mid = 0.5 * (lo[a] + hi[a]);
-        mid - 0.5 * span..mid + 0.5 * span
-    });
-    let mut builder = ChartBuilder::on(area);
-    builder.margin(20);
-    if text {
-        builder.caption("tip paths of all runs [m]", (FONT_FAMILY, 18));
-    }
-    let mut chart = builder.build_cartesian_3d(yr.clone(), zr.clone(), xr.clone())?;
-    chart.with_projection(|mut p| {
-        p.yaw = 0.7;
-        p.pitch = 0.35;
-        p.scale = 0.8;
-        p.into_matrix()
-    });
-    let labels = if text { 5 } else { 0 };
-    chart
-        .configure_axes()
-        .light_grid_style(BLACK.mix(0.08))
-        .max_light_lines(2)
-        .x_labels(labels)
-        .y_labels(labels)
-        .z_labels(labels)
-        .label_style((FONT_FAMILY, 12))
-        .x_formatter(&tick)
-        .y_formatter(&tick)
-        .z_formatter(&tick)
-        .draw()?;
+    let points = groups.iter().flat_map(|g| g.tip_paths.iter().flat_map(|p| p.iter())).chain(std::iter::once(&goal));
+    let mut chart = tip_chart(area, &equal_ranges(points), "tip paths of all runs [m]", text)?;
     for (k, g) in groups.iter().enumerate() {
         let colour = PALETTE[k % PALETTE.len()];
         // Many runs overlap: thin, translucent lines show where they concentrate.

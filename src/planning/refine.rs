@@ -106,8 +106,8 @@ const SINGULARITY_MARGIN: f64 = 0.05;
 /// Damping of the last waypoint's Gauss–Newton goal step (m²).
 const DAMPING: f64 = 1e-8;
 
-/// Refine `trajectory` (waypoints uniform in time, as `smooth_and_time` gives them, within `limits`) in place of a
-/// copy; `is_valid` checks one configuration for collisions.
+/// A refined copy of `trajectory` (waypoints uniform in time, as `smooth_and_time` gives them, within `limits`);
+/// `is_valid` checks one configuration for collisions.
 pub fn refine(
     model: &RobotModel,
     trajectory: &TimedTrajectory,
