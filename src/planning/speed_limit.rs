@@ -197,7 +197,8 @@ pub fn time_with_speed_limit(
     let mut pieces = Vec::new();
     for i in 0..curve.segments() {
         let h = curve.segment_length(i);
-        let count = ((h / step).ceil() as usize).max(1);
+        // At least two pieces: a piece between two rests (start, end, polyline corners) could not be traversed.
+        let count = ((h / step).ceil() as usize).max(2);
         for k in 0..count {
             let (t0, t1) =
                 (h * k as f64 / count as f64, if k + 1 == count { h } else { h * (k + 1) as f64 / count as f64 });
@@ -585,6 +586,34 @@ mod tests {
         let mut backwards = traj.times.clone();
         backwards[3] = backwards[2];
         assert!(check_trajectory(&model, &traj.positions, &backwards, &limit).is_err());
+    }
+
+    #[test]
+    fn a_polyline_with_a_short_first_leg_stops_at_its_corners() {
+        let model = ur5();
+        let a = vec![1.383, -0.933, -1.989, -1.790, 1.571, -0.188];
+        let b: Vec<f64> = a.iter().map(|v| v + 0.001).collect(); // far shorter than a grid piece
+        let c = vec![0.0, -1.2, -1.6, -1.9, 1.571, 0.3];
+        let path = vec![a.clone(), b.clone(), c.clone()];
+        // Valid only on the polyline itself: the spline's bulge is rejected.
+        let on_polyline = |q: &[f64]| {
+            [(&a, &b), (&b, &c)].iter().any(|(p, r)| {
+                let d: Vec<f64> = r.iter().zip(p.iter()).map(|(x, y)| x - y).collect();
+                let w = q.iter().zip(p.iter()).zip(&d).map(|((x, y), e)| (x - y) * e).sum::<f64>()
+                    / d.iter().map(|e| e * e).sum::<f64>();
+                let w = w.clamp(0.0, 1.0);
+                q.iter().zip(p.iter()).zip(&d).all(|((x, y), e)| (x - y - w * e).abs() < 1e-6)
+            })
+        };
+        let lower: Vec<f64> = model.joints().iter().map(|j| j.lower).collect();
+        let upper: Vec<f64> = model.joints().iter().map(|j| j.upper).collect();
+        let (curve, shape) = smooth(&path, &lower, &upper, 0.02, &mut |q: &[f64]| on_polyline(q)).unwrap();
+        assert_eq!(shape, Shape::Linear);
+        let limit = SpeedLimit { region: body_region("hands").unwrap(), contact: ContactDirection::Motion };
+        let (traj, profile) =
+            time_with_speed_limit(&model, &curve, shape, &timing_limits(&model), &limit, 200).unwrap();
+        assert!(profile.worst_ratio <= 1.0);
+        assert_eq!(traj.positions[199], c);
     }
 
     #[test]
