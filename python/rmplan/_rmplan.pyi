@@ -80,7 +80,7 @@ def plan(
     beta: float | None = None,
     rm_normalization: str | tuple[float, float] | None = None,
     sampler: str = "clik",
-    time: float = 0.9,
+    time: float | None = None,
     runs: int = 2,
     iterations: int | None = None,
     waypoints: int = 48,
@@ -94,9 +94,19 @@ def plan(
     batch: int = 64,
     rm_guidance: float | None = None,
     goal_guidance: float | None = None,
+    refine: bool = False,
+    hybrid_seeds: int = 3,
+    payload: float | None = None,
+    payload_com: ArrayLike | None = None,
+    payload_inertia: Sequence[float] | None = None,
+    region: str | None = None,
+    contact_direction: str | None = None,
 ) -> dict[str, Any]:
     """Plan like ``rmplan plan`` (the keyword arguments are its flags) and return its JSON as a dict, number
-    arrays as numpy arrays. ``start``: a configuration, or a tip position as a string (``"C3"``, ``"x,y,z"``).
+    arrays as numpy arrays. ``time``: RRT*'s budget (default 0.9 s; 0.3 s for ``hybrid``). ``refine``: the RM-aware
+    refinement; ``payload`` (kg, with ``payload_com`` and ``payload_inertia`` in the tip link's frame) on the tip;
+    ``region`` (an ISO/TS 15066 body region) times the path to its permissible contact speed along
+    ``contact_direction`` (``"motion"`` or ``"x,y,z"``). ``start``: a configuration, or a tip position as a string (``"C3"``, ``"x,y,z"``).
     Runs with the GIL released; Ctrl-C raises ``KeyboardInterrupt``. ``RuntimeError`` when no solution was
     found, ``ValueError``/``FileNotFoundError`` for bad input."""
 

@@ -137,10 +137,12 @@ fn to_python<'py>(py: Python<'py>, value: &serde_json::Value) -> PyResult<Bound<
 #[pyfunction]
 #[pyo3(signature = (
     robot, start, goal_position, direction, planner="rrtstar-rm", *, goal_tolerance=PlanSpec::DEFAULT_GOAL_TOLERANCE,
-    maximize=false, beta=None, rm_normalization=None, sampler="clik", time=PlanSpec::DEFAULT_TIME,
+    maximize=false, beta=None, rm_normalization=None, sampler="clik", time=None,
     runs=PlanSpec::DEFAULT_RUNS, iterations=None, waypoints=PlanSpec::DEFAULT_WAYPOINTS, scene=None, collision=None,
     self_collision=false, seed=None, range=PlanSpec::DEFAULT_RANGE, seed_paths=None, model=None,
-    batch=rmplan::diffusion::planner::DEFAULT_BATCH, rm_guidance=None, goal_guidance=None
+    batch=rmplan::diffusion::planner::DEFAULT_BATCH, rm_guidance=None, goal_guidance=None, refine=false,
+    hybrid_seeds=PlanSpec::DEFAULT_HYBRID_SEEDS, payload=None, payload_com=None, payload_inertia=None, region=None,
+    contact_direction=None
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn plan<'py>(
@@ -155,7 +157,7 @@ pub fn plan<'py>(
     beta: Option<f64>,
     rm_normalization: Option<&Bound<'py, PyAny>>,
     sampler: &str,
-    time: f64,
+    time: Option<f64>,
     runs: u32,
     iterations: Option<u64>,
     waypoints: usize,
@@ -169,6 +171,13 @@ pub fn plan<'py>(
     batch: usize,
     rm_guidance: Option<f64>,
     goal_guidance: Option<f64>,
+    refine: bool,
+    hybrid_seeds: usize,
+    payload: Option<f64>,
+    payload_com: Option<&Bound<'py, PyAny>>,
+    payload_inertia: Option<Vec<f64>>,
+    region: Option<&str>,
+    contact_direction: Option<&str>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let direction =
         unit_direction(vector3(direction, "direction").map_err(|_| to_py_err(rmplan::Error::BadDirection))?)
@@ -194,7 +203,11 @@ pub fn plan<'py>(
         "uniform" => Sampler::Uniform,
         other => return Err(PyValueError::new_err(format!("unknown sampler '{other}' (choose clik or uniform)"))),
     };
-    spec.time_limit = time;
+    spec.time_limit = time.unwrap_or(if spec.planner == Planner::Hybrid {
+        PlanSpec::DEFAULT_HYBRID_TIME
+    } else {
+        PlanSpec::DEFAULT_TIME
+    });
     if iterations == Some(0) {
         return Err(PyValueError::new_err("iterations must be at least 1"));
     }
@@ -221,6 +234,38 @@ pub fn plan<'py>(
     spec.batch = batch;
     spec.rm_guidance = rm_guidance;
     spec.goal_guidance = goal_guidance;
+    spec.refine = refine;
+    spec.hybrid_seeds = hybrid_seeds;
+    spec.payload = match payload {
+        None if payload_com.is_some() || payload_inertia.is_some() => {
+            return Err(PyValueError::new_err("payload_com and payload_inertia need payload (the mass in kg)"))
+        }
+        None => None,
+        Some(mass) => {
+            let com = match payload_com {
+                Some(value) => nalgebra::Vector3::from(vector3(value, "payload_com")?),
+                None => nalgebra::Vector3::zeros(),
+            };
+            let inertia: [f64; 6] = match payload_inertia {
+                None => [0.0; 6],
+                Some(v) => v.as_slice().try_into().map_err(|_| {
+                    PyValueError::new_err(format!("payload_inertia takes 6 numbers (Ixx, Iyy, Izz, Ixy, Ixz, Iyz), got {}", v.len()))
+                })?,
+            };
+            Some(rmplan::Payload::new(mass, com, inertia).map_err(to_py_err)?)
+        }
+    };
+    spec.speed_limit = match region {
+        None if contact_direction.is_some() => {
+            return Err(PyValueError::new_err("contact_direction needs region (an ISO/TS 15066 body region)"))
+        }
+        None => None,
+        Some(name) => {
+            use rmplan::planning::speed_limit::{body_region, ContactDirection, SpeedLimit};
+            let contact = ContactDirection::parse(contact_direction.unwrap_or("motion")).map_err(to_py_err)?;
+            Some(SpeedLimit { region: body_region(name).map_err(to_py_err)?, contact })
+        }
+    };
 
     let (sender, receiver) = mpsc::channel();
     std::thread::Builder::new()

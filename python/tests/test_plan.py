@@ -148,3 +148,31 @@ def test_planning_releases_the_gil(ur5):
     counter.join()
     # The counter ticks every 10 ms while the plan holds no GIL; with the GIL held it could tick once or twice.
     assert len(ticks) > 10
+
+
+def test_refine_payload_and_region_match_the_command_line(ur5, tmp_path):
+    # clik-rm is deterministic: Python and the command line plan the same trajectory, refined and ISO-timed.
+    out = tmp_path / "iso.json"
+    cli("plan", "--robot", str(UR5), f"--start={numbers(PAPER_START)}", f"--goal-position={numbers(PAPER_GOAL)}",
+        "--direction=1,0,0", "--scene", str(PAPER_SCENE), "--planner=clik-rm", "--refine", "--payload=1",
+        "--payload-com=0,0,0.05", "--region=face", "--out", str(out))
+    theirs = json.loads(out.read_text())
+    ours = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", scene=str(PAPER_SCENE),
+                       refine=True, payload=1.0, payload_com=[0, 0, 0.05], region="face")
+    np.testing.assert_array_equal(ours["positions"], np.array(theirs["positions"]))
+    assert ours["iso15066"]["worst_ratio"] <= 1.0
+    assert ours["refinement"]["cumulative_rm_after"] <= ours["refinement"]["cumulative_rm_before"]
+    with pytest.raises(ValueError, match="payload mass"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", payload=-1.0)
+    with pytest.raises(ValueError, match="need payload"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", payload_com=[0, 0, 1])
+    with pytest.raises(ValueError, match="unknown body region"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", region="elbow")
+
+
+def test_hybrid_plans_from_python(ur5):
+    planned = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="hybrid", scene=str(PAPER_SCENE))
+    assert planned["planner"] == "hybrid"
+    assert planned["hybrid"]["chosen"] in ("rrt", "seed")
+    assert planned["cumulative_rm"] <= planned["hybrid"]["best_seed_cumulative_rm"] + 1e-9
+    assert planned["goal_error_m"] <= 0.005
