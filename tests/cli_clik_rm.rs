@@ -2,29 +2,18 @@
 
 mod common;
 
-use common::{assert_error, repo, rmplan, PAPER_START};
+use common::{assert_error, paper_task, repo, rmplan};
+
+/// The paper task with clik-rm in `scene` (default: the paper scene), writing to `out`.
+fn clik_rm_task<'a>(ur5: &'a str, scene: &'a str, out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = paper_task(ur5, scene, out, &["--planner", "clik-rm"]);
+    args.extend_from_slice(extra);
+    args
+}
 
 fn plan(extra: &[&str], out: &str) -> std::process::Output {
     let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
-    let mut args = vec![
-        "plan",
-        "--robot",
-        &ur5,
-        "--start",
-        PAPER_START,
-        "--goal-position",
-        "0.55,0.0,0.234",
-        "--direction",
-        "1,0,0",
-        "--scene",
-        &scene,
-        "--planner",
-        "clik-rm",
-        "--out",
-        out,
-    ];
-    args.extend_from_slice(extra);
-    rmplan(&args)
+    rmplan(&clik_rm_task(&ur5, &scene, out, extra))
 }
 
 fn read(out: &str) -> serde_json::Value {
@@ -63,64 +52,8 @@ fn clik_rm_follows_the_line_lowers_and_raises_rm_and_reports_collisions() {
     let out = dir.join("wall-out.json").display().to_string();
     let ur5 = repo("robots/ur5.urdf");
     let scene = scene.display().to_string();
-    assert_error(
-        &[
-            "plan",
-            "--robot",
-            &ur5,
-            "--start",
-            PAPER_START,
-            "--goal-position",
-            "0.55,0.0,0.234",
-            "--direction",
-            "1,0,0",
-            "--scene",
-            &scene,
-            "--planner",
-            "clik-rm",
-            "--out",
-            &out,
-        ],
-        "collides with",
-    );
-    assert_error(
-        &[
-            "plan",
-            "--robot",
-            &ur5,
-            "--start",
-            PAPER_START,
-            "--goal-position",
-            "0.55,0.0,0.234",
-            "--direction",
-            "1,0,0",
-            "--planner",
-            "clik-rm",
-            "--beta",
-            "0.5",
-            "--out",
-            &out,
-        ],
-        "--beta",
-    );
-    assert_error(
-        &[
-            "plan",
-            "--robot",
-            &ur5,
-            "--start",
-            PAPER_START,
-            "--goal-position",
-            "0.55,0.0,0.234",
-            "--direction",
-            "1,0,0",
-            "--planner",
-            "clik-rm",
-            "--seed",
-            "3",
-            "--out",
-            &out,
-        ],
-        "--seed",
-    );
+    assert_error(&clik_rm_task(&ur5, &scene, &out, &[]), "collides with");
+    let paper_scene = repo("robots/ur5_paper_scene.json");
+    assert_error(&clik_rm_task(&ur5, &paper_scene, &out, &["--beta", "0.5"]), "--beta");
+    assert_error(&clik_rm_task(&ur5, &paper_scene, &out, &["--seed", "3"]), "--seed");
 }
