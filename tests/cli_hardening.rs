@@ -99,8 +99,8 @@ fn sizes_and_budgets_are_bounded() {
     }
     assert_error(&paper_plan(&ur5, &scene, o, &["--runs", "0"]), "number of runs");
     assert_error(&paper_plan(&ur5, &scene, o, &["--runs", "1000"]), "number of runs");
-    // "no solution" names the budget that ran out.
-    let mut args = paper_plan(&ur5, &scene, o, &[]);
+    // "no solution" names the budget that ran out (without the line seed, which solves the paper task at once).
+    let mut args = paper_plan(&ur5, &scene, o, &["--no-line-seed"]);
     args[12] = "1";
     assert_error(&args, "no solution within 1 iterations");
     args[12] = "100000000";
@@ -270,26 +270,46 @@ fn robots_without_collision_geometry_do_not_plan_through_obstacles() {
 #[test]
 fn bench_task_sets_run_and_report_every_task() {
     let dir = scratch("bench");
-    let json = dir.join("set.json");
-    let o = rmplan(&[
-        "bench",
-        "--tasks",
-        "set",
-        "--seeds",
-        "1",
-        "--iterations",
-        "60",
-        "--time",
-        "30",
-        "--json",
-        json.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let stdout = String::from_utf8_lossy(&o.stdout);
+    // One plan per task and variant on a small iteration budget, so that the runs repeat exactly.
+    let run_set = |name: &str, extra: &[&str]| -> (String, Value) {
+        let json = dir.join(name);
+        let mut args = vec!["bench", "--tasks", "set", "--seeds", "1", "--iterations", "60", "--time", "30"];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--json", json.to_str().unwrap()]);
+        let o = rmplan(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let report = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        (String::from_utf8_lossy(&o.stdout).into_owned(), report)
+    };
+    let (stdout, v) = run_set("set.json", &[]);
     assert_eq!(stdout.lines().filter(|l| l.starts_with("| UR5") || l.starts_with("| Panda")).count(), 28, "{stdout}");
-    let v: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(v["tasks"].as_array().unwrap().len(), 14);
     assert_eq!(v["runs"], serde_json::json!([14, 14]));
+    assert_eq!(v["refined"], false);
+
+    // --refine refines both sides; with the same seeds and iteration budgets each run only gets better.
+    let (_, r) = run_set("set_refined.json", &["--refine"]);
+    assert_eq!(r["refined"], true);
+    let (mut compared, mut lowered) = (0, 0);
+    for (task, refined_task) in v["tasks"].as_array().unwrap().iter().zip(r["tasks"].as_array().unwrap()) {
+        for variant in ["rrtstar", "rrtstar-rm"] {
+            // 60 iterations do not solve every task: the same runs must be solved either way.
+            let plain = task["results"][variant]["cumulative_rm"][0].as_f64();
+            let refined = refined_task["results"][variant]["cumulative_rm"][0].as_f64();
+            let name = &task["task"];
+            match (plain, refined) {
+                (Some(plain), Some(refined)) => {
+                    assert!(refined <= plain + 1e-9, "{name} {variant}: refined {refined} > {plain}");
+                    compared += 1;
+                    lowered += usize::from(refined < plain);
+                }
+                (None, None) => {}
+                _ => panic!("{name} {variant}: solved only with or only without refinement"),
+            }
+        }
+    }
+    assert!(compared >= 10 && 2 * lowered >= compared, "refinement lowered {lowered} of {compared} runs");
+    assert_error(&["bench", "--refine"], "--tasks set|cube");
     assert_error(&["bench", "--tasks", "nope"], "--tasks");
     assert_error(&["bench", "--tasks", "set", "--compare", "nope"], "--compare");
     assert_error(&["bench", "--tasks", "set", "--plot", "x.png"], "paper task only");

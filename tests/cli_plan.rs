@@ -87,6 +87,7 @@ fn a_seed_path_is_refined_instead_of_searched_for() {
     // trajectory in the tree (here twice: several seed paths are accepted) it starts from a solution.
     let out = out_file("seeded.json");
     let mut args = plan_args(&ur5, &scene, out.to_str().unwrap(), "rrtstar-rm", "5");
+    args.push("--no-line-seed");
     let iterations = args.iter().position(|a| *a == "--iterations").unwrap();
     args[iterations + 1] = "1";
     let seed = first.to_str().unwrap();
@@ -94,6 +95,59 @@ fn a_seed_path_is_refined_instead_of_searched_for() {
     let v = run_plan(&args, &out);
     assert!(v["goal_error_m"].as_f64().unwrap() <= 0.005);
     assert_eq!(v["iterations"], 1);
+}
+
+#[test]
+fn rrtstar_rm_starts_its_tree_from_the_clik_rm_path() {
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let cube_task = |from: &'static str, to: &'static str, extra: &[&'static str], out: &PathBuf| -> Value {
+        let o = out.to_str().unwrap();
+        let mut args = vec![
+            "plan",
+            "--robot",
+            &ur5,
+            "--from",
+            from,
+            "--to",
+            to,
+            "--direction",
+            "1,0,0",
+            "--scene",
+            &scene,
+            "--out",
+            o,
+        ];
+        args.extend_from_slice(extra);
+        run_plan(&args, out)
+    };
+    // One iteration cannot reach the goal from scratch (plan_errors_are_one_line): the seeded tree starts from a
+    // solution.
+    let out = out_file("line-seed.json");
+    let v = cube_task("C10", "C14", &["--iterations", "1", "--time", "30"], &out);
+    assert_eq!(v["line_seed"]["used"], true, "{}", v["line_seed"]);
+    let seed_cost = v["line_seed"]["path_cost"].as_f64().unwrap();
+    assert!(v["path_cost"].as_f64().unwrap() <= seed_cost + 1e-9, "RRT* returned a path above its seed's cost");
+    assert!(v["goal_error_m"].as_f64().unwrap() <= 0.005);
+    // The IK start is the one clik-rm picks, so the seed begins at the tree's root.
+    let line = cube_task("C10", "C14", &["--planner", "clik-rm"], &out_file("line-seed-clik.json"));
+    assert_eq!(v["positions"][0], line["positions"][0]);
+
+    // Where the straight line is blocked (C6 → C13 in the paper scene), RRT* plans alone and says why.
+    let v = cube_task("C6", "C13", &["--iterations", "1500", "--time", "30"], &out_file("line-seed-blocked.json"));
+    assert_eq!(v["line_seed"]["used"], false);
+    assert!(v["line_seed"]["skipped_because"].as_str().unwrap().contains("collides"), "{}", v["line_seed"]);
+    assert!(v["line_seed"]["path_cost"].is_null());
+    assert!(v["goal_error_m"].as_f64().unwrap() <= 0.005);
+
+    // --no-line-seed: the source paper's RRT*-RM, and only rrtstar-rm takes it.
+    let v = cube_task("C10", "C14", &["--iterations", "300", "--time", "30", "--no-line-seed"], &out);
+    assert!(v.get("line_seed").is_none());
+    for planner in ["rrtstar", "dm-rm", "clik-rm", "hybrid"] {
+        let args = common::paper_task(&ur5, &scene, out.to_str().unwrap(), &["--planner", planner, "--no-line-seed"]);
+        assert_error(&args, "--no-line-seed");
+    }
+    assert_error(&["bench", "--no-line-seed"], "--no-line-seed");
+    assert_error(&["bench", "--tasks", "set", "--compare", "objective", "--no-line-seed"], "--no-line-seed");
 }
 
 #[test]
@@ -165,7 +219,10 @@ fn plan_errors_are_one_line() {
     // Values with a leading minus parse after a space as well as after '='.
     check(with("-10,0,0,0,0,0", "-0.3,0.2,0.3", &[]), "outside the joint limits");
     check(with("0,-1,0", "0.55,0,0.234", &[]), "expected 6 joint values");
-    check(with(PAPER_START, "0.55,0,0.234", &["--iterations", "1"]), "no solution within 1 iterations");
+    check(
+        with(PAPER_START, "0.55,0,0.234", &["--iterations", "1", "--no-line-seed"]),
+        "no solution within 1 iterations",
+    );
     check(with(PAPER_START, "0.55,0,0.234", &["--planner", "prm"]), "unknown planner 'prm'");
     check(with(PAPER_START, "0.55,0,0.234", &["--beta", "1.5"]), "beta must be in [0, 1], got 1.5");
     check(with(PAPER_START, "0.55,0,0.234", &["--time", "-1"]), "planning time must be a positive number");

@@ -96,6 +96,7 @@ def plan(
     goal_guidance: float | None = None,
     refine: bool = False,
     hybrid_seeds: int = 3,
+    line_seed: bool = True,
     payload: float | None = None,
     payload_com: ArrayLike | None = None,
     payload_inertia: Sequence[float] | None = None,

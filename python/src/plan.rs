@@ -141,8 +141,8 @@ fn to_python<'py>(py: Python<'py>, value: &serde_json::Value) -> PyResult<Bound<
     runs=PlanSpec::DEFAULT_RUNS, iterations=None, waypoints=PlanSpec::DEFAULT_WAYPOINTS, scene=None, collision=None,
     self_collision=false, seed=None, range=PlanSpec::DEFAULT_RANGE, seed_paths=None, model=None,
     batch=rmplan::diffusion::planner::DEFAULT_BATCH, rm_guidance=None, goal_guidance=None, refine=false,
-    hybrid_seeds=PlanSpec::DEFAULT_HYBRID_SEEDS, payload=None, payload_com=None, payload_inertia=None, region=None,
-    contact_direction=None
+    hybrid_seeds=PlanSpec::DEFAULT_HYBRID_SEEDS, line_seed=true, payload=None, payload_com=None, payload_inertia=None,
+    region=None, contact_direction=None
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn plan<'py>(
@@ -173,6 +173,7 @@ pub fn plan<'py>(
     goal_guidance: Option<f64>,
     refine: bool,
     hybrid_seeds: usize,
+    line_seed: bool,
     payload: Option<f64>,
     payload_com: Option<&Bound<'py, PyAny>>,
     payload_inertia: Option<Vec<f64>>,
@@ -236,6 +237,7 @@ pub fn plan<'py>(
     spec.goal_guidance = goal_guidance;
     spec.refine = refine;
     spec.hybrid_seeds = hybrid_seeds;
+    spec.line_seed = line_seed;
     spec.payload = match payload {
         None if payload_com.is_some() || payload_inertia.is_some() => {
             return Err(PyValueError::new_err("payload_com and payload_inertia need payload (the mass in kg)"))

@@ -129,7 +129,7 @@ def test_planning_failures(ur5):
         rmplan.plan(ur5, PAPER_START, [3.0, 0.0, 0.2], X, iterations=20, seed=1)
     # Reachable, but not in one iteration: the planner found nothing, a RuntimeError.
     with pytest.raises(RuntimeError, match="no solution within 1 iterations"):
-        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, X, iterations=1, runs=1, seed=1)
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, X, iterations=1, runs=1, seed=1, line_seed=False)
 
 
 def test_wrong_state_space_dimension(ur5):

@@ -106,6 +106,17 @@ def test_other_planners(ur5):
     assert set(rmplan.planner_names()) >= {"rrtstar", "rrtstar-rm", "dm", "dm-rm", "clik-rm"}
 
 
+def test_line_seed_is_rrtstar_rms_default(ur5):
+    seeded = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], scene=PAPER_SCENE, iterations=1, time=30.0)
+    assert seeded["line_seed"]["used"] is True
+    assert seeded["path_cost"] <= seeded["line_seed"]["path_cost"] + 1e-9
+    paper = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], scene=PAPER_SCENE, iterations=300, time=30.0,
+                        line_seed=False)
+    assert "line_seed" not in paper
+    with pytest.raises(ValueError, match="line-seed"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", line_seed=False)
+
+
 def test_ctrl_c_interrupts_planning():
     # A long plan in a child process: SIGINT must end it with KeyboardInterrupt long before its budget.
     code = textwrap.dedent(f"""

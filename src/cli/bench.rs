@@ -68,6 +68,14 @@ pub struct BenchArgs {
     /// With --tasks set|cube: an iteration budget per run (still capped by --time) instead of the time budget.
     #[arg(long, value_name = "N")]
     pub iterations: Option<u64>,
+    /// With --tasks set|cube: refine every variant's plans (`plan --refine`), so both sides of the comparison get
+    /// the same post-processing.
+    #[arg(long)]
+    pub refine: bool,
+    /// With --tasks set|cube --compare planners: rrtstar-rm with --no-line-seed (the source paper's RRT*-RM,
+    /// without its tree seeded by the clik-rm path).
+    #[arg(long)]
+    pub no_line_seed: bool,
 }
 
 /// Reports that run many planners and write files.
@@ -137,6 +145,17 @@ fn check_args(args: &BenchArgs) -> Result<()> {
     if args.iterations == Some(0) {
         return Err(Error::Invalid("--iterations must be at least 1".into()));
     }
+    if args.tasks == "paper" && args.refine {
+        return Err(Error::Invalid(
+            "--refine applies to --tasks set|cube; `rmplan bench paper` compares every planner with and without it"
+                .into(),
+        ));
+    }
+    if args.no_line_seed && (args.tasks == "paper" || args.compare != "planners") {
+        return Err(Error::Invalid(
+            "--no-line-seed applies to rrtstar-rm: use it with --tasks set|cube --compare planners".into(),
+        ));
+    }
     if args.tasks != "paper" && args.plot.is_some() {
         return Err(Error::Invalid("--plot draws the paper task only (--tasks paper)".into()));
     }
@@ -160,7 +179,14 @@ fn run_tasks(args: &BenchArgs, mut outputs: Outputs) -> Result<()> {
         "auto" => None,
         _ => Some(RmNormalization::PAPER),
     };
-    let settings = RunSettings { seeds: args.seeds, time: args.time, iterations: args.iterations, normalization };
+    let settings = RunSettings {
+        seeds: args.seeds,
+        time: args.time,
+        iterations: args.iterations,
+        normalization,
+        refine: args.refine,
+        line_seed: !args.no_line_seed,
+    };
     let report = run_task_set(&tasks, &variants, &settings)?;
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report).map_err(|e| Error::Invalid(e.to_string()))?;

@@ -92,6 +92,10 @@ pub fn run(args: &IsoBenchArgs) -> Result<()> {
                 if *planner == Planner::Hybrid {
                     spec.time_limit = PlanSpec::DEFAULT_HYBRID_TIME;
                 }
+                // The same planners as Table I (`bench paper`): the source paper's RRT*-RM, without the line seed.
+                if *planner == Planner::RrtStarRm {
+                    spec.line_seed = false;
+                }
                 let Ok(planned) = plan(&spec) else {
                     failures[p] += 1;
                     continue;

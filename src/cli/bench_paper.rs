@@ -254,6 +254,10 @@ fn spec_for(args: &PaperArgs, task: &Task, planner: Planner, seed: u64) -> PlanS
     if planner == Planner::Hybrid {
         spec.time_limit = PlanSpec::DEFAULT_HYBRID_TIME;
     }
+    // Table I compares the source paper's methods: its RRT*-RM has no line seed.
+    if planner == Planner::RrtStarRm {
+        spec.line_seed = false;
+    }
     spec
 }
 

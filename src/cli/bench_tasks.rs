@@ -27,6 +27,10 @@ pub struct RunSettings {
     pub iterations: Option<u64>,
     /// `None`: estimated from the robot.
     pub normalization: Option<RmNormalization>,
+    /// Refine every plan (`plan --refine`).
+    pub refine: bool,
+    /// rrtstar-rm with its line seed (`false`: `--no-line-seed`).
+    pub line_seed: bool,
 }
 
 /// rrtstar (beta = 1) against rrtstar-rm at `beta`.
@@ -84,6 +88,8 @@ fn task_spec(task: &BenchTask, variant: &Variant, seed: u64, settings: &RunSetti
     spec.beta = variant.beta;
     spec.sense = variant.sense;
     spec.seed = seed;
+    spec.refine = settings.refine;
+    spec.line_seed = settings.line_seed || variant.planner != Planner::RrtStarRm;
     if !matches!(variant.planner, Planner::Dm | Planner::DmRm) {
         spec.time_limit = settings.time;
         spec.max_iterations = settings.iterations;
@@ -94,11 +100,17 @@ fn task_spec(task: &BenchTask, variant: &Variant, seed: u64, settings: &RunSetti
 
 /// Plan every task with every variant for seeds 1..=`seeds`; print a table and return the JSON report.
 pub fn run_task_set(tasks: &[BenchTask], variants: &[Variant], settings: &RunSettings) -> Result<serde_json::Value> {
-    let RunSettings { seeds, time, iterations, .. } = *settings;
-    let budget = match iterations {
+    let RunSettings { seeds, time, iterations, refine, line_seed, .. } = *settings;
+    let mut budget = match iterations {
         Some(i) => format!("{i} iterations (at most {time} s)"),
         None => format!("{time} s"),
     };
+    if refine {
+        budget += ", refined";
+    }
+    if !line_seed {
+        budget += ", rrtstar-rm without its line seed";
+    }
     println!("{} tasks, seeds 1..={seeds}, {budget} per run; cumulative RM over 48 waypoints (kg)", tasks.len());
     println!("| task | variant | solved | cumulative RM mean ± std (min, max) | std/mean | max RM mean |");
     println!("|---|---|---|---|---|---|");
@@ -162,5 +174,12 @@ pub fn run_task_set(tasks: &[BenchTask], variants: &[Variant], settings: &RunSet
     if variants.len() >= 2 {
         println!("{} has the lower mean cumulative RM on {wins} of {} tasks", variants[1].label, tasks.len());
     }
-    Ok(json!({"tasks": report, "solved": solved, "runs": runs, "second_wins": wins}))
+    Ok(json!({
+        "tasks": report,
+        "solved": solved,
+        "runs": runs,
+        "second_wins": wins,
+        "refined": refine,
+        "line_seed": line_seed,
+    }))
 }

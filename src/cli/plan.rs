@@ -109,6 +109,11 @@ pub struct PlanArgs {
     /// hybrid: how many of the best valid DM-RM samples seed RRT*-RM.
     #[arg(long, value_name = "K", default_value_t = PlanSpec::DEFAULT_HYBRID_SEEDS)]
     pub hybrid_seeds: usize,
+    /// rrtstar-rm: do not seed the tree with the clik-rm path (the straight tip line with the nullspace RM descent;
+    /// by default it is, where that path is valid, and the output's line_seed says whether it was): the source
+    /// paper's RRT*-RM.
+    #[arg(long)]
+    pub no_line_seed: bool,
     /// Refine the timed trajectory: lower (or with --maximize raise) its cumulative RM and its jerk by a
     /// gradient descent that keeps the start, the goal, the limits and the collision checks.
     #[arg(long)]
@@ -188,6 +193,7 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
     spec.goal_guidance = args.goal_guidance;
     spec.refine = args.refine;
     spec.hybrid_seeds = args.hybrid_seeds;
+    spec.line_seed = !args.no_line_seed;
     spec.payload = args.payload.payload()?;
     if let Some(region) = &args.region {
         let contact =

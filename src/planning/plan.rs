@@ -164,6 +164,10 @@ pub struct PlanSpec {
     pub refine: bool,
     /// hybrid: how many of the best valid DM-RM samples seed RRT*-RM.
     pub hybrid_seeds: usize,
+    /// rrtstar-rm: seed the tree with the clik-rm path (the straight tip line with the nullspace RM descent) when
+    /// that path is valid, so that every run starts from the same good route (on by default; off, rrtstar-rm is
+    /// the source paper's RRT*-RM). No other planner takes it.
+    pub line_seed: bool,
     /// A rigid payload on the tip link: in M, RM and every planner's cost.
     pub payload: Option<Payload>,
     /// Time the final path so that the tip never exceeds the ISO/TS 15066 permissible speed of this body region.
@@ -219,6 +223,7 @@ impl PlanSpec {
             goal_guidance: None,
             refine: false,
             hybrid_seeds: Self::DEFAULT_HYBRID_SEEDS,
+            line_seed: true,
             payload: None,
             speed_limit: None,
         }
@@ -272,9 +277,24 @@ pub struct Plan {
     /// hybrid: the seeds and which route won.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hybrid: Option<HybridReport>,
+    /// rrtstar-rm: whether the clik-rm path seeded RRT*.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub line_seed: Option<LineSeedReport>,
     /// `--region`: the permissible and the actual tip speed per waypoint, and the durations with and without it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub iso15066: Option<SpeedProfile>,
+}
+
+/// What rrtstar-rm's line seed did.
+#[derive(Clone, Debug, Serialize)]
+pub struct LineSeedReport {
+    /// Whether the clik-rm path was valid and seeded the tree.
+    pub used: bool,
+    /// RRT*'s cost of it: the plan's path_cost is never above it (null where it was not used).
+    pub path_cost: Option<f64>,
+    /// Why it was not used (the line is blocked, leaves the joint limits, ...): RRT* then planned alone.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub skipped_because: Option<String>,
 }
 
 /// What the hybrid planner did.
@@ -441,6 +461,11 @@ impl PlanSpec {
                 "--model, --batch and the guidance weights are settings of dm and dm-rm, not of {name}"
             )));
         }
+        if !self.line_seed && self.planner != Planner::RrtStarRm {
+            return Err(Error::Invalid(format!(
+                "--no-line-seed turns off rrtstar-rm's seeding with the clik-rm path: it is not a setting of {name}"
+            )));
+        }
         if self.planner != Planner::Hybrid && self.hybrid_seeds != Self::DEFAULT_HYBRID_SEEDS {
             return Err(Error::Invalid(format!("--hybrid-seeds is a setting of hybrid, not of {name}")));
         }
@@ -563,8 +588,59 @@ impl Solved {
 
 /// RRT* (rrtstar, rrtstar-rm) in the C++ OMPL session.
 fn plan_rrt(spec: &PlanSpec, model: Arc<RobotModel>, clik: ClikSettings, candidates: Vec<Vec<f64>>) -> Result<Plan> {
-    let (solved, session) = solve_rrt(spec, &model, clik, &candidates)?;
-    finish(spec, &model, solved, &mut |q: &[f64]| session.is_valid(q))
+    let t0 = std::time::Instant::now();
+    let (spec, candidates, line_seed) = match spec.line_seed && spec.planner == Planner::RrtStarRm {
+        true => line_seeded(spec, &model, candidates)?,
+        false => (spec.clone(), candidates, None),
+    };
+    let seeding_time_s = t0.elapsed().as_secs_f64();
+    let (mut solved, session) = solve_rrt(&spec, &model, clik, &candidates)?;
+    solved.planning_time_s += seeding_time_s;
+    // The line seed is the last of the seed paths.
+    let line_seed = line_seed.map(|report| LineSeedReport {
+        path_cost: solved.seed_costs.last().copied().filter(|_| report.used),
+        ..report
+    });
+    let mut plan = finish(&spec, &model, solved, &mut |q: &[f64]| session.is_valid(q))?;
+    plan.line_seed = line_seed;
+    Ok(plan)
+}
+
+/// rrtstar-rm's line seed: the clik-rm path from the start that RRT* will use, added to the seed paths. Where that
+/// path is invalid, RRT* plans alone and the report says why. Measured on the held-out task set (BENCHMARKS.md,
+/// issue 6), it brings the largest spread over seeds from 11.6% to 7.1% (≤ 5% on 13 of 14 tasks) and lowers
+/// most means.
+fn line_seeded(
+    spec: &PlanSpec,
+    model: &RobotModel,
+    candidates: Vec<Vec<f64>>,
+) -> Result<(PlanSpec, Vec<Vec<f64>>, Option<LineSeedReport>)> {
+    let checker = scene_checker(spec, model)?;
+    let skipped = |why: String| Some(LineSeedReport { used: false, path_cost: None, skipped_because: Some(why) });
+    let start = match choose_start(model, &candidates, &spec.goal_position, &checker, &|_| true) {
+        Ok(q) => q.to_vec(),
+        // No valid start: RRT*'s session refuses it too, and names the obstacle or the limit.
+        Err(e) => return Ok((spec.clone(), candidates, skipped(e.to_string()))),
+    };
+    let line = crate::planning::clik_rm::straight_line_path(
+        model,
+        &start,
+        &spec.goal_position,
+        &spec.direction,
+        spec.sense,
+        spec.waypoints,
+        &checker,
+    );
+    match line {
+        Ok(positions) => {
+            let mut seeded = spec.clone();
+            seeded.start = Start::Configuration(start.clone());
+            seeded.seed_paths.push(JointTrajectory { joint_names: model.joint_names(), positions });
+            Ok((seeded, vec![start], Some(LineSeedReport { used: true, path_cost: None, skipped_because: None })))
+        }
+        // Planned as without the line seed.
+        Err(e) => Ok((spec.clone(), candidates, skipped(e.to_string()))),
+    }
 }
 
 /// The RRT* stage: the planner's path, and the session whose validity checker post-processing uses. The
@@ -959,6 +1035,7 @@ fn finish(
         diffusion: solved.diffusion,
         refinement,
         hybrid: solved.hybrid,
+        line_seed: None,
         iso15066,
     };
     set_trajectory(&mut plan, spec, model, trajectory)?;

@@ -27,7 +27,9 @@
 //! halved. Starting from a trajectory that keeps those limits, every accepted step keeps them, so the result does
 //! too; a trajectory where no step lowers `F` comes back unchanged. Deterministic: no randomness.
 
-use nalgebra::{DMatrix, Matrix3, Vector3};
+use std::collections::HashMap;
+
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn, Matrix3, Vector3};
 use serde::Serialize;
 
 use crate::error::{Error, Result};
@@ -60,7 +62,7 @@ impl RefineSettings {
     /// cumulative RM, so jerk starts at 1–10% of the objective. Measured there (BENCHMARKS.md), 1e-3 lowers both;
     /// 1e-4 lets clik-rm's jerk grow.
     pub const DEFAULT_SMOOTHNESS_WEIGHT: f64 = 1e-3;
-    /// Measured on the paper task: 100 iterations take 25–90 ms; rrtstar-rm gains 0.5–1% more RM from 400.
+    /// Measured on the paper task: 100 iterations take 40–120 ms, and most plans converge before.
     pub const DEFAULT_MAX_ITERATIONS: usize = 100;
 
     pub fn new(direction: Vector3<f64>, sense: RmSense, goal: Vector3<f64>, goal_tolerance: f64) -> RefineSettings {
@@ -117,7 +119,7 @@ pub fn refine(
 ) -> Result<(TimedTrajectory, RefineReport)> {
     let t0 = std::time::Instant::now();
     let mut refiner = Refiner::new(model, trajectory, limits, settings)?;
-    let before = refiner.evaluate(&refiner.positions.clone())?;
+    let before = refiner.evaluate_start()?;
     let jerk_before = summed_squared_jerk(&trajectory.times, &trajectory.positions);
     let error_before = refiner.goal_error(trajectory.positions.last().unwrap());
     let goal_bound = settings.goal_tolerance.min(error_before.max(GOAL_SLACK));
@@ -181,6 +183,12 @@ struct Refiner<'a> {
     manipulability_bound: f64,
     /// and its RM at most this (kg).
     rm_ceiling: f64,
+    /// RM of each of `positions` (kg), and of a candidate's waypoints (those it did not move copied).
+    rm_values: Vec<f64>,
+    candidate_rm: Vec<f64>,
+    /// Cholesky factors of the smoothness metric restricted to sets of free waypoints: the same few sets (the
+    /// ends held by the acceleration limits) come back at every iteration.
+    metric_factors: HashMap<Vec<usize>, Cholesky<f64, Dyn>>,
 }
 
 impl<'a> Refiner<'a> {
@@ -221,20 +229,33 @@ impl<'a> Refiner<'a> {
             jacobian: DMatrix::zeros(6, n),
             manipulability_bound: 0.0,
             rm_ceiling: f64::INFINITY,
+            rm_values: vec![0.0; count],
+            candidate_rm: vec![0.0; count],
+            metric_factors: HashMap::new(),
         })
     }
 
-    /// Whether RM at `q` is above the ceiling, or beyond the cap of `RmOptions` (a near-singular configuration,
-    /// where the value is only a bound).
-    fn above_ceiling(&mut self, q: &[f64]) -> bool {
+    /// RM at `q` when `q` is a waypoint refinement may move to: RM below the ceiling and not at the cap of
+    /// `RmOptions` (a near-singular configuration, where the value is only a bound), and the tip's Jacobian at
+    /// least the manipulability bound from a singularity. One kinematics pass for both.
+    fn admissible_rm(&mut self, q: &[f64]) -> Option<f64> {
         let tip = self.model.tip_point();
-        reflected_mass(self.model, &mut self.ws, q, &self.settings.direction, &tip, &self.options)
-            .map_or(true, |m| m.saturated || !(m.value <= self.rm_ceiling))
+        let m = reflected_mass(self.model, &mut self.ws, q, &self.settings.direction, &tip, &self.options).ok()?;
+        // reflected_mass leaves the forward kinematics of q in the workspace.
+        let admissible = !m.saturated
+            && m.value <= self.rm_ceiling
+            && self.manipulability_at_kinematics() >= self.manipulability_bound;
+        admissible.then_some(m.value)
     }
 
     /// The smallest singular value of the tip's linear Jacobian at `q` (m/rad): 0 at a singularity.
     fn manipulability(&mut self, q: &[f64]) -> f64 {
         forward_kinematics(self.model, &mut self.ws, q);
+        self.manipulability_at_kinematics()
+    }
+
+    /// `manipulability` at the configuration whose forward kinematics the workspace holds.
+    fn manipulability_at_kinematics(&mut self) -> f64 {
         point_jacobian(self.model, &self.ws, &self.model.tip_point(), &mut self.jacobian);
         let j = self.jacobian.fixed_rows::<3>(0);
         let gram: Matrix3<f64> = j * j.transpose();
@@ -255,18 +276,28 @@ impl<'a> Refiner<'a> {
             / scale
     }
 
-    fn evaluate(&mut self, q: &[Vec<f64>]) -> Result<Score> {
+    /// The score of `positions`, filling `rm_values`.
+    fn evaluate_start(&mut self) -> Result<Score> {
         let tip = self.model.tip_point();
+        for (qk, m) in self.positions.iter().zip(self.rm_values.iter_mut()) {
+            *m = reflected_mass(self.model, &mut self.ws, qk, &self.settings.direction, &tip, &self.options)?.value;
+        }
+        // The start never moves: its entry of candidate_rm stays this one.
+        self.candidate_rm.copy_from_slice(&self.rm_values);
+        Ok(self.score(&self.rm_values, &self.positions))
+    }
+
+    /// The score of waypoints `q` with RM values `rm_values`.
+    fn score(&self, rm_values: &[f64], q: &[Vec<f64>]) -> Score {
         let (mut rm, mut mobility, mut rm_values_max) = (0.0, 0.0, 0.0_f64);
-        for qk in q {
-            let m = reflected_mass(self.model, &mut self.ws, qk, &self.settings.direction, &tip, &self.options)?.value;
+        for &m in rm_values {
             rm += m;
             mobility += 1.0 / m;
             rm_values_max = rm_values_max.max(m);
         }
         let rm_term = if self.sign > 0.0 { rm } else { mobility };
         let total = rm_term + self.settings.smoothness_weight * self.jerk(q);
-        Ok(Score { rm, rm_values_max, total })
+        Score { rm, rm_values_max, total }
     }
 
     /// `∂F/∂q_k` for k ≥ 1 (row 0 stays zero: the start is fixed).
@@ -314,7 +345,7 @@ impl<'a> Refiner<'a> {
     fn project_to_nullspace(&mut self, q: &[f64], step: &mut [f64]) {
         let pinv = self.linear_pseudo_inverse(q);
         let j = self.jacobian.fixed_rows::<3>(0);
-        let moved: Vector3<f64> = j * nalgebra::DVector::from_column_slice(step);
+        let moved: Vector3<f64> = j * DVector::from_column_slice(step);
         let back = &pinv * moved;
         for (s, b) in step.iter_mut().zip(back.iter()) {
             *s -= b;
@@ -345,8 +376,8 @@ impl<'a> Refiner<'a> {
         }
     }
 
-    /// Entries `k·n + j` (waypoint `k`, joint `j`) of `q` that take part in a broken joint, speed, acceleration or
-    /// goal limit (empty: none).
+    /// Entries `k·n + j` (waypoint `k`, joint `j`) of `q` that take part in a broken joint, speed, acceleration,
+    /// singularity or goal limit (empty: none). Leaves the RM of `q`'s admissible waypoints in `candidate_rm`.
     fn limit_offenders(&mut self, q: &[Vec<f64>], goal_bound: f64) -> Vec<usize> {
         let count = q.len();
         let (dt, n) = (self.dt, self.model.dof());
@@ -357,9 +388,11 @@ impl<'a> Refiner<'a> {
                     offenders.push(k * n + j);
                 }
             }
-            if qk != &self.positions[k]
-                && !(self.manipulability(qk) >= self.manipulability_bound && !self.above_ceiling(qk))
-            {
+            if qk == &self.positions[k] {
+                self.candidate_rm[k] = self.rm_values[k];
+            } else if let Some(m) = self.admissible_rm(qk) {
+                self.candidate_rm[k] = m;
+            } else {
                 offenders.extend((0..n).map(|j| k * n + j));
             }
         }
@@ -445,10 +478,21 @@ impl<'a> Refiner<'a> {
                 continue;
             }
             if covariant {
-                let sub = DMatrix::from_fn(free.len(), free.len(), |a, b| metric[(free[a] - 1, free[b] - 1)]);
-                let rhs = nalgebra::DVector::from_iterator(free.len(), free.iter().map(|&k| gradient[k][j]));
-                // A principal submatrix of a positive definite matrix is positive definite.
-                let solved = nalgebra::Cholesky::new(sub).map(|c| c.solve(&rhs)).unwrap_or(rhs);
+                let rhs = DVector::from_iterator(free.len(), free.iter().map(|&k| gradient[k][j]));
+                if !self.metric_factors.contains_key(&free) {
+                    if self.metric_factors.len() >= METRIC_FACTOR_CACHE {
+                        self.metric_factors.clear();
+                    }
+                    let sub = DMatrix::from_fn(free.len(), free.len(), |a, b| metric[(free[a] - 1, free[b] - 1)]);
+                    // A principal submatrix of a positive definite matrix is positive definite.
+                    if let Some(factor) = Cholesky::new(sub) {
+                        self.metric_factors.insert(free.clone(), factor);
+                    }
+                }
+                let solved = match self.metric_factors.get(&free) {
+                    Some(factor) => factor.solve(&rhs),
+                    None => rhs,
+                };
                 for (a, &k) in free.iter().enumerate() {
                     out[k][j] = -solved[a];
                 }
@@ -521,7 +565,7 @@ impl<'a> Refiner<'a> {
                 let mut offenders = self.limit_offenders(&candidate, goal_bound);
                 let mut trial = None;
                 if offenders.is_empty() {
-                    let s = self.evaluate(&candidate)?;
+                    let s = self.score(&self.candidate_rm, &candidate);
                     if s.total < score.total && self.sign * s.rm <= self.sign * score.rm {
                         offenders = self.collision_offenders(&candidate, is_valid);
                         trial = Some(s);
@@ -543,6 +587,7 @@ impl<'a> Refiner<'a> {
                 match trial {
                     Some(s) if offenders.is_empty() => {
                         self.positions = candidate;
+                        std::mem::swap(&mut self.rm_values, &mut self.candidate_rm);
                         score = s;
                         improved = true;
                         accepted += 1;
@@ -594,8 +639,13 @@ fn smoothness_metric(count: usize) -> DMatrix<f64> {
     metric
 }
 
-/// `ε` of the smoothness metric.
-const METRIC_REGULARISATION: f64 = 0.05;
+/// `ε` of the smoothness metric. It sets how far the smooth, low-frequency part of a step (where RM is lowered)
+/// goes against the part that changes jerk, whose curvature bounds the step: at 0.05 RM moved too slowly to
+/// converge in 100 iterations. Measured (BENCHMARKS.md, 6 seeds of three UR5 tasks), 0.001 lowers rrtstar-rm's
+/// cumulative RM by 4.4–17% against 3.4–12% at 0.05, and unblocks a plan where 0.05 found no step.
+const METRIC_REGULARISATION: f64 = 0.001;
+/// At most this many factors of the metric are kept (~17 kB each for 48 waypoints).
+const METRIC_FACTOR_CACHE: usize = 64;
 
 #[cfg(test)]
 mod tests {
@@ -695,11 +745,14 @@ mod tests {
         let centre = free.positions.iter().max_by(|a, b| away(a).total_cmp(&away(b))).unwrap().clone();
         let radius = 0.5 * away(&centre);
         assert!(radius > 0.005, "the free refinement hardly moves: {radius}");
-        let inside = move |q: &[f64]| distance(q, &centre) > radius;
+        let inside = |q: &[f64]| distance(q, &centre) > radius;
+        // The refinement checks motions at `check_resolution`: between two checks a motion may cut into a ball by
+        // up to resolution² / (8 radius), so it is given one inflated by more than that.
+        let inflated = radius + settings.check_resolution.powi(2) / radius;
         let mut checked = 0usize;
         let mut wall = |q: &[f64]| {
             checked += 1;
-            inside(q)
+            distance(q, &centre) > inflated
         };
         let (refined, report) = refine(&model, &traj, &timing_limits(&model), &settings, &mut wall).unwrap();
         assert!(checked > 0);
