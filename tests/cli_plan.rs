@@ -146,6 +146,11 @@ fn rrtstar_rm_starts_its_tree_from_the_clik_rm_path() {
         let args = common::paper_task(&ur5, &scene, out.to_str().unwrap(), &["--planner", planner, "--no-line-seed"]);
         assert_error(&args, "--no-line-seed");
     }
+    // Maximising, RRT* searches alone (the line's RM is far below what it finds).
+    let v = cube_task("C10", "C14", &["--iterations", "300", "--time", "30", "--maximize"], &out);
+    assert!(v.get("line_seed").is_none());
+    let args = common::paper_task(&ur5, &scene, out.to_str().unwrap(), &["--maximize", "--no-line-seed"]);
+    assert_error(&args, "only when minimising");
     assert_error(&["bench", "--no-line-seed"], "--no-line-seed");
     assert_error(&["bench", "--tasks", "set", "--compare", "objective", "--no-line-seed"], "--no-line-seed");
 }

@@ -254,8 +254,9 @@ fn spec_for(args: &PaperArgs, task: &Task, planner: Planner, seed: u64) -> PlanS
     if planner == Planner::Hybrid {
         spec.time_limit = PlanSpec::DEFAULT_HYBRID_TIME;
     }
-    // Table I compares the source paper's methods: its RRT*-RM has no line seed.
-    if planner == Planner::RrtStarRm {
+    // Table I compares the source paper's methods: its RRT*-RM has no line seed (rrtstar-rm has none when
+    // maximising anyway).
+    if planner == Planner::RrtStarRm && task.sense == RmSense::Minimize {
         spec.line_seed = false;
     }
     spec

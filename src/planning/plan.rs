@@ -164,9 +164,10 @@ pub struct PlanSpec {
     pub refine: bool,
     /// hybrid: how many of the best valid DM-RM samples seed RRT*-RM.
     pub hybrid_seeds: usize,
-    /// rrtstar-rm: seed the tree with the clik-rm path (the straight tip line with the nullspace RM descent) when
-    /// that path is valid, so that every run starts from the same good route (on by default; off, rrtstar-rm is
-    /// the source paper's RRT*-RM). No other planner takes it.
+    /// rrtstar-rm, minimising: seed the tree with the clik-rm path (the straight tip line with the nullspace RM
+    /// descent) when that path is valid, so that every run starts from the same good route (on by default; off,
+    /// rrtstar-rm is the source paper's RRT*-RM). Not when maximising: RRT* then stays near the line, whose RM is
+    /// far below what its own search reaches (BENCHMARKS.md). No other planner takes it.
     pub line_seed: bool,
     /// A rigid payload on the tip link: in M, RM and every planner's cost.
     pub payload: Option<Payload>,
@@ -466,6 +467,13 @@ impl PlanSpec {
                 "--no-line-seed turns off rrtstar-rm's seeding with the clik-rm path: it is not a setting of {name}"
             )));
         }
+        if !self.line_seed && self.sense == RmSense::Maximize {
+            return Err(Error::Invalid(
+                "--no-line-seed has no effect when maximising: rrtstar-rm seeds its tree with the clik-rm path only \
+                 when minimising"
+                    .into(),
+            ));
+        }
         if self.planner != Planner::Hybrid && self.hybrid_seeds != Self::DEFAULT_HYBRID_SEEDS {
             return Err(Error::Invalid(format!("--hybrid-seeds is a setting of hybrid, not of {name}")));
         }
@@ -589,7 +597,8 @@ impl Solved {
 /// RRT* (rrtstar, rrtstar-rm) in the C++ OMPL session.
 fn plan_rrt(spec: &PlanSpec, model: Arc<RobotModel>, clik: ClikSettings, candidates: Vec<Vec<f64>>) -> Result<Plan> {
     let t0 = std::time::Instant::now();
-    let (spec, candidates, line_seed) = match spec.line_seed && spec.planner == Planner::RrtStarRm {
+    let seeded = spec.line_seed && spec.planner == Planner::RrtStarRm && spec.sense == RmSense::Minimize;
+    let (spec, candidates, line_seed) = match seeded {
         true => line_seeded(spec, &model, candidates)?,
         false => (spec.clone(), candidates, None),
     };
