@@ -128,6 +128,18 @@ fn rrtstar_rm_starts_its_tree_from_the_clik_rm_path() {
     let seed_cost = v["line_seed"]["path_cost"].as_f64().unwrap();
     assert!(v["path_cost"].as_f64().unwrap() <= seed_cost + 1e-9, "RRT* returned a path above its seed's cost");
     assert!(v["goal_error_m"].as_f64().unwrap() <= 0.005);
+    // Both routes post-processed; the plan is the one with the lower cumulative RM.
+    let chosen_of = |v: &Value| {
+        let (rrt, line) = (v["line_seed"]["rrt_cumulative_rm"].as_f64(), v["line_seed"]["line_cumulative_rm"].as_f64());
+        let best = rrt.unwrap_or(f64::INFINITY).min(line.unwrap());
+        assert_eq!(v["cumulative_rm"].as_f64().unwrap(), best, "{}", v["line_seed"]);
+        v["line_seed"]["chosen"].as_str().unwrap().to_string()
+    };
+    chosen_of(&v);
+    // After one iteration RRT*'s path is the seed itself.
+    assert_eq!(v["line_seed"]["rrt_cumulative_rm"], v["line_seed"]["line_cumulative_rm"]);
+    let longer = cube_task("C2", "C8", &["--iterations", "1500", "--time", "30", "--seed", "3"], &out);
+    chosen_of(&longer);
     // The IK start is the one clik-rm picks, so the seed begins at the tree's root.
     let line = cube_task("C10", "C14", &["--planner", "clik-rm"], &out_file("line-seed-clik.json"));
     assert_eq!(v["positions"][0], line["positions"][0]);

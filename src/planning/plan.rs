@@ -291,11 +291,31 @@ pub struct Plan {
 pub struct LineSeedReport {
     /// Whether the clik-rm path was valid and seeded the tree.
     pub used: bool,
-    /// RRT*'s cost of it: the plan's path_cost is never above it (null where it was not used).
+    /// RRT*'s cost of it: RRT*'s own path costs at most this (null where it was not used).
     pub path_cost: Option<f64>,
     /// Why it was not used (the line is blocked, leaves the joint limits, ...): RRT* then planned alone.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub skipped_because: Option<String>,
+    /// Cumulative RM of RRT*'s path and of the line, each post-processed (null where that failed), and "rrt" or
+    /// "line": the lower, which the plan is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub chosen: Option<&'static str>,
+    pub rrt_cumulative_rm: f64,
+    pub line_cumulative_rm: f64,
+}
+
+impl LineSeedReport {
+    /// Used, or skipped for this reason; nothing planned yet.
+    fn new(skipped_because: Option<String>) -> LineSeedReport {
+        LineSeedReport {
+            used: skipped_because.is_none(),
+            path_cost: None,
+            skipped_because,
+            chosen: None,
+            rrt_cumulative_rm: f64::NAN,
+            line_cumulative_rm: f64::NAN,
+        }
+    }
 }
 
 /// What the hybrid planner did.
@@ -605,27 +625,52 @@ fn plan_rrt(spec: &PlanSpec, model: Arc<RobotModel>, clik: ClikSettings, candida
     let seeding_time_s = t0.elapsed().as_secs_f64();
     let (mut solved, session) = solve_rrt(&spec, &model, clik, &candidates)?;
     solved.planning_time_s += seeding_time_s;
-    // The line seed is the last of the seed paths.
-    let line_seed = line_seed.map(|report| LineSeedReport {
-        path_cost: solved.seed_costs.last().copied().filter(|_| report.used),
-        ..report
-    });
-    let mut plan = finish(&spec, &model, solved, &mut |q: &[f64]| session.is_valid(q))?;
-    plan.line_seed = line_seed;
+    let mut is_valid = |q: &[f64]| session.is_valid(q);
+    let Some(mut report) = line_seed else {
+        return finish(&spec, &model, solved, &mut is_valid);
+    };
+    if !report.used {
+        let mut plan = finish(&spec, &model, solved, &mut is_valid)?;
+        plan.line_seed = Some(report);
+        return Ok(plan);
+    }
+    // The line is the last seed path. RRT* keeps a path of its own cost at most the line's, but that cost (path
+    // length and RM along the path) is not the cumulative RM over the timed waypoints: post-process both routes
+    // and keep the one with the lower cumulative RM, as hybrid does with its seeds.
+    let line_path = spec.seed_paths.last().map(|p| p.positions.clone()).unwrap_or_default();
+    report.path_cost = solved.seed_costs.last().copied();
+    let mut line_solved = Solved::without_tree(line_path, solved.planning_time_s, None);
+    line_solved.beta = solved.beta;
+    line_solved.path_cost = report.path_cost.unwrap_or(f64::NAN);
+    (line_solved.iterations, line_solved.tree_size) = (solved.iterations, solved.tree_size);
+    line_solved.first_solution_time_s = solved.first_solution_time_s;
+    let rrt_plan = finish(&spec, &model, solved, &mut is_valid);
+    let line_plan = finish(&spec, &model, line_solved, &mut is_valid);
+    report.rrt_cumulative_rm = rrt_plan.as_ref().map_or(f64::NAN, |p| p.cumulative_rm);
+    report.line_cumulative_rm = line_plan.as_ref().map_or(f64::NAN, |p| p.cumulative_rm);
+    let (mut plan, chosen) = match (rrt_plan, line_plan) {
+        (Ok(rrt), Ok(line)) if line.cumulative_rm < rrt.cumulative_rm => (line, "line"),
+        (Ok(rrt), _) => (rrt, "rrt"),
+        (Err(_), Ok(line)) => (line, "line"),
+        (Err(e), Err(_)) => return Err(e),
+    };
+    report.chosen = Some(chosen);
+    plan.planning_time_s = t0.elapsed().as_secs_f64();
+    plan.line_seed = Some(report);
     Ok(plan)
 }
 
 /// rrtstar-rm's line seed: the clik-rm path from the start that RRT* will use, added to the seed paths. Where that
 /// path is invalid, RRT* plans alone and the report says why. Measured on the held-out task set (BENCHMARKS.md,
-/// issue 6), it brings the largest spread over seeds from 11.6% to 7.1% (≤ 5% on 13 of 14 tasks) and lowers
-/// most means.
+/// issue 6), seed and choice bring the largest spread over seeds from 11.6% to 2.7% and lower the mean on every
+/// task; on most of them the line wins.
 fn line_seeded(
     spec: &PlanSpec,
     model: &RobotModel,
     candidates: Vec<Vec<f64>>,
 ) -> Result<(PlanSpec, Vec<Vec<f64>>, Option<LineSeedReport>)> {
     let checker = scene_checker(spec, model)?;
-    let skipped = |why: String| Some(LineSeedReport { used: false, path_cost: None, skipped_because: Some(why) });
+    let skipped = |why: String| Some(LineSeedReport::new(Some(why)));
     let start = match choose_start(model, &candidates, &spec.goal_position, &checker, &|_| true) {
         Ok(q) => q.to_vec(),
         // No valid start: RRT*'s session refuses it too, and names the obstacle or the limit.
@@ -645,7 +690,7 @@ fn line_seeded(
             let mut seeded = spec.clone();
             seeded.start = Start::Configuration(start.clone());
             seeded.seed_paths.push(JointTrajectory { joint_names: model.joint_names(), positions });
-            Ok((seeded, vec![start], Some(LineSeedReport { used: true, path_cost: None, skipped_because: None })))
+            Ok((seeded, vec![start], Some(LineSeedReport::new(None))))
         }
         // Planned as without the line seed.
         Err(e) => Ok((spec.clone(), candidates, skipped(e.to_string()))),
