@@ -8,7 +8,7 @@ use rmplan::diffusion::model::DiffusionModel;
 use rmplan::diffusion::planner::{spline_nodes, SPLINE_NODES};
 use rmplan::diffusion::sampling::{sample, GuidanceSettings, RmGuidance, SampleRequest};
 use rmplan::kinematics::{forward_kinematics, point_position};
-use rmplan::planning::metrics::{index_jerk, max_joint_step, summed_squared_jerk};
+use rmplan::planning::metrics::{dimensionless_jerk, index_jerk, max_joint_step, summed_squared_jerk};
 use rmplan::planning::objective::RmSense;
 use rmplan::planning::plan::timing_limits;
 use rmplan::planning::postprocess::smooth_and_time;
@@ -59,38 +59,51 @@ fn unguided_samples_are_within_limits_and_as_smooth_as_the_data() {
     let timing = timing_limits(&robot);
     let lower: Vec<f64> = robot.joints().iter().map(|j| j.lower).collect();
     let upper: Vec<f64> = robot.joints().iter().map(|j| j.upper).collect();
+    // (summed squared jerk, dimensionless squared jerk, duration)
     let timed_jerk = |path: &[Vec<f64>]| {
         let nodes = spline_nodes(path, SPLINE_NODES);
         let (t, _) = smooth_and_time(&nodes, &lower, &upper, &timing, 48, 0.02, &mut |_| true).unwrap();
-        summed_squared_jerk(&t.times, &t.positions)
+        let duration = t.times[t.times.len() - 1];
+        (summed_squared_jerk(&t.times, &t.positions), dimensionless_jerk(&t.times, &t.positions), duration)
     };
-    let mut data_jerk: Vec<f64> = data_paths.iter().map(|p| timed_jerk(p)).collect();
+    let data_timed: Vec<(f64, f64, f64)> = data_paths.iter().map(|p| timed_jerk(p)).collect();
+    let mut data_jerk: Vec<f64> = data_timed.iter().map(|j| j.0).collect();
+    let mut data_shape_jerk: Vec<f64> = data_timed.iter().map(|j| j.1).collect();
+    let mut data_duration: Vec<f64> = data_timed.iter().map(|j| j.2).collect();
 
     // No guidance at all: the model's own distribution, from four held-out starts.
     let guidance = GuidanceSettings { goal_weight: 0.0, ..GuidanceSettings::new(None) };
     let (mut steps, mut jerks, mut raw_jerks) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut shape_jerks, mut durations) = (Vec::new(), Vec::new());
     for (k, start) in data_paths.iter().step_by(100).map(|p| &p[0]).enumerate() {
         let request = SampleRequest { start, goal: Vector3::zeros(), batch: 16, seed: k as u64, guidance: &guidance };
         for path in sample(&model, &robot, &request, &device).unwrap().trajectories {
             assert_eq!(&path[0], start, "the start is imposed");
             assert!(path.iter().all(|q| robot.within_limits(q)), "a sample leaves the joint limits");
             steps.push(max_joint_step(&path));
-            jerks.push(timed_jerk(&path));
+            let (jerk, shape_jerk, duration) = timed_jerk(&path);
+            jerks.push(jerk);
+            shape_jerks.push(shape_jerk);
+            durations.push(duration);
             raw_jerks.push(index_jerk(&path));
         }
     }
     let (s95, d95) = (percentile(&mut steps, 0.95), percentile(&mut data_step, 0.95));
     let (j95, dj95) = (percentile(&mut jerks, 0.95), percentile(&mut data_jerk, 0.95));
     let (r95, dr95) = (percentile(&mut raw_jerks, 0.95), percentile(&mut data_raw_jerk, 0.95));
+    let (x95, dx95) = (percentile(&mut shape_jerks, 0.95), percentile(&mut data_shape_jerk, 0.95));
+    let (t50, dt50) = (percentile(&mut durations, 0.5), percentile(&mut data_duration, 0.5));
     eprintln!(
         "95th percentiles: max joint step {s95:.4} (data {d95:.4}); timed jerk {j95:.0} (data {dj95:.0}); \
-         raw waypoint jerk {r95:.5} (data {dr95:.5})"
+         dimensionless jerk {x95:.0} (data {dx95:.0}); raw waypoint jerk {r95:.5} (data {dr95:.5}); \
+         median duration {t50:.2} s (data {dt50:.2} s)"
     );
     assert!(s95 <= d95, "max joint step: samples {s95:.4} vs data {d95:.4}");
-    // Measured with the shipped model: 1.11× the data's timed jerk at the 95th percentile with the
-    // curvature-aware timing (1.24× with the former one; 9× its raw waypoint jerk) — the issue's "no worse than
-    // the data" is not reached by a model trained for 48 minutes on two cores (BENCHMARKS.md); this guards the
-    // measured level against regressions.
+    // As smooth as the data: the dimensionless squared jerk (independent of the motion's duration and size).
+    assert!(x95 <= dx95, "dimensionless jerk: samples {x95:.0} vs data {dx95:.0}");
+    // The summed squared jerk grows as L² / T⁵: unguided samples (no goal) make shorter motions than the data's
+    // cube-to-cube ones, and timed at the same limits those carry more of it. Measured with the shipped model:
+    // 1.11× the data's at the 95th percentile (1.18× on 512 samples, BENCHMARKS.md); this guards that level.
     assert!(j95 <= 1.3 * dj95, "timed jerk: samples {j95:.0} vs data {dj95:.0}");
 }
 

@@ -27,6 +27,23 @@ pub fn summed_squared_jerk(times: &[f64], positions: &[Vec<f64>]) -> f64 {
     j.iter().zip(t2.windows(2)).map(|(jk, w)| jk.iter().map(|x| x * x).sum::<f64>() * (w[1] - w[0])).sum()
 }
 
+/// The dimensionless squared jerk `T⁵ / L² · ∫ ‖d³q/dt³‖² dt` (Hogan & Sternad 2009) of a timed trajectory of
+/// duration `T` and joint-space path length `L`: smoothness independent of how long and how large the motion is,
+/// where [`summed_squared_jerk`] grows as `L² / T⁵` (a short motion timed at the same limits has far more of it).
+/// 720 for a minimum-jerk motion along a line. 0 for a trajectory that does not move.
+pub fn dimensionless_jerk(times: &[f64], positions: &[Vec<f64>]) -> f64 {
+    let duration = match (times.first(), times.last()) {
+        (Some(first), Some(last)) => last - first,
+        _ => return 0.0,
+    };
+    let length: f64 =
+        positions.windows(2).map(|w| w[0].iter().zip(&w[1]).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt()).sum();
+    if !(length > 0.0 && duration > 0.0) {
+        return 0.0;
+    }
+    summed_squared_jerk(times, positions) * duration.powi(5) / (length * length)
+}
+
 /// Σ ‖Δ³q_i‖² over the waypoint index: the smoothness of an untimed path (e.g. a data-set trajectory).
 pub fn index_jerk(positions: &[Vec<f64>]) -> f64 {
     positions
@@ -88,6 +105,28 @@ mod tests {
         let cubic: Vec<Vec<f64>> = (0..5).map(|i| vec![(i as f64).powi(3)]).collect();
         assert_eq!(index_jerk(&cubic), 2.0 * 36.0);
         assert_eq!(max_joint_step(&cubic), 37.0);
+    }
+
+    #[test]
+    fn dimensionless_jerk_of_a_minimum_jerk_motion_is_720_at_any_duration_and_size() {
+        // q(t) = L (10 τ³ − 15 τ⁴ + 6 τ⁵), τ = t / T, along a line in joint space: ∫ q'''² dt = 720 L² / T⁵.
+        for (duration, scale) in [(1.0, 1.0), (3.0, 0.2), (0.5, 2.5)] {
+            let times: Vec<f64> = (0..=2000).map(|i| duration * i as f64 / 2000.0).collect();
+            let positions: Vec<Vec<f64>> = times
+                .iter()
+                .map(|t| {
+                    let tau = t / duration;
+                    let s = scale * (10.0 * tau.powi(3) - 15.0 * tau.powi(4) + 6.0 * tau.powi(5));
+                    vec![0.6 * s, 0.8 * s, 0.0]
+                })
+                .collect();
+            let d = dimensionless_jerk(&times, &positions);
+            assert!((d - 720.0).abs() < 5.0, "T = {duration}, L = {scale}: {d}");
+            let summed = summed_squared_jerk(&times, &positions);
+            assert!((summed / (720.0 * scale * scale / duration.powi(5)) - 1.0).abs() < 0.01);
+        }
+        let still = vec![vec![0.3, 0.1]; 10];
+        assert_eq!(dimensionless_jerk(&(0..10).map(f64::from).collect::<Vec<_>>(), &still), 0.0);
     }
 
     #[test]
