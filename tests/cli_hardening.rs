@@ -310,6 +310,8 @@ fn bench_task_sets_run_and_report_every_task() {
     }
     assert!(compared >= 10 && 2 * lowered >= compared, "refinement lowered {lowered} of {compared} runs");
     assert_error(&["bench", "--refine"], "--tasks set|cube");
+    assert_error(&["bench", "--tasks", "dm", "--refine"], "--tasks set|cube");
+    assert_error(&["bench", "--tasks", "dm", "--no-line-seed"], "--tasks set|cube --compare planners");
     assert_error(&["bench", "--tasks", "nope"], "--tasks");
     assert_error(&["bench", "--tasks", "set", "--compare", "nope"], "--compare");
     assert_error(&["bench", "--tasks", "set", "--plot", "x.png"], "paper task only");

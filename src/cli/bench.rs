@@ -145,13 +145,14 @@ fn check_args(args: &BenchArgs) -> Result<()> {
     if args.iterations == Some(0) {
         return Err(Error::Invalid("--iterations must be at least 1".into()));
     }
-    if args.tasks == "paper" && args.refine {
+    let task_set = matches!(args.tasks.as_str(), "set" | "cube");
+    if args.refine && !task_set {
         return Err(Error::Invalid(
             "--refine applies to --tasks set|cube; `rmplan bench paper` compares every planner with and without it"
                 .into(),
         ));
     }
-    if args.no_line_seed && (args.tasks == "paper" || args.compare != "planners") {
+    if args.no_line_seed && !(task_set && args.compare == "planners") {
         return Err(Error::Invalid(
             "--no-line-seed applies to rrtstar-rm: use it with --tasks set|cube --compare planners".into(),
         ));
