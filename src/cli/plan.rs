@@ -109,9 +109,9 @@ pub struct PlanArgs {
     /// hybrid: how many of the best valid DM-RM samples seed RRT*-RM.
     #[arg(long, value_name = "K", default_value_t = PlanSpec::DEFAULT_HYBRID_SEEDS)]
     pub hybrid_seeds: usize,
-    /// rrtstar-rm: do not seed the tree with the clik-rm path (the straight tip line with the nullspace RM descent;
-    /// by default it is, where that path is valid, and the output's line_seed says whether it was): the source
-    /// paper's RRT*-RM.
+    /// rrtstar-rm, minimising: the source paper's RRT*-RM. By default the tree is seeded with the clik-rm path
+    /// (the straight tip line with the nullspace RM descent) where that path is valid, and the plan is the line
+    /// where its cumulative RM is lower than RRT*'s path's; the output's line_seed says what happened.
     #[arg(long)]
     pub no_line_seed: bool,
     /// Refine the timed trajectory: lower (or with --maximize raise) its cumulative RM and its jerk by a
