@@ -76,6 +76,10 @@ pub(crate) fn vector3(value: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; 3]
 
 #[pymodule]
 fn _rmplan(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // numpy and its C API now, not lazily at the first array: an import that Ctrl-C interrupts inside a call
+    // would make rust-numpy panic instead of raising KeyboardInterrupt.
+    numpy_module(m.py())?;
+    let _ = numpy::PyArray1::<f64>::zeros(m.py(), 1, false);
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("DEFAULT_RM_CAP_KG", rmplan::DEFAULT_RM_CAP_KG)?;
     m.add_class::<robot::Robot>()?;

@@ -117,6 +117,13 @@ def test_line_seed_is_rrtstar_rms_default(ur5):
         rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", line_seed=False)
 
 
+def test_numpy_is_loaded_with_the_module():
+    # Loaded lazily inside plan(), numpy's import could be cut by Ctrl-C, which made rust-numpy panic.
+    code = "import sys, rmplan; print('numpy' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True).stdout
+    assert out.strip() == "True"
+
+
 def test_ctrl_c_interrupts_planning():
     # A long plan in a child process: SIGINT must end it with KeyboardInterrupt long before its budget.
     code = textwrap.dedent(f"""
