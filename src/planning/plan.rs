@@ -165,9 +165,10 @@ pub struct PlanSpec {
     /// hybrid: how many of the best valid DM-RM samples seed RRT*-RM.
     pub hybrid_seeds: usize,
     /// rrtstar-rm, minimising: seed the tree with the clik-rm path (the straight tip line with the nullspace RM
-    /// descent) when that path is valid, so that every run starts from the same good route (on by default; off,
-    /// rrtstar-rm is the source paper's RRT*-RM). Not when maximising: RRT* then stays near the line, whose RM is
-    /// far below what its own search reaches (BENCHMARKS.md). No other planner takes it.
+    /// descent) when that path is valid, so that every run starts from the same good route, and plan the line
+    /// where its cumulative RM is below that of RRT*'s path (on by default; off, rrtstar-rm is the source paper's
+    /// RRT*-RM). Not when maximising: RRT* then stays near the line, whose RM is far below what its own search
+    /// reaches (BENCHMARKS.md). No other planner takes it.
     pub line_seed: bool,
     /// A rigid payload on the tip link: in M, RM and every planner's cost.
     pub payload: Option<Payload>,
@@ -278,7 +279,7 @@ pub struct Plan {
     /// hybrid: the seeds and which route won.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hybrid: Option<HybridReport>,
-    /// rrtstar-rm: whether the clik-rm path seeded RRT*.
+    /// rrtstar-rm: whether the clik-rm path seeded RRT*, and which route the plan is.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub line_seed: Option<LineSeedReport>,
     /// `--region`: the permissible and the actual tip speed per waypoint, and the durations with and without it.
