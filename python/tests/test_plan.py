@@ -127,7 +127,10 @@ def test_numpy_is_loaded_with_the_module():
 def test_ctrl_c_interrupts_planning():
     # A long plan in a child process: SIGINT must end it with KeyboardInterrupt long before its budget.
     code = textwrap.dedent(f"""
-        import sys, rmplan
+        import signal, sys, rmplan
+        # A shell without job control starts background jobs with SIGINT ignored, and Python keeps that: restore
+        # the terminal's default, which is what a user's Ctrl-C meets.
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         robot = rmplan.Robot.from_urdf({str(UR5)!r})
         print("planning", flush=True)
         try:
