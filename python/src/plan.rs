@@ -204,11 +204,7 @@ pub fn plan<'py>(
         "uniform" => Sampler::Uniform,
         other => return Err(PyValueError::new_err(format!("unknown sampler '{other}' (choose clik or uniform)"))),
     };
-    spec.time_limit = time.unwrap_or(if spec.planner == Planner::Hybrid {
-        PlanSpec::DEFAULT_HYBRID_TIME
-    } else {
-        PlanSpec::DEFAULT_TIME
-    });
+    spec.time_limit = time.unwrap_or(PlanSpec::default_time(spec.planner));
     if iterations == Some(0) {
         return Err(PyValueError::new_err("iterations must be at least 1"));
     }

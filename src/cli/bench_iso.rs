@@ -89,9 +89,7 @@ pub fn run(args: &IsoBenchArgs) -> Result<()> {
                 spec.scene = Some(args.scene.clone());
                 spec.seed = seed;
                 spec.payload = Some(*payload);
-                if *planner == Planner::Hybrid {
-                    spec.time_limit = PlanSpec::DEFAULT_HYBRID_TIME;
-                }
+                spec.time_limit = PlanSpec::default_time(*planner);
                 // The same planners as Table I (`bench paper`): the source paper's RRT*-RM, without the line seed.
                 if *planner == Planner::RrtStarRm {
                     spec.line_seed = false;

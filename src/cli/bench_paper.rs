@@ -251,9 +251,7 @@ fn spec_for(args: &PaperArgs, task: &Task, planner: Planner, seed: u64) -> PlanS
     spec.sense = task.sense;
     spec.scene = Some(args.scene.clone());
     spec.seed = seed;
-    if planner == Planner::Hybrid {
-        spec.time_limit = PlanSpec::DEFAULT_HYBRID_TIME;
-    }
+    spec.time_limit = PlanSpec::default_time(planner);
     // Table I compares the source paper's methods: its RRT*-RM has no line seed (rrtstar-rm has none when
     // maximising anyway).
     if planner == Planner::RrtStarRm && task.sense == RmSense::Minimize {

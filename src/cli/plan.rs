@@ -168,11 +168,7 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
         "uniform" => Sampler::Uniform,
         other => return Err(Error::Invalid(format!("unknown sampler '{other}' (choose clik or uniform)"))),
     };
-    spec.time_limit = match (args.time, spec.planner) {
-        (Some(time), _) => time,
-        (None, Planner::Hybrid) => PlanSpec::DEFAULT_HYBRID_TIME,
-        (None, _) => PlanSpec::DEFAULT_TIME,
-    };
+    spec.time_limit = args.time.unwrap_or(PlanSpec::default_time(spec.planner));
     if args.iterations == Some(0) {
         return Err(Error::Invalid("--iterations must be at least 1".into()));
     }

@@ -192,6 +192,14 @@ impl PlanSpec {
     pub const DEFAULT_HYBRID_SEEDS: usize = 3;
     pub const DEFAULT_HYBRID_TIME: f64 = 0.3;
 
+    /// The planning budget `planner` gets when none is given: hybrid's RRT* refines seeds, the others search.
+    pub fn default_time(planner: Planner) -> f64 {
+        match planner {
+            Planner::Hybrid => Self::DEFAULT_HYBRID_TIME,
+            _ => Self::DEFAULT_TIME,
+        }
+    }
+
     pub fn new(urdf: impl Into<PathBuf>, start: Start, goal_position: Vector3<f64>, direction: Vector3<f64>) -> Self {
         PlanSpec {
             urdf: urdf.into(),
@@ -649,16 +657,26 @@ fn plan_rrt(spec: &PlanSpec, model: Arc<RobotModel>, clik: ClikSettings, candida
     let line_plan = finish(&spec, &model, line_solved, &mut is_valid);
     report.rrt_cumulative_rm = rrt_plan.as_ref().map_or(f64::NAN, |p| p.cumulative_rm);
     report.line_cumulative_rm = line_plan.as_ref().map_or(f64::NAN, |p| p.cumulative_rm);
-    let (mut plan, chosen) = match (rrt_plan, line_plan) {
-        (Ok(rrt), Ok(line)) if line.cumulative_rm < rrt.cumulative_rm => (line, "line"),
-        (Ok(rrt), _) => (rrt, "rrt"),
-        (Err(_), Ok(line)) => (line, "line"),
-        (Err(e), Err(_)) => return Err(e),
-    };
-    report.chosen = Some(chosen);
+    let (mut plan, line_chosen) = better_route(rrt_plan, line_plan, spec.sense)?;
+    report.chosen = Some(if line_chosen { "line" } else { "rrt" });
     plan.planning_time_s = t0.elapsed().as_secs_f64();
     plan.line_seed = Some(report);
     Ok(plan)
+}
+
+/// Of two post-processed routes, the one with the better cumulative RM (the first on a tie, or where the second
+/// failed); whether it is the second. An error only where both failed.
+fn better_route(first: Result<Plan>, second: Result<Plan>, sense: RmSense) -> Result<(Plan, bool)> {
+    let better = |a: f64, b: f64| match sense {
+        RmSense::Minimize => a < b,
+        RmSense::Maximize => a > b,
+    };
+    match (first, second) {
+        (Ok(first), Ok(second)) if better(second.cumulative_rm, first.cumulative_rm) => Ok((second, true)),
+        (Ok(first), _) => Ok((first, false)),
+        (Err(_), Ok(second)) => Ok((second, true)),
+        (Err(e), Err(_)) => Err(e),
+    }
 }
 
 /// rrtstar-rm's line seed: the clik-rm path from the start that RRT* will use, added to the seed paths. Where that
@@ -936,10 +954,8 @@ fn plan_hybrid(spec: &PlanSpec, model: Arc<RobotModel>, clik: ClikSettings, cand
         finish(&final_spec, &model, seed_solved(spline_nodes(&best.positions, SPLINE_NODES)), &mut is_valid)
             .or_else(|_| finish(&final_spec, &model, seed_solved(best.positions.clone()), &mut is_valid))?;
     let rrt_cumulative_rm = rrt_plan.as_ref().map_or(f64::NAN, |p| p.cumulative_rm);
-    let (mut plan, chosen) = match rrt_plan {
-        Ok(rrt_plan) if !better(seed_plan.cumulative_rm, rrt_plan.cumulative_rm) => (rrt_plan, "rrt"),
-        _ => (seed_plan.clone(), "seed"),
-    };
+    let (mut plan, seed_chosen) = better_route(rrt_plan, Ok(seed_plan.clone()), spec.sense)?;
+    let chosen = if seed_chosen { "seed" } else { "rrt" };
     plan.hybrid = Some(HybridReport {
         seed_cumulative_rm: samples.iter().map(|s| s.cumulative_rm).collect(),
         seed_path_costs: seed_costs,
