@@ -1,7 +1,6 @@
 #include "rmplan/cpp/collision_checker.h"
 
 #include "internal.hpp"
-#include "rmplan/Scene.hpp"
 
 #include <string>
 
@@ -15,20 +14,23 @@ namespace rmplan
             ScenePtr scene;
         };
 
-        CollisionChecker::CollisionChecker(const CheckerRequest &request) : impl_(std::make_unique<Impl>())
+        CollisionChecker::CollisionChecker(rust::Box<RobotHandle> robot, const SceneSpec &spec,
+                                           rust::Slice<const double> selfCollisionReference)
+          : impl_(std::make_unique<Impl>())
         {
             auto &s = *impl_;
-            s.robot = Robot::load(std::string(request.urdf), std::string(request.base), std::string(request.tip));
-            // The robot's shapes as Scene::load reads them (no scene file: the obstacles come from the request).
-            s.scene = Scene::load(s.robot, "", std::string(request.collision_file));
-            for (const auto &o : request.objects)
+            s.robot = RobotFactory::fromHandle(std::move(robot));
+            s.scene = std::make_shared<Scene>(s.robot);
+            for (const auto &o : spec.objects)
                 s.scene->addObstacle(std::string(o.name), shapeFromCode(o.shape), o.dims, o.position, o.rpy);
-            if (!request.self_collision_reference.empty())
+            for (const auto &r : spec.robot_shapes)
+                s.scene->addBodyShape(r.body, shapeFromCode(r.shape), r.dims, r.rotation, r.translation);
+            if (!selfCollisionReference.empty())
             {
-                if (request.self_collision_reference.size() != s.robot->dof())
+                if (selfCollisionReference.size() != s.robot->dof())
                     throw std::runtime_error("self-collision reference needs " + std::to_string(s.robot->dof()) +
                                              " joint values");
-                s.scene->enableSelfCollision(request.self_collision_reference.data());
+                s.scene->enableSelfCollision(selfCollisionReference.data());
             }
             if (s.scene->obstacleCount() > 0 && s.scene->robotShapeCount() == 0)
                 throw std::runtime_error("the robot has no collision shapes, so obstacles cannot be checked");
@@ -49,9 +51,20 @@ namespace rmplan
             return impl_->scene->obstacleCount();
         }
 
-        std::unique_ptr<CollisionChecker> new_collision_checker(const CheckerRequest &request)
+        const RobotPtr &CollisionChecker::robot() const
         {
-            return std::make_unique<CollisionChecker>(request);
+            return impl_->robot;
+        }
+
+        const ScenePtr &CollisionChecker::scene() const
+        {
+            return impl_->scene;
+        }
+
+        std::unique_ptr<CollisionChecker> new_collision_world(rust::Box<RobotHandle> robot, const SceneSpec &scene,
+                                                              rust::Slice<const double> self_collision_reference)
+        {
+            return std::make_unique<CollisionChecker>(std::move(robot), scene, self_collision_reference);
         }
     }  // namespace ffi
 }  // namespace rmplan

@@ -20,6 +20,14 @@ namespace rmplan
     };
 
     /// Call into Rust, rethrowing its error (rust::Error) as std::runtime_error for the public API.
+    struct RobotFactory
+    {
+        static std::shared_ptr<Robot> fromHandle(rust::Box<ffi::RobotHandle> handle)
+        {
+            return std::shared_ptr<Robot>(new Robot(std::make_unique<Robot::Impl>(Robot::Impl{std::move(handle)})));
+        }
+    };
+
     template <typename F>
     auto callRust(F &&f) -> decltype(f())
     {

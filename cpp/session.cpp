@@ -1,5 +1,7 @@
 #include "rmplan/cpp/session.h"
 
+#include "rmplan/cpp/collision_checker.h"
+
 #include "internal.hpp"
 #include "rmplan/ClikStateSampler.hpp"
 #include "rmplan/JointStateSpace.hpp"
@@ -28,8 +30,6 @@ namespace rmplan
     {
         namespace ob = ompl::base;
 
-        constexpr std::size_t kNoStart = static_cast<std::size_t>(-1);
-
         struct PlanningSession::Impl
         {
             RobotPtr robot;
@@ -44,7 +44,6 @@ namespace rmplan
             std::uint64_t maxIterations{0};
             std::uint32_t runs{1};
             std::vector<std::vector<std::vector<double>>> seedPaths;
-            std::size_t startIndex{kNoStart};
         };
 
         namespace
@@ -56,74 +55,23 @@ namespace rmplan
                 s << "(" << p[0] << ", " << p[1] << ", " << p[2] << ")";
                 return s.str();
             }
-            /// The start among the request's candidates (one explicit start, or IK solutions of a start position):
-            /// valid (within the limits, collision-free) and, among several, the one whose IK branch reaches the goal
-            /// by the shortest collision-free joint motion (plain CLIK from it), so the planner does not begin on a
-            /// branch that the obstacles cut off from the goal. Deterministic: the same for every seed.
-            std::size_t chooseStart(const JointStateSpace &space, const ob::SpaceInformation &si, const Scene &scene,
-                                    const ClikSolver &solver, const PlanRequest &request, ob::ScopedState<> &start)
+            /// The start Rust chose (`planning::start`), checked once more in OMPL's terms (wrapped continuous joints).
+            void setStart(const JointStateSpace &space, const ob::SpaceInformation &si, const PlanRequest &request,
+                          ob::ScopedState<> &start)
             {
                 const std::size_t n = space.getDimension();
-                const std::size_t candidates = request.start_candidates.size() / n;
-                ClikOptions plainOptions = solver.options();
-                plainOptions.nullspace = false;
-                const ClikSolver plain(solver.robot(), plainOptions);
-                ob::ScopedState<> candidate(si.getStateSpace()), reached(si.getStateSpace());
-                std::string problem;
-                std::size_t best = kNoStart;
-                double bestScore = std::numeric_limits<double>::infinity();
-                for (std::size_t c = 0; c < candidates; ++c)
-                {
-                    const double *q = request.start_candidates.data() + c * n;
-                    for (std::size_t k = 0; k < n; ++k)
-                        candidate[k] = q[k];
-                    space.wrapContinuous(candidate.get());
-                    const std::string contact = scene.firstContact(q);
-                    if (!space.satisfiesBounds(candidate.get()))
-                    {
-                        problem = "is outside the joint limits";
-                        continue;
-                    }
-                    if (!contact.empty())
-                    {
-                        // Scene names self-contacts "itself (...)"
-                        problem = "collides with " + (contact.rfind("itself", 0) == 0 ? contact : "'" + contact + "'");
-                        continue;
-                    }
-                    double score = 0.0;
-                    if (candidates > 1)
-                    {
-                        // Unreached goal: worse than any reached one; a blocked straight motion: worse than a free one.
-                        constexpr double kBlocked = 1e3, kUnreached = 1e6;
-                        double *g = reached->as<ob::RealVectorStateSpace::StateType>()->values;
-                        if (plain.solve(request.goal_position, JointStateSpace::values(candidate.get()), g))
-                        {
-                            space.enforceBounds(reached.get());
-                            score = si.distance(candidate.get(), reached.get());
-                            if (!si.isValid(reached.get()) || !si.checkMotion(candidate.get(), reached.get()))
-                                score += kBlocked;
-                        }
-                        else
-                            score = kUnreached;
-                    }
-                    if (score < bestScore)
-                    {
-                        bestScore = score;
-                        best = c;
-                        start = candidate;
-                    }
-                }
-                if (best == kNoStart)
-                    throw std::runtime_error(candidates == 1 ? "start configuration " + problem
-                                                             : "none of the " + std::to_string(candidates) +
-                                                                   " IK solutions for the start position is valid (the "
-                                                                   "last " +
-                                                                   problem + ")");
-                return best;
+                if (request.start.size() != n)
+                    throw std::runtime_error("start needs " + std::to_string(n) + " joint values");
+                for (std::size_t k = 0; k < n; ++k)
+                    start[k] = request.start[k];
+                space.wrapContinuous(start.get());
+                if (!space.satisfiesBounds(start.get()) || !si.isValid(start.get()))
+                    throw std::runtime_error("start configuration is outside the joint limits or in collision");
             }
         }  // namespace
 
-        PlanningSession::PlanningSession(const PlanRequest &request) : impl_(std::make_unique<Impl>())
+        PlanningSession::PlanningSession(const CollisionChecker &world, const PlanRequest &request)
+          : impl_(std::make_unique<Impl>())
         {
             ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
             // Local seeds for every random stream of the session (OMPL's global seed can be set only once per
@@ -135,30 +83,17 @@ namespace rmplan
             if (request.runs < 1)
                 throw std::runtime_error("the number of RRT* runs must be at least 1");
             s.runs = request.runs;
-            const Payload payload{request.payload_mass,
-                                  {request.payload_com[0], request.payload_com[1], request.payload_com[2]},
-                                  {request.payload_inertia[0], request.payload_inertia[1], request.payload_inertia[2],
-                                   request.payload_inertia[3], request.payload_inertia[4], request.payload_inertia[5]}};
-            s.robot = Robot::load(std::string(request.urdf), std::string(request.base), std::string(request.tip),
-                                  payload);
+            s.robot = world.robot();
+            s.scene = world.scene();
             const std::size_t n = s.robot->dof();
-            if (request.start_candidates.empty() || request.start_candidates.size() % n != 0)
-                throw std::runtime_error("start needs " + std::to_string(n) + " joint values");
-            s.scene = Scene::load(s.robot, std::string(request.scene_file), std::string(request.collision_file));
-            if (!request.self_collision_reference.empty())
-            {
-                if (request.self_collision_reference.size() != n)
-                    throw std::runtime_error("self-collision reference needs " + std::to_string(n) + " joint values");
-                s.scene->enableSelfCollision(request.self_collision_reference.data());
-            }
             s.space = std::make_shared<JointStateSpace>(s.robot);
 
             s.solver = std::make_shared<ClikSolver>(s.robot, fromBridge(request.clik));
 
             s.si = std::make_shared<ob::SpaceInformation>(s.space);
             s.si->setStateValidityChecker(std::make_shared<SceneValidityChecker>(s.si, s.scene));
-            // Check motions every ~0.02 rad of joint travel.
-            s.si->setStateValidityCheckingResolution(0.02 / s.space->getMaximumExtent());
+            // Check motions every `motion_resolution` rad of joint travel (the same resolution as every Rust-side check).
+            s.si->setStateValidityCheckingResolution(request.motion_resolution / s.space->getMaximumExtent());
             s.si->setup();
 
             // Solve later samples only from collision-free configurations.
@@ -174,7 +109,7 @@ namespace rmplan
                 });
             }
             ob::ScopedState<> start(s.space);
-            s.startIndex = chooseStart(*s.space, *s.si, *s.scene, *s.solver, request, start);
+            setStart(*s.space, *s.si, request, start);
             s.solver->addSeed(JointStateSpace::values(start.get()));
             // Only now: SpaceInformation::setup() draws states, which must not seed CLIK before the start does.
             if (!request.uniform_sampler)
@@ -237,7 +172,6 @@ namespace rmplan
             // Independent RRT* runs share the budget and the cheapest path wins: a run that commits early to a
             // poor route does not recover with more iterations, another run usually does not make the same choice.
             PlanResult result{};
-            result.start_index = s.startIndex;
             result.best_cost = std::numeric_limits<double>::infinity();
             result.goal_distance = std::numeric_limits<double>::infinity();
             const std::size_t n = s.robot->dof();
@@ -318,9 +252,9 @@ namespace rmplan
             return s.si->isValid(state.get());
         }
 
-        std::unique_ptr<PlanningSession> new_planning_session(const PlanRequest &request)
+        std::unique_ptr<PlanningSession> new_planning_session(const CollisionChecker &world, const PlanRequest &request)
         {
-            return std::make_unique<PlanningSession>(request);
+            return std::make_unique<PlanningSession>(world, request);
         }
     }  // namespace ffi
 }  // namespace rmplan

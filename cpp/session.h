@@ -12,11 +12,12 @@ namespace rmplan
     {
         struct PlanRequest;
         struct PlanResult;
+        class CollisionChecker;
 
         class PlanningSession
         {
         public:
-            explicit PlanningSession(const PlanRequest &request);
+            PlanningSession(const CollisionChecker &world, const PlanRequest &request);
             ~PlanningSession();
             PlanResult solve();
             bool is_valid(rust::Slice<const double> q) const;
@@ -26,6 +27,6 @@ namespace rmplan
             std::unique_ptr<Impl> impl_;
         };
 
-        std::unique_ptr<PlanningSession> new_planning_session(const PlanRequest &request);
+        std::unique_ptr<PlanningSession> new_planning_session(const CollisionChecker &world, const PlanRequest &request);
     }  // namespace ffi
 }  // namespace rmplan

@@ -5,7 +5,8 @@
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 root="$(pwd)"
-[ -f target/release/librmplan.a ] || cargo build --release --locked --lib
+# The archive without the command line's crates (clap, indicatif, plotters), as the Python module builds the core.
+cargo build --release --locked --lib --no-default-features
 cmake -S tests/cpp -B target/cpp -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH="$root" >/dev/null
 cmake --build target/cpp -j "$(nproc)"
 ctest --test-dir target/cpp --output-on-failure

@@ -35,6 +35,9 @@ pub enum Error {
     SingularMassMatrix,
     #[error("{0}")]
     Invalid(String),
+    /// A keyword argument that names no option (Python raises `TypeError`, as for any unknown keyword).
+    #[error("unknown option '{0}'")]
+    UnknownOption(String),
     #[error("{path}: {reason}")]
     Io { path: PathBuf, reason: String },
     /// A check found a limit exceeded (not a usage error: the command line exits with 1).

@@ -11,18 +11,18 @@ use std::sync::{Arc, Mutex};
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::clik::{ClikSampler, ClikSettings, NullspaceSettings};
 use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, tip_pose};
-use crate::planning::clik::{ClikSampler, ClikSettings, NullspaceSettings};
-use crate::planning::objective::{ObjectiveSettings, RmNormalization, RmObjective, RmSense};
-use crate::planning::scene::{robot_shapes, RobotShape, SceneFile, SceneObject, Shape};
+use crate::objective::{ObjectiveSettings, RmNormalization, RmObjective, RmSense};
 use crate::reflected_mass::{reflected_mass, unit_direction, RmOptions};
 use crate::robot::{BodyPoint, ChainSpec, RobotModel};
+use crate::scene::{robot_shapes, RobotShape, SceneFile, SceneObject, Shape};
 use crate::workspace::Workspace;
 
 #[cxx::bridge(namespace = "rmplan::ffi")]
 pub mod bridge {
-    /// RM objective settings (see `planning::objective`). An empty `link` means the tip.
+    /// RM objective settings (see `objective`). An empty `link` means the tip.
     struct ObjectiveConfig {
         direction: [f64; 3],
         beta: f64,
@@ -36,7 +36,7 @@ pub mod bridge {
         point: [f64; 3],
     }
 
-    /// CLIK settings (see `planning::clik`). `orientation` is a row-major rotation, used when `has_orientation`.
+    /// CLIK settings (see `clik`). `orientation` is a row-major rotation, used when `has_orientation`.
     struct ClikConfig {
         nullspace: bool,
         direction: [f64; 3],
@@ -75,30 +75,11 @@ pub mod bridge {
         robot_shapes: Vec<RobotShapeSpec>,
     }
 
-    /// A collision query for the Rust-side planners: the robot's shapes (as for planning) and these obstacles.
-    struct CheckerRequest {
-        urdf: String,
-        base: String,
-        tip: String,
-        collision_file: String,
-        objects: Vec<SceneObjectSpec>,
-        /// Empty: no self-collision check.
-        self_collision_reference: Vec<f64>,
-    }
-
     /// One planning problem for the command line. Empty file names mean "none"; `seed_paths` holds the seed
     /// paths' states flattened (`dof` values each), `seed_path_lengths` the number of states of each path.
     struct PlanRequest {
-        urdf: String,
-        base: String,
-        tip: String,
-        /// A payload on the tip link (mass 0: none), as in `load_robot_with_payload`.
-        payload_mass: f64,
-        payload_com: [f64; 3],
-        payload_inertia: [f64; 6],
-        /// Start configurations (`dof` values each), tried in order: the first within the limits and
-        /// collision-free is the start.
-        start_candidates: Vec<f64>,
+        /// The start configuration (`dof` values), chosen and checked on the Rust side (`planning::start`).
+        start: Vec<f64>,
         goal_position: [f64; 3],
         goal_tolerance: f64,
         objective: ObjectiveConfig,
@@ -112,10 +93,8 @@ pub mod bridge {
         goal_bias: f64,
         workspace_min: [f64; 3],
         workspace_max: [f64; 3],
-        scene_file: String,
-        collision_file: String,
-        /// Reference configuration for self-collision checking (see `Scene::enableSelfCollision`); empty: off.
-        self_collision_reference: Vec<f64>,
+        /// Joint travel (rad) between checked states of a motion.
+        motion_resolution: f64,
         seed_paths: Vec<f64>,
         seed_path_lengths: Vec<u64>,
         /// Plan with OMPL's joint-space PathLengthOptimizationObjective instead (for benchmarks).
@@ -138,8 +117,6 @@ pub mod bridge {
         /// Seconds until the first solution; negative when none was found.
         first_solution_time: f64,
         goal_distance: f64,
-        /// Which of the request's start candidates is the start.
-        start_index: usize,
         /// The planner's cost of each seed path (the first run's tree; infinite where a seed did not reach the
         /// goal region).
         seed_costs: Vec<f64>,
@@ -208,7 +185,8 @@ pub mod bridge {
         include!("rmplan/cpp/session.h");
 
         type PlanningSession;
-        fn new_planning_session(request: &PlanRequest) -> Result<UniquePtr<PlanningSession>>;
+        /// RRT* in `world` (its robot and scene are shared, not copied).
+        fn new_planning_session(world: &CollisionChecker, request: &PlanRequest) -> Result<UniquePtr<PlanningSession>>;
         fn solve(self: Pin<&mut PlanningSession>) -> Result<PlanResult>;
         /// Within limits and collision-free.
         fn is_valid(self: &PlanningSession, q: &[f64]) -> bool;
@@ -216,7 +194,13 @@ pub mod bridge {
         include!("rmplan/cpp/collision_checker.h");
 
         type CollisionChecker;
-        fn new_collision_checker(request: &CheckerRequest) -> Result<UniquePtr<CollisionChecker>>;
+        /// The FCL world of `robot` (a chain the Rust core has loaded) among the parsed `scene`; an empty
+        /// `self_collision_reference`: no self-collision check.
+        fn new_collision_world(
+            robot: Box<RobotHandle>,
+            scene: &SceneSpec,
+            self_collision_reference: &[f64],
+        ) -> Result<UniquePtr<CollisionChecker>>;
         /// Name of the first obstacle touched at `q` ("itself (...)" for a self-contact), "" when free.
         fn first_contact(self: &CollisionChecker, q: &[f64]) -> Result<String>;
         fn obstacle_count(self: &CollisionChecker) -> usize;
@@ -350,26 +334,13 @@ impl RobotHandle {
 
     fn load_scene(&self, scene_file: &str, collision_file: &str) -> Result<bridge::SceneSpec> {
         no_panic_result(|| {
-            let mut spec = bridge::SceneSpec { objects: Vec::new(), robot_shapes: Vec::new() };
-            if !scene_file.is_empty() {
-                spec.objects = scene_objects(&SceneFile::read(Path::new(scene_file))?.objects)?;
-            }
+            let objects = match scene_file {
+                "" => Vec::new(),
+                file => SceneFile::read(Path::new(file))?.objects,
+            };
             let collision = (!collision_file.is_empty()).then(|| Path::new(collision_file));
-            let shapes = robot_shapes(&self.urdf, collision, &self.model)?;
-            if !spec.objects.is_empty() {
-                require_shapes_on_every_body(&self.model, &shapes, scene_file)?;
-            }
-            for s in shapes {
-                let pose = pose_values(&s.rotation, &s.translation);
-                spec.robot_shapes.push(bridge::RobotShapeSpec {
-                    body: s.body,
-                    shape: shape_code(s.shape),
-                    dims: s.dims,
-                    rotation: std::array::from_fn(|i| pose[i]),
-                    translation: [pose[9], pose[10], pose[11]],
-                });
-            }
-            Ok(spec)
+            let shapes = robot_shapes(&self.urdf, None, collision, &self.model)?;
+            scene_spec(&self.model, &objects, &shapes, scene_file)
         })
     }
 
@@ -402,6 +373,31 @@ pub fn scene_objects(objects: &[SceneObject]) -> Result<Vec<bridge::SceneObjectS
             })
         })
         .collect()
+}
+
+/// The scene as the C++ world takes it: the obstacles and the robot's shapes, checked (`source` names the
+/// obstacles' origin in messages).
+pub fn scene_spec(
+    model: &RobotModel,
+    objects: &[SceneObject],
+    shapes: &[RobotShape],
+    source: &str,
+) -> Result<bridge::SceneSpec> {
+    let mut spec = bridge::SceneSpec { objects: scene_objects(objects)?, robot_shapes: Vec::new() };
+    if !spec.objects.is_empty() {
+        require_shapes_on_every_body(model, shapes, source)?;
+    }
+    for s in shapes {
+        let pose = pose_values(&s.rotation, &s.translation);
+        spec.robot_shapes.push(bridge::RobotShapeSpec {
+            body: s.body,
+            shape: shape_code(s.shape),
+            dims: s.dims,
+            rotation: std::array::from_fn(|i| pose[i]),
+            translation: [pose[9], pose[10], pose[11]],
+        });
+    }
+    Ok(spec)
 }
 
 /// With obstacles to check, every moving body needs a collision shape: a bare one would pass through the

@@ -2,23 +2,31 @@
 //!
 //! Layers, each with one home: [`robot`] (the read-only chain model from a URDF) → [`kinematics`] and [`crba`]
 //! (forward kinematics, Jacobians, mass matrix, written into a reusable [`Workspace`]) → [`reflected_mass`](mod@reflected_mass)
-//! (RM, its closed-form gradient, worst-case direction) → [`batch`] and [`iso15066`] → [`planning`] (objective,
-//! CLIK sampler, scenes, tasks, post-processing) → [`ffi`] (the cxx bridge to the C++ OMPL shim).
+//! (RM, its closed-form gradient, worst-case direction) → [`batch`] and [`iso15066`] → [`objective`] and [`clik`]
+//! (the RM cost and the CLIK solver/sampler) → [`scene`] (scene and collision files) → [`ffi`] (the cxx bridge to
+//! the C++ OMPL/FCL shim) → [`collision`] (the FCL world of a request) → [`diffusion`] (the model, which knows
+//! nothing of planning) → [`planning`] (the pipeline: context, planners, post-processing, evaluation).
 
 // Numeric kernels index several arrays by joint number; iterator chains would hide that.
 #![allow(clippy::needless_range_loop)]
 
 pub mod batch;
+pub mod clik;
+pub mod collision;
 pub mod crba;
 pub mod diffusion;
 pub mod error;
 pub mod ffi;
 pub mod iso15066;
+pub mod iso9283;
 pub mod kinematics;
+pub mod metrics;
+pub mod objective;
 pub mod output;
 pub mod planning;
 pub mod reflected_mass;
 pub mod robot;
+pub mod scene;
 pub mod spatial;
 pub mod trajectory;
 mod workspace;

@@ -119,6 +119,30 @@ fn flags_that_cannot_act_are_refused_or_act() {
     let ok = rmplan(&paper_plan(&ur5, &scene, o, &["--planner", "rrtstar", "--maximize", "--beta", "0.5"]));
     assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
 
+    // A setting of another planner is refused by name when it is given, whatever its value (these are defaults).
+    let task = |extra: &[&'static str]| {
+        let mut args = common::paper_task(&ur5, &scene, o, &[]);
+        args.extend_from_slice(extra);
+        args.into_iter().map(str::to_string).collect::<Vec<_>>()
+    };
+    for (extra, needle) in [
+        (
+            &["--planner", "dm", "--time", "0.9"][..],
+            "--time is a setting of the RRT* planners (rrtstar, rrtstar-rm, hybrid), not of dm",
+        ),
+        (&["--planner", "clik-rm", "--runs", "2"][..], "--runs is a setting of the RRT* planners"),
+        (&["--planner", "clik-rm", "--range", "0.5"][..], "not of clik-rm"),
+        (
+            &["--batch", "64"][..],
+            "--batch is a setting of the diffusion planners (dm, dm-rm, hybrid), not of rrtstar-rm",
+        ),
+        (&["--hybrid-seeds", "3"][..], "--hybrid-seeds is a setting of hybrid, not of rrtstar-rm"),
+        (&["--planner", "rrtstar", "--no-line-seed"][..], "not of rrtstar"),
+    ] {
+        let args = task(extra);
+        assert_error(&args.iter().map(String::as_str).collect::<Vec<_>>(), needle);
+    }
+
     // A seed path for another chain.
     let seed = dir.join("seed.json");
     std::fs::write(

@@ -133,23 +133,24 @@ fn hybrid_settings_are_checked() {
 
 #[test]
 fn refining_a_plan_afterwards_equals_planning_with_refine() {
-    use rmplan::planning::plan::{plan, refine_plan, PlanSpec, Planner, Start};
+    use rmplan::planning::{plan, plan_in, refine_plan, Context, PlanSpec, Planner, Start};
     let mut spec = PlanSpec::new(
         repo("robots/ur5.urdf"),
         Start::Configuration(vec![1.383, -0.933, -1.989, -1.790, 1.571, -0.188]),
         nalgebra::Vector3::new(0.55, 0.0, 0.234),
         nalgebra::Vector3::x(),
     );
-    spec.scene = Some(repo("robots/ur5_paper_scene.json").into());
-    spec.planner = Planner::DmRm;
-    let plain = plan(&spec).unwrap();
-    let afterwards = refine_plan(&spec, &plain).unwrap();
-    spec.refine = true;
+    spec.options.scene = Some(repo("robots/ur5_paper_scene.json").into());
+    spec.options.planner = Some(Planner::DmRm);
+    let ctx = Context::load(&spec.context_spec().unwrap()).unwrap();
+    let plain = plan_in(&ctx, &spec).unwrap();
+    let afterwards = refine_plan(&ctx, &spec, &plain).unwrap();
+    spec.options.refine = true;
     let direct = plan(&spec).unwrap();
     assert_eq!(afterwards.positions, direct.positions);
     assert_eq!(afterwards.cumulative_rm, direct.cumulative_rm);
     assert_eq!(afterwards.refinement.as_ref().unwrap().iterations, direct.refinement.as_ref().unwrap().iterations);
-    assert!(refine_plan(&spec, &direct).is_err(), "a refined plan is not refined twice");
+    assert!(refine_plan(&ctx, &spec, &direct).is_err(), "a refined plan is not refined twice");
 }
 
 #[test]

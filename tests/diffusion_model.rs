@@ -3,17 +3,17 @@
 use std::path::Path;
 
 use nalgebra::Vector3;
+use rmplan::collision::ObstacleFilter;
 use rmplan::diffusion::dataset::{generate, DatasetSpec};
 use rmplan::diffusion::model::DiffusionModel;
-use rmplan::diffusion::planner::{spline_nodes, SPLINE_NODES};
 use rmplan::diffusion::sampling::{sample, GuidanceSettings, RmGuidance, SampleRequest};
 use rmplan::kinematics::{forward_kinematics, point_position};
-use rmplan::planning::metrics::{dimensionless_jerk, index_jerk, max_joint_step, summed_squared_jerk};
-use rmplan::planning::objective::RmSense;
-use rmplan::planning::plan::timing_limits;
-use rmplan::planning::postprocess::smooth_and_time;
+use rmplan::metrics::{dimensionless_jerk, index_jerk, max_joint_step, summed_squared_jerk};
+use rmplan::objective::RmSense;
+use rmplan::planning::planner::diffusion::{spline_nodes, SPLINE_NODES};
+use rmplan::planning::post::timing::smooth_and_time;
 use rmplan::planning::task::{PAPER_GOAL, PAPER_START};
-use rmplan::planning::validity::ObstacleFilter;
+use rmplan::planning::timing_limits;
 use rmplan::{ChainSpec, RobotModel, Workspace};
 
 fn repo(path: &str) -> std::path::PathBuf {

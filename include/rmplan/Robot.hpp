@@ -18,6 +18,8 @@ namespace rmplan
         std::array<double, 6> inertia{};
     };
 
+    struct RobotFactory;
+
     /// A serial chain loaded from a URDF. Read-only and safe to share; all math runs in the Rust core.
     class Robot
     {
@@ -54,6 +56,7 @@ namespace rmplan
         }
 
     private:
+        friend struct RobotFactory;  // the shim's: a Robot around a chain the Rust core has loaded already
         explicit Robot(std::unique_ptr<Impl> impl);
         std::unique_ptr<Impl> impl_;
         std::vector<std::string> jointNames_;

@@ -27,12 +27,12 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
+use rmplan::clik::{ClikSampler, NullspaceSettings};
+use rmplan::collision::{CollisionChecker, ObstacleFilter};
 use rmplan::ffi::bridge::{ClikConfig, ObjectiveConfig};
 use rmplan::ffi::{clik_settings, objective_settings};
 use rmplan::kinematics::{forward_kinematics, point_position};
-use rmplan::planning::clik::{ClikSampler, NullspaceSettings};
-use rmplan::planning::objective::RmObjective;
-use rmplan::planning::validity::{CollisionChecker, ObstacleFilter};
+use rmplan::objective::RmObjective;
 use rmplan::{RobotModel, Workspace};
 
 use crate::robot::{Configurations, Robot};
@@ -632,7 +632,6 @@ impl TipDistanceCore {
 #[pyclass(unsendable, module = "rmplan._rmplan")]
 struct SceneCore {
     checker: CollisionChecker,
-    model: Arc<RobotModel>,
     robot: Py<Robot>,
     access: StateAccess,
 }
@@ -658,7 +657,6 @@ impl SceneCore {
         let checker = CollisionChecker::new(
             &model,
             &r.urdf,
-            (r.base.as_deref(), r.tip.as_deref()),
             scene.as_deref(),
             &ObstacleFilter::All,
             collision.as_deref(),
@@ -666,13 +664,13 @@ impl SceneCore {
         )
         .map_err(to_py_err)?;
         let access = StateAccess::new(space, model.dof())?;
-        Ok(SceneCore { checker, model, robot: robot.unbind(), access })
+        Ok(SceneCore { checker, robot: robot.unbind(), access })
     }
 
     /// Whether the state (or `(dof,)` array) is within the joint limits and free of contact.
     fn is_valid(&self, state: &Bound<'_, PyAny>) -> PyResult<bool> {
         let mut q = read_joints(&self.access, Some(self.robot.get()), state)?;
-        Ok(self.checker.is_valid(&self.model, q.values()))
+        Ok(self.checker.is_valid(q.values()))
     }
 
     /// The name of the first obstacle the robot touches at the state (`"itself (...)"` for a self-contact), or None.

@@ -8,18 +8,17 @@ use std::time::Duration;
 use nalgebra::Vector3;
 use numpy::ndarray::Array2;
 use numpy::{PyArray1, PyArray2};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyString};
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString};
 
-use rmplan::planning::objective::{RmNormalization, RmSense};
-use rmplan::planning::plan::{PlanSpec, Planner, Sampler, Start};
 use rmplan::planning::task::parse_point;
+use rmplan::planning::{PlanOptions, PlanSpec, Planner, Start};
 use rmplan::trajectory::JointTrajectory;
 use rmplan::unit_direction;
 
 use crate::robot::{Configurations, Robot};
-use crate::{float_array, require_file, to_py_err, vector3};
+use crate::{require_file, to_py_err, vector3};
 
 /// How often a waiting `plan` looks for Ctrl-C (and other signals).
 const SIGNAL_POLL: Duration = Duration::from_millis(50);
@@ -45,22 +44,77 @@ fn start(robot: &Robot, value: &Bound<'_, PyAny>) -> PyResult<Start> {
     }
 }
 
-fn normalization(value: &Bound<'_, PyAny>) -> PyResult<Option<RmNormalization>> {
-    if let Ok(text) = value.cast::<PyString>() {
-        return match text.to_str()? {
-            "auto" => Ok(None),
-            "paper" => Ok(Some(RmNormalization::PAPER)),
-            other => Err(PyValueError::new_err(format!(
-                "rm_normalization takes 'auto', 'paper' or (offset, scale), got '{other}'"
-            ))),
+/// A keyword argument's value as JSON, for the options type: None, booleans, numbers, strings, paths
+/// (`os.PathLike`), and sequences or numpy arrays of those.
+fn to_json(value: &Bound<'_, PyAny>, key: &str) -> PyResult<serde_json::Value> {
+    use serde_json::Value;
+    if value.is_none() {
+        return Ok(Value::Null);
+    }
+    if let Ok(b) = value.cast::<PyBool>() {
+        return Ok(Value::Bool(b.is_true()));
+    }
+    if let Ok(i) = value.cast::<PyInt>() {
+        return match i.extract::<i64>() {
+            Ok(v) => Ok(Value::from(v)),
+            Err(_) => Ok(Value::from(
+                i.extract::<u64>().map_err(|_| PyValueError::new_err(format!("{key}: number out of range")))?,
+            )),
         };
     }
-    let pair = float_array(value, "rm_normalization")?;
-    match pair.as_slice()? {
-        [offset, scale] => Ok(Some(RmNormalization { offset: *offset, scale: *scale })),
-        _ => Err(PyValueError::new_err("rm_normalization takes 'auto', 'paper' or (offset, scale)")),
+    if let Ok(f) = value.cast::<PyFloat>() {
+        return Ok(serde_json::Number::from_f64(f.value()).map_or(Value::Null, Value::Number)).and_then(|v| {
+            if v.is_null() {
+                Err(PyValueError::new_err(format!("{key} must be finite")))
+            } else {
+                Ok(v)
+            }
+        });
     }
+    if let Ok(text) = value.cast::<PyString>() {
+        return Ok(Value::String(text.to_str()?.to_string()));
+    }
+    if value.hasattr("__fspath__")? {
+        let path: PathBuf = value.extract()?;
+        return Ok(Value::String(path.display().to_string()));
+    }
+    if value.hasattr("tolist")? {
+        return to_json(&value.call_method0("tolist")?, key);
+    }
+    if let Ok(items) = value.try_iter() {
+        return items.map(|item| to_json(&item?, key)).collect::<PyResult<Vec<_>>>().map(Value::Array);
+    }
+    Err(PyTypeError::new_err(format!("{key}: unsupported value of type {}", value.get_type().name()?)))
 }
+
+/// The options of `rmplan plan` from the keyword arguments (their names are the options' keys); an unknown key is
+/// a `TypeError`, as for any function.
+fn options(planner: &str, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<PlanOptions> {
+    let mut map = serde_json::Map::new();
+    map.insert("planner".into(), serde_json::Value::String(planner.to_string()));
+    if let Some(kwargs) = kwargs {
+        for (key, value) in kwargs.iter() {
+            let key: String = key.extract()?;
+            if let Some(path) = PATH_OPTIONS.iter().find(|(k, _)| *k == key) {
+                if !value.is_none() {
+                    require_file(&value.extract::<PathBuf>()?, path.1)?;
+                }
+            }
+            let json = to_json(&value, &key)?;
+            map.insert(key, json);
+        }
+    }
+    PlanOptions::from_keywords(map).map_err(|e| match e {
+        rmplan::Error::UnknownOption(key) => {
+            PyTypeError::new_err(format!("plan() got an unexpected keyword argument '{key}'"))
+        }
+        other => to_py_err(other),
+    })
+}
+
+/// The options that name files, checked here so that a missing one is `FileNotFoundError` naming it.
+const PATH_OPTIONS: [(&str, &str); 3] =
+    [("scene", "scene file"), ("collision", "collision file"), ("model", "diffusion model")];
 
 /// A seed path: a trajectory file, a dict with `joint_names` and `positions` (a previous plan), or an `(M, dof)`
 /// array of the robot's joints.
@@ -131,20 +185,13 @@ fn to_python<'py>(py: Python<'py>, value: &serde_json::Value) -> PyResult<Bound<
 }
 
 /// Plan a motion of `robot` from `start` to the tip position `goal_position`, lowering (or with `maximize`,
-/// raising) the reflected mass along `direction`. The keyword arguments are the flags of `rmplan plan`; the
-/// result is its JSON as a dict. Planning runs on a worker thread with the GIL released; Ctrl-C raises
-/// `KeyboardInterrupt` at once (the worker then finishes its budget in the background and its result is dropped).
+/// raising) the reflected mass along `direction`. The keyword arguments are the options of `rmplan plan` (their
+/// names with underscores; `line_seed=False` for `--no-line-seed`), mapped through the core's one options type, and
+/// `seed_paths` (files, previous plans or arrays); the result is its JSON as a dict. Planning runs on a worker
+/// thread with the GIL released; Ctrl-C raises `KeyboardInterrupt` at once (the worker then finishes its budget in
+/// the background and its result is dropped).
 #[pyfunction]
-#[pyo3(signature = (
-    robot, start, goal_position, direction, planner="rrtstar-rm", *, goal_tolerance=PlanSpec::DEFAULT_GOAL_TOLERANCE,
-    maximize=false, beta=None, rm_normalization=None, sampler="clik", time=None,
-    runs=PlanSpec::DEFAULT_RUNS, iterations=None, waypoints=PlanSpec::DEFAULT_WAYPOINTS, scene=None, collision=None,
-    self_collision=false, seed=None, range=PlanSpec::DEFAULT_RANGE, seed_paths=None, model=None,
-    batch=rmplan::diffusion::planner::DEFAULT_BATCH, rm_guidance=None, goal_guidance=None, refine=false,
-    hybrid_seeds=PlanSpec::DEFAULT_HYBRID_SEEDS, line_seed=true, payload=None, payload_com=None, payload_inertia=None,
-    region=None, contact_direction=None
-))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (robot, start, goal_position, direction, planner="rrtstar-rm", *, seed_paths=None, **kwargs))]
 pub fn plan<'py>(
     py: Python<'py>,
     robot: &Robot,
@@ -152,33 +199,8 @@ pub fn plan<'py>(
     goal_position: &Bound<'py, PyAny>,
     direction: &Bound<'py, PyAny>,
     planner: &str,
-    goal_tolerance: f64,
-    maximize: bool,
-    beta: Option<f64>,
-    rm_normalization: Option<&Bound<'py, PyAny>>,
-    sampler: &str,
-    time: Option<f64>,
-    runs: u32,
-    iterations: Option<u64>,
-    waypoints: usize,
-    scene: Option<PathBuf>,
-    collision: Option<PathBuf>,
-    self_collision: bool,
-    seed: Option<u64>,
-    range: f64,
     seed_paths: Option<Vec<Bound<'py, PyAny>>>,
-    model: Option<PathBuf>,
-    batch: usize,
-    rm_guidance: Option<f64>,
-    goal_guidance: Option<f64>,
-    refine: bool,
-    hybrid_seeds: usize,
-    line_seed: bool,
-    payload: Option<f64>,
-    payload_com: Option<&Bound<'py, PyAny>>,
-    payload_inertia: Option<Vec<f64>>,
-    region: Option<&str>,
-    contact_direction: Option<&str>,
+    kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let direction =
         unit_direction(vector3(direction, "direction").map_err(|_| to_py_err(rmplan::Error::BadDirection))?)
@@ -191,86 +213,17 @@ pub fn plan<'py>(
     );
     spec.base = robot.base.clone();
     spec.tip = robot.tip.clone();
-    spec.goal_tolerance = goal_tolerance;
-    spec.planner = Planner::parse(planner).map_err(to_py_err)?;
-    spec.sense = if maximize { RmSense::Maximize } else { RmSense::Minimize };
-    spec.beta = beta;
-    spec.rm_normalization = match rm_normalization {
-        Some(value) => normalization(value)?,
-        None => None,
-    };
-    spec.sampler = match sampler {
-        "clik" => Sampler::Clik,
-        "uniform" => Sampler::Uniform,
-        other => return Err(PyValueError::new_err(format!("unknown sampler '{other}' (choose clik or uniform)"))),
-    };
-    spec.time_limit = time.unwrap_or(PlanSpec::default_time(spec.planner));
-    if iterations == Some(0) {
-        return Err(PyValueError::new_err("iterations must be at least 1"));
-    }
-    spec.max_iterations = iterations;
-    spec.runs = runs;
-    spec.waypoints = waypoints;
-    for (file, what) in [(&scene, "scene file"), (&collision, "collision file"), (&model, "diffusion model")] {
-        if let Some(path) = file {
-            require_file(path, what)?;
-        }
-    }
-    spec.scene = scene;
-    spec.collision = collision;
-    spec.self_collision = self_collision;
-    if seed.is_some() && spec.planner == Planner::ClikRm {
-        return Err(PyValueError::new_err("clik-rm has no randomness: seed has no effect on it"));
-    }
-    spec.seed = seed.unwrap_or(1);
-    spec.range = range;
+    spec.options = options(planner, kwargs)?;
     for value in seed_paths.unwrap_or_default() {
         spec.seed_paths.push(seed_path(robot, &value)?);
     }
-    spec.model = model;
-    spec.batch = batch;
-    spec.rm_guidance = rm_guidance;
-    spec.goal_guidance = goal_guidance;
-    spec.refine = refine;
-    spec.hybrid_seeds = hybrid_seeds;
-    spec.line_seed = line_seed;
-    spec.payload = match payload {
-        None if payload_com.is_some() || payload_inertia.is_some() => {
-            return Err(PyValueError::new_err("payload_com and payload_inertia need payload (the mass in kg)"))
-        }
-        None => None,
-        Some(mass) => {
-            let com = match payload_com {
-                Some(value) => nalgebra::Vector3::from(vector3(value, "payload_com")?),
-                None => nalgebra::Vector3::zeros(),
-            };
-            let inertia: [f64; 6] = match payload_inertia {
-                None => [0.0; 6],
-                Some(v) => v.as_slice().try_into().map_err(|_| {
-                    PyValueError::new_err(format!("payload_inertia takes 6 numbers (Ixx, Iyy, Izz, Ixy, Ixz, Iyz), got {}", v.len()))
-                })?,
-            };
-            Some(rmplan::Payload::new(mass, com, inertia).map_err(to_py_err)?)
-        }
-    };
-    spec.speed_limit = match region {
-        None if contact_direction.is_some() => {
-            return Err(PyValueError::new_err("contact_direction needs region (an ISO/TS 15066 body region)"))
-        }
-        None => None,
-        Some(name) => {
-            use rmplan::planning::speed_limit::{body_region, ContactDirection, SpeedLimit};
-            let contact = ContactDirection::parse(contact_direction.unwrap_or("motion")).map_err(to_py_err)?;
-            Some(SpeedLimit { region: body_region(name).map_err(to_py_err)?, contact })
-        }
-    };
 
     let (sender, receiver) = mpsc::channel();
     std::thread::Builder::new()
         .name("rmplan-plan".into())
         .spawn(move || {
             // The receiver is gone after an interrupt: the result is dropped.
-            let _ = sender.send(rmplan::planning::plan::plan(&spec));
+            let _ = sender.send(rmplan::planning::plan(&spec));
         })
         .map_err(|e| PyRuntimeError::new_err(format!("cannot start the planning thread: {e}")))?;
     let mut receiver = receiver;
@@ -291,12 +244,8 @@ pub fn plan<'py>(
     to_python(py, &json)
 }
 
-/// The planners the core knows, in the command line's spelling (other names are passed to the core, which
-/// refuses what it does not know).
+/// The planners the core knows, in the command line's spelling.
 #[pyfunction]
 pub fn planner_names() -> Vec<&'static str> {
-    ["rrtstar", "rrtstar-rm", "dm", "dm-rm", "clik-rm", "hybrid"]
-        .into_iter()
-        .filter(|name| Planner::parse(name).is_ok())
-        .collect()
+    Planner::ALL.iter().map(|p| p.name()).collect()
 }

@@ -116,6 +116,13 @@ def test_bad_plan_inputs(ur5, tmp_path):
         rmplan.plan(ur5, PAPER_START, PAPER_GOAL, X, rm_normalization="kg")
     with pytest.raises(ValueError, match="setting of the RRT"):
         rmplan.plan(ur5, PAPER_START, PAPER_GOAL, X, planner="clik-rm", iterations=10)
+    # Given is refused, whatever the value (these are the defaults): the options type knows what was given.
+    with pytest.raises(ValueError, match="runs is a setting of the RRT"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, X, planner="clik-rm", runs=2)
+    with pytest.raises(ValueError, match="time is a setting of the RRT.*not of dm"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, X, planner="dm", time=0.9)
+    with pytest.raises(ValueError, match="hybrid_seeds is a setting of hybrid"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, X, hybrid_seeds=3)
     with pytest.raises(ValueError, match="unknown sampler"):
         rmplan.plan(ur5, PAPER_START, PAPER_GOAL, X, sampler="gauss")
     with pytest.raises(ValueError, match="not a number|ISO 9283|point"):

@@ -113,7 +113,7 @@ def test_line_seed_is_rrtstar_rms_default(ur5):
     paper = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], scene=PAPER_SCENE, iterations=300, time=30.0,
                         line_seed=False)
     assert "line_seed" not in paper
-    with pytest.raises(ValueError, match="line-seed"):
+    with pytest.raises(ValueError, match="line_seed=False"):
         rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", line_seed=False)
 
 

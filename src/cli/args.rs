@@ -3,8 +3,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use nalgebra::Vector3;
-use rmplan::{ChainSpec, Error, Payload, Result, RobotModel};
+use rmplan::{ChainSpec, Result, RobotModel};
 
 /// `--robot URDF [--base LINK] [--tip LINK]`.
 #[derive(Args, Clone, Debug)]
@@ -26,34 +25,8 @@ impl RobotArgs {
     }
 }
 
-/// `--payload KG [--payload-com X,Y,Z] [--payload-inertia IXX,IYY,IZZ,IXY,IXZ,IYZ]`: a rigid body on the tip link.
-#[derive(Args, Clone, Debug, Default)]
-pub struct PayloadArgs {
-    /// Payload mass (kg) on the tip link (a gripper, tool or workpiece): it changes M and so RM.
-    #[arg(long, value_name = "KG", allow_hyphen_values = true)]
-    pub payload: Option<f64>,
-    /// The payload's centre of mass in the tip link's frame (m; default: the tip link's origin).
-    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = parse_vector3, requires = "payload")]
-    pub payload_com: Option<[f64; 3]>,
-    /// The payload's rotational inertia about its centre of mass, in the tip link's frame (kg m²; default: a
-    /// point mass).
-    #[arg(long, value_name = "IXX,IYY,IZZ,IXY,IXZ,IYZ", allow_hyphen_values = true, value_parser = parse_numbers,
-          requires = "payload")]
-    pub payload_inertia: Option<Numbers>,
-}
-
-impl PayloadArgs {
-    pub fn payload(&self) -> Result<Option<Payload>> {
-        let Some(mass) = self.payload else { return Ok(None) };
-        let inertia = match &self.payload_inertia {
-            None => [0.0; 6],
-            Some(Numbers(v)) => <[f64; 6]>::try_from(v.as_slice()).map_err(|_| {
-                Error::Invalid(format!("--payload-inertia takes 6 numbers (IXX,IYY,IZZ,IXY,IXZ,IYZ), got {}", v.len()))
-            })?,
-        };
-        Payload::new(mass, Vector3::from(self.payload_com.unwrap_or([0.0; 3])), inertia).map(Some)
-    }
-}
+/// The payload flags, shared with `rmplan plan` (the library's options type).
+pub use rmplan::planning::options::PayloadOptions as PayloadArgs;
 
 impl RobotArgs {
     /// The chain with the payload attached.

@@ -3,13 +3,13 @@
 
 use std::path::PathBuf;
 
+use super::plot::{plot_plan, PlotSeries};
 use clap::Args;
 use nalgebra::Vector3;
+use rmplan::objective::RmNormalization;
 use rmplan::output::Outputs;
-use rmplan::planning::objective::RmNormalization;
-use rmplan::planning::plan::{plan, ObjectiveKind, PlanSpec, Planner, Start};
-use rmplan::planning::plot::{plot_plan, PlotSeries};
 use rmplan::planning::task::{bench_task_set, cube_pair_tasks, PAPER_DIRECTION, PAPER_GOAL, PAPER_START};
+use rmplan::planning::{plan, ObjectiveKind, PlanSpec, Planner, Start};
 use rmplan::{Error, Result};
 use serde_json::json;
 
@@ -32,7 +32,7 @@ pub struct BenchArgs {
     #[arg(long, value_name = "N", default_value_t = 20)]
     pub seeds: u64,
     /// Planning time per run (s).
-    #[arg(long, value_name = "S", default_value_t = PlanSpec::DEFAULT_TIME)]
+    #[arg(long, value_name = "S", default_value_t = Planner::RrtStarRm.default_time())]
     pub time: f64,
     /// RRT* iterations per run of the objective-cost comparison.
     #[arg(long, value_name = "N", default_value_t = 1500)]
@@ -60,7 +60,7 @@ pub struct BenchArgs {
     pub direction: String,
     /// With --tasks set|cube: the RM objective's beta (rrtstar-rm's, or with --compare objective the RM
     /// objective's).
-    #[arg(long, value_name = "B", default_value_t = rmplan::planning::objective::ObjectiveSettings::DEFAULT_BETA)]
+    #[arg(long, value_name = "B", default_value_t = rmplan::objective::ObjectiveSettings::DEFAULT_BETA)]
     pub beta: f64,
     /// With --tasks set|cube: the RM normalisation of the RM objective, auto (from the robot) or paper (RM / 1 kg).
     #[arg(long, value_name = "auto|paper", default_value = "auto", value_parser = ["auto", "paper"])]
@@ -116,11 +116,11 @@ pub fn paper_spec(args: &BenchArgs, planner: Planner, seed: u64) -> PlanSpec {
         Vector3::from(PAPER_GOAL),
         Vector3::from(PAPER_DIRECTION),
     );
-    spec.planner = planner;
-    spec.scene = Some(args.scene.clone());
-    spec.seed = seed;
+    spec.options.planner = Some(planner);
+    spec.options.scene = Some(args.scene.clone());
+    spec.options.seed = planner.has_randomness().then_some(seed);
     if matches!(planner, Planner::RrtStar | Planner::RrtStarRm) {
-        spec.time_limit = args.time;
+        spec.options.time = Some(args.time);
     }
     spec
 }
@@ -160,7 +160,7 @@ fn check_args(args: &BenchArgs) -> Result<()> {
     if args.tasks != "paper" && args.plot.is_some() {
         return Err(Error::Invalid("--plot draws the paper task only (--tasks paper)".into()));
     }
-    PlanSpec::check_time_limit(args.time)
+    rmplan::planning::options::check_time_limit(args.time)
 }
 
 fn run_tasks(args: &BenchArgs, mut outputs: Outputs) -> Result<()> {
@@ -279,9 +279,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let mut per_iteration = Vec::new();
         for seed in 1..=5 {
             let mut spec = paper_spec(args, Planner::RrtStar, seed);
-            spec.objective = kind;
-            spec.max_iterations = Some(args.objective_iterations);
-            spec.time_limit = 60.0;
+            spec.options.objective = kind;
+            spec.options.iterations = Some(args.objective_iterations);
+            spec.options.time = Some(60.0);
             let p = plan(&spec)?;
             per_iteration.push(1e6 * p.planning_time_s / p.iterations as f64);
         }

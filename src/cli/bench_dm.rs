@@ -3,7 +3,7 @@
 //! rate of the batch and the time of one guided batch.
 
 use rmplan::output::Outputs;
-use rmplan::planning::plan::{plan, Plan, Planner};
+use rmplan::planning::{plan, Plan, Planner};
 use rmplan::{Error, Result};
 use serde_json::json;
 

@@ -5,15 +5,16 @@
 
 use std::path::PathBuf;
 
+use super::plot::{plot_linear, Curve};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::Vector3;
 use rmplan::iso15066::BODY_REGIONS;
 use rmplan::output::Outputs;
-use rmplan::planning::plan::{plan, speed_limited, PlanSpec, Planner, Start};
-use rmplan::planning::plot::{plot_linear, Curve};
-use rmplan::planning::speed_limit::{ContactDirection, SpeedLimit};
+use rmplan::planning::options::PayloadOptions;
+use rmplan::planning::post::speed_limit::{ContactDirection, SpeedLimit};
 use rmplan::planning::task::{PAPER_DIRECTION, PAPER_GOAL, PAPER_START};
+use rmplan::planning::{plan_in, speed_limited, Context, PlanSpec, Planner, Start};
 use rmplan::{Error, Payload, Result};
 use serde_json::json;
 
@@ -85,22 +86,26 @@ pub fn run(args: &IsoBenchArgs) -> Result<()> {
                     Vector3::from(PAPER_GOAL),
                     Vector3::from(PAPER_DIRECTION),
                 );
-                spec.planner = *planner;
-                spec.scene = Some(args.scene.clone());
-                spec.seed = seed;
-                spec.payload = Some(*payload);
-                spec.time_limit = PlanSpec::default_time(*planner);
+                spec.options.planner = Some(*planner);
+                spec.options.scene = Some(args.scene.clone());
+                spec.options.seed = planner.has_randomness().then_some(seed);
+                spec.options.payload = PayloadOptions {
+                    payload: Some(payload.mass),
+                    payload_com: Some([payload.com.x, payload.com.y, payload.com.z]),
+                    payload_inertia: Some(payload.inertia),
+                };
                 // The same planners as Table I (`bench paper`): the source paper's RRT*-RM, without the line seed.
                 if *planner == Planner::RrtStarRm {
-                    spec.line_seed = false;
+                    spec.options.line_seed = false;
                 }
-                let Ok(planned) = plan(&spec) else {
+                let ctx = Context::load(&spec.context_spec()?)?;
+                let Ok(planned) = plan_in(&ctx, &spec) else {
                     failures[p] += 1;
                     continue;
                 };
                 for (r, region) in BODY_REGIONS.iter().enumerate() {
                     let limit = SpeedLimit { region: *region, contact: ContactDirection::Motion };
-                    let (trajectory, profile) = speed_limited(&spec, &planned, &limit)?;
+                    let (trajectory, profile) = speed_limited(&ctx, &planned, &limit)?;
                     durations[p][r].push(profile.duration_s);
                     timing_times.push(profile.time_s);
                     if r == 0 {

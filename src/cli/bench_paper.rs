@@ -3,19 +3,19 @@
 //! paper task; a Markdown and a CSV table, a JSON summary, and figures in the style of the paper's Figs. 3–4.
 //!
 //! A run that fails (no solution, no valid diffusion sample) is counted in the table, not fatal. Each `--refine`
-//! row refines the plan of the row above it (`planning::plan::refine_plan`), so the pair differs only by the
+//! row refines the plan of the row above it (`planning::refine_plan`), so the pair differs only by the
 //! refinement.
 
 use std::path::PathBuf;
 
+use super::plot_runs::{plot_runs, RunGroup};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::Vector3;
+use rmplan::objective::RmSense;
 use rmplan::output::Outputs;
-use rmplan::planning::objective::RmSense;
-use rmplan::planning::plan::{plan, refine_plan, Plan, PlanSpec, Planner, Start};
-use rmplan::planning::plot_runs::{plot_runs, RunGroup};
 use rmplan::planning::task::{parse_point, PAPER_DIRECTION, PAPER_GOAL, PAPER_START};
+use rmplan::planning::{plan_in, refine_plan, Context, Plan, PlanSpec, Planner, Start};
 use rmplan::{Error, Result};
 use serde_json::json;
 
@@ -166,10 +166,15 @@ pub fn run(args: &PaperArgs) -> Result<()> {
             let mut refined = refined_method.map(|m| Row::new(task.name, m));
             for seed in 1..=args.runs {
                 let spec = spec_for(args, task, method.planner, seed);
-                match plan(&spec) {
-                    Ok(p) => {
-                        if let Some(row) = refined.as_mut() {
-                            match refine_plan(&spec, &p) {
+                let planned = spec.context_spec().and_then(|c| Context::load(&c)).and_then(|ctx| {
+                    let p = plan_in(&ctx, &spec)?;
+                    let refined_plan = refined.is_some().then(|| refine_plan(&ctx, &spec, &p));
+                    Ok((p, refined_plan))
+                });
+                match planned {
+                    Ok((p, refined_plan)) => {
+                        if let (Some(row), Some(refined_plan)) = (refined.as_mut(), refined_plan) {
+                            match refined_plan {
                                 Ok(r) => row.plans.push(r),
                                 Err(e) => row.failures.push(e.to_string()),
                             }
@@ -247,15 +252,14 @@ fn short(name: &str) -> &str {
 
 fn spec_for(args: &PaperArgs, task: &Task, planner: Planner, seed: u64) -> PlanSpec {
     let mut spec = PlanSpec::new(&args.robot, task.start.clone(), task.goal, Vector3::from(PAPER_DIRECTION));
-    spec.planner = planner;
-    spec.sense = task.sense;
-    spec.scene = Some(args.scene.clone());
-    spec.seed = seed;
-    spec.time_limit = PlanSpec::default_time(planner);
+    spec.options.planner = Some(planner);
+    spec.options.maximize = task.sense == RmSense::Maximize;
+    spec.options.scene = Some(args.scene.clone());
+    spec.options.seed = planner.has_randomness().then_some(seed);
     // Table I compares the source paper's methods: its RRT*-RM has no line seed (rrtstar-rm has none when
     // maximising anyway).
     if planner == Planner::RrtStarRm && task.sense == RmSense::Minimize {
-        spec.line_seed = false;
+        spec.options.line_seed = false;
     }
     spec
 }

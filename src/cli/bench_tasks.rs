@@ -4,9 +4,10 @@
 use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
-use rmplan::planning::objective::{RmNormalization, RmSense};
-use rmplan::planning::plan::{plan, PlanSpec, Planner, Start};
+use rmplan::objective::{RmNormalization, RmSense};
+use rmplan::planning::options::NormalizationChoice;
 use rmplan::planning::task::{parse_point, BenchTask};
+use rmplan::planning::{plan, PlanSpec, Planner, Start};
 use rmplan::Result;
 use serde_json::json;
 
@@ -62,7 +63,7 @@ pub fn diffusion_variants() -> Vec<Variant> {
 
 /// Whether a task's robot has a diffusion model beside its URDF.
 pub fn has_diffusion_model(task: &BenchTask) -> bool {
-    rmplan::diffusion::planner::default_model_path(&repo_file(task.urdf)).is_some()
+    rmplan::planning::planner::diffusion::default_model_path(&repo_file(task.urdf)).is_some()
 }
 
 /// A repository file: relative to the working directory, else to the source tree rmplan was built from.
@@ -83,17 +84,18 @@ fn task_spec(task: &BenchTask, variant: &Variant, seed: u64, settings: &RunSetti
         Vector3::from(task.direction),
     );
     spec.tip = task.tip.map(str::to_string);
-    spec.scene = Some(repo_file(task.scene));
-    spec.planner = variant.planner;
-    spec.beta = variant.beta;
-    spec.sense = variant.sense;
-    spec.seed = seed;
-    spec.refine = settings.refine;
-    spec.line_seed = settings.line_seed || variant.planner != Planner::RrtStarRm;
-    if !matches!(variant.planner, Planner::Dm | Planner::DmRm) {
-        spec.time_limit = settings.time;
-        spec.max_iterations = settings.iterations;
-        spec.rm_normalization = settings.normalization;
+    let o = &mut spec.options;
+    o.scene = Some(repo_file(task.scene));
+    o.planner = Some(variant.planner);
+    o.beta = variant.beta;
+    o.maximize = variant.sense == RmSense::Maximize;
+    o.seed = variant.planner.has_randomness().then_some(seed);
+    o.refine = settings.refine;
+    o.line_seed = settings.line_seed || variant.planner != Planner::RrtStarRm;
+    if variant.planner.runs_rrt() {
+        o.time = Some(settings.time);
+        o.iterations = settings.iterations;
+        o.rm_normalization = settings.normalization.map(NormalizationChoice::Fixed);
     }
     Ok(spec)
 }

@@ -5,9 +5,9 @@ use std::time::Instant;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use rmplan::collision::ObstacleFilter;
 use rmplan::diffusion::dataset::{self, DatasetSpec};
 use rmplan::output::{sibling, Outputs};
-use rmplan::planning::validity::ObstacleFilter;
 use rmplan::Result;
 
 use super::args::RobotArgs;

@@ -3,7 +3,7 @@
 use clap::Args;
 use nalgebra::Vector3;
 use rmplan::iso15066::speed_limits;
-use rmplan::planning::speed_limit::{body_region, check_trajectory, ContactDirection, SpeedLimit};
+use rmplan::planning::post::speed_limit::{body_region, check_trajectory, ContactDirection, SpeedLimit};
 use rmplan::{reflected_mass, unit_direction, worst_case, Error, Result, RmOptions, Workspace, DEFAULT_RM_CAP_KG};
 use serde_json::json;
 

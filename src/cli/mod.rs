@@ -11,6 +11,8 @@ mod dataset;
 mod info;
 mod iso;
 mod plan;
+mod plot;
+mod plot_runs;
 mod rm;
 mod train;
 

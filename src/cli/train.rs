@@ -4,6 +4,7 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
 
+use super::plot::{plot_lines, Curve};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rmplan::diffusion::dataset::TrajectoryDataset;
@@ -11,7 +12,6 @@ use rmplan::diffusion::model::DiffusionModel;
 use rmplan::diffusion::network::UNetConfig;
 use rmplan::diffusion::training::{self, TrainSettings};
 use rmplan::output::{sibling, Outputs};
-use rmplan::planning::plot::{plot_lines, Curve};
 use rmplan::{Error, Result};
 
 #[derive(Args, Debug)]

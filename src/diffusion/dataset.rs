@@ -36,11 +36,11 @@ use rayon::prelude::*;
 use safetensors::tensor::Dtype;
 use safetensors::SafeTensors;
 
+use crate::clik::{self, ClikSettings, ClikWorkspace};
+use crate::collision::{CollisionChecker, ObstacleFilter};
 use crate::error::{Error, Result};
+use crate::iso9283::iso_cube_point;
 use crate::kinematics::{forward_kinematics, point_position, tip_pose};
-use crate::planning::clik::{self, ClikSettings, ClikWorkspace};
-use crate::planning::task::iso_cube_point;
-use crate::planning::validity::{CollisionChecker, ObstacleFilter};
 use crate::robot::{ChainSpec, JointKind, RobotModel};
 use crate::workspace::Workspace;
 
@@ -378,16 +378,10 @@ pub fn generate(spec: &DatasetSpec, progress: &(dyn Fn() + Sync)) -> Result<(Tra
     let make_checker = || -> Result<Option<CollisionChecker>> {
         match &spec.scene {
             None => Ok(None),
-            Some(scene) => CollisionChecker::new(
-                &model,
-                &spec.urdf,
-                (spec.base.as_deref(), spec.tip.as_deref()),
-                Some(scene),
-                &spec.filter,
-                spec.collision.as_deref(),
-                None,
-            )
-            .map(Some),
+            Some(scene) => {
+                CollisionChecker::new(&model, &spec.urdf, Some(scene), &spec.filter, spec.collision.as_deref(), None)
+                    .map(Some)
+            }
         }
     };
     make_checker()?; // errors (bad scene, no collision shapes) before the threads start
@@ -424,9 +418,9 @@ pub fn generate(spec: &DatasetSpec, progress: &(dyn Fn() + Sync)) -> Result<(Tra
                 Err(Error::Invalid(format!(
                     "no valid trajectory in {MAX_ATTEMPTS} attempts: can the arm reach the ISO cube around ({:.2}, \
                      {:.2}, {:.2}) m without touching the obstacles?",
-                    crate::planning::task::ISO_CUBE_CENTRE[0],
-                    crate::planning::task::ISO_CUBE_CENTRE[1],
-                    crate::planning::task::ISO_CUBE_CENTRE[2]
+                    crate::iso9283::ISO_CUBE_CENTRE[0],
+                    crate::iso9283::ISO_CUBE_CENTRE[1],
+                    crate::iso9283::ISO_CUBE_CENTRE[2]
                 )))
             },
         )

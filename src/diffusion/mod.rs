@@ -8,7 +8,6 @@
 pub mod dataset;
 pub mod model;
 pub mod network;
-pub mod planner;
 pub mod sampling;
 pub mod schedule;
 pub mod training;

@@ -28,7 +28,7 @@ use rayon::prelude::*;
 use crate::diffusion::model::DiffusionModel;
 use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, point_jacobian, point_position, tip_pose};
-use crate::planning::objective::RmSense;
+use crate::objective::RmSense;
 use crate::reflected_mass::{reflected_mass_gradient, RmOptions};
 use crate::robot::RobotModel;
 use crate::workspace::Workspace;

@@ -1,16 +1,20 @@
-//! Planning on top of the RM core: the RM objective, the CLIK sampler, scenes and tasks, and the
-//! post-processing of planned paths. OMPL itself is reached through [`crate::ffi`].
+//! Planning on top of the RM core, one pipeline for every planner ([`pipeline`], shaped like MoveIt 2's): the
+//! [`context`] loaded once (robot, scene, one collision world), the [`task`], the [`options`] checked into typed
+//! stage configurations, one [`start`] choice, a [`planner`] that returns candidate routes, the [`post`]-processing
+//! chain, [`evaluate`] and [`select`]. OMPL itself is reached through [`crate::ffi`].
 
-pub mod clik;
-pub mod clik_rm;
-pub mod metrics;
-pub mod objective;
-pub mod plan;
-pub mod plot;
-pub mod plot_runs;
-pub mod postprocess;
-pub mod refine;
-pub mod scene;
-pub mod speed_limit;
+pub mod context;
+pub mod evaluate;
+pub mod options;
+pub mod pipeline;
+pub mod planner;
+pub mod post;
+pub mod select;
+pub mod start;
 pub mod task;
-pub mod validity;
+
+pub use context::{timing_limits, Context, ContextSpec};
+pub use evaluate::Plan;
+pub use options::{ObjectiveKind, PlanConfig, PlanOptions, Planner, Sampler};
+pub use pipeline::{plan, plan_in, refine_plan, speed_limited, PlanSpec};
+pub use task::{Start, Task};

@@ -1,14 +1,5 @@
-//! Planning tasks: the ISO 9283 test cube in the UR5 workspace and the source paper's own task.
-//!
-//! # ISO 9283 cube
-//! Side 300 mm, axes aligned with `base_link`, centre at (0.40, 0.10, 0.30) m: well inside the UR5's reach,
-//! above the table and clear of the cup and hand of the paper scene. Points of interest:
-//! * C1–C8, the corners: C1 (−x, −y, −z), C2 (+x, −y, −z), C3 (+x, +y, −z), C4 (−x, +y, −z), and C5–C8 the same
-//!   four on the top face (+z).
-//! * C9–C14, the face centres: C9 bottom (−z), C10 near face (−x, towards the robot), C11 (−y), C12 (+y),
-//!   C13 top (+z), C14 far face (+x).
-//!
-//! C10 → C14 is the paper's studied path kind: the tip mostly extends along the base x axis.
+//! Planning tasks: points given by name (the ISO 9283 cube of [`crate::iso9283`]) or coordinates, the source
+//! paper's own task, and the benchmark task sets.
 //!
 //! # The paper's task
 //! Start configuration (1.383, −0.933, −1.989, −1.790, 1.571, −0.188) rad (tip ≈ (0.149, 0.200, 0.434) m), goal tip
@@ -18,32 +9,7 @@ use nalgebra::Vector3;
 
 use crate::error::{Error, Result};
 
-pub const ISO_CUBE_SIDE: f64 = 0.3;
-pub const ISO_CUBE_CENTRE: [f64; 3] = [0.40, 0.10, 0.30];
-
-/// Position of an ISO cube point of interest by name (`C1` … `C14`, case-insensitive).
-pub fn iso_cube_point(name: &str) -> Option<Vector3<f64>> {
-    let index: usize = name.strip_prefix(['C', 'c'])?.parse().ok()?;
-    let h = ISO_CUBE_SIDE / 2.0;
-    let offset = match index {
-        1 => [-h, -h, -h],
-        2 => [h, -h, -h],
-        3 => [h, h, -h],
-        4 => [-h, h, -h],
-        5 => [-h, -h, h],
-        6 => [h, -h, h],
-        7 => [h, h, h],
-        8 => [-h, h, h],
-        9 => [0.0, 0.0, -h],
-        10 => [-h, 0.0, 0.0],
-        11 => [0.0, -h, 0.0],
-        12 => [0.0, h, 0.0],
-        13 => [0.0, 0.0, h],
-        14 => [h, 0.0, 0.0],
-        _ => return None,
-    };
-    Some(Vector3::from(ISO_CUBE_CENTRE) + Vector3::from(offset))
-}
+pub use crate::iso9283::{iso_cube_point, ISO_CUBE_CENTRE, ISO_CUBE_SIDE};
 
 /// A point given as an ISO cube name or as `X,Y,Z`.
 pub fn parse_point(text: &str) -> Result<Vector3<f64>> {
@@ -176,4 +142,30 @@ mod tests {
         assert_eq!(pairs.len(), 182);
         assert!(pairs.iter().chain(&set).all(|t| t.from != t.to && iso_cube_point(t.to).is_some()));
     }
+}
+
+/// Where the motion starts.
+#[derive(Clone, Debug)]
+pub enum Start {
+    Configuration(Vec<f64>),
+    /// A tip position, turned into a configuration by plain CLIK.
+    TipPosition(Vector3<f64>),
+}
+
+/// What to plan, as every stage sees it: the start candidates, the goal region, the RM direction and sense.
+#[derive(Clone, Debug)]
+pub struct Task {
+    /// One configuration, or IK solutions of a start position (the planners choose among them the same way,
+    /// `planning::start`).
+    pub start_candidates: Vec<Vec<f64>>,
+    pub goal: Vector3<f64>,
+    /// Goal region radius (m).
+    pub goal_tolerance: f64,
+    /// Unit RM direction in base axes.
+    pub direction: Vector3<f64>,
+    pub sense: crate::objective::RmSense,
+    /// Joint-space paths inserted into the RRT* tree before planning (the chain's joints).
+    pub seed_paths: Vec<crate::trajectory::JointTrajectory>,
+    /// RRT*'s tip-sampling box; `None`: the box around start and goal tips, grown by 0.15 m.
+    pub workspace: Option<(Vector3<f64>, Vector3<f64>)>,
 }

@@ -6,4 +6,4 @@ mod urdf;
 
 pub use model::{BodyPoint, Joint, JointKind, LinkFrame, RobotModel};
 pub use payload::Payload;
-pub use urdf::ChainSpec;
+pub use urdf::{parse_urdf_file, ChainSpec};

@@ -51,10 +51,12 @@ impl Placement {
 impl RobotModel {
     /// Load the chain described by `spec` from a URDF file.
     pub fn from_urdf_file(path: impl AsRef<Path>, spec: &ChainSpec) -> Result<RobotModel> {
-        let path = path.as_ref();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::UrdfRead { path: path.to_path_buf(), reason: e.to_string() })?;
-        Self::from_urdf_str(&text, spec)
+        build(&parse_urdf_file(path.as_ref())?, spec)
+    }
+
+    /// The chain described by `spec` in a parsed URDF (see [`parse_urdf_file`]).
+    pub fn from_urdf(robot: &urdf_rs::Robot, spec: &ChainSpec) -> Result<RobotModel> {
+        build(robot, spec)
     }
 
     /// Load the chain described by `spec` from URDF text.
@@ -62,6 +64,13 @@ impl RobotModel {
         let robot = urdf_rs::read_from_string(text).map_err(|e| Error::UrdfMalformed(one_line(&e.to_string())))?;
         build(&robot, spec)
     }
+}
+
+/// The URDF file at `path`, parsed: a plan request reads it once, for the chain and its collision elements.
+pub fn parse_urdf_file(path: &Path) -> Result<urdf_rs::Robot> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::UrdfRead { path: path.to_path_buf(), reason: e.to_string() })?;
+    urdf_rs::read_from_string(&text).map_err(|e| Error::UrdfMalformed(one_line(&e.to_string())))
 }
 
 fn one_line(s: &str) -> String {

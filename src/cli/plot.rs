@@ -17,7 +17,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{register_font, FontStyle};
 
-use crate::Error;
+use rmplan::Error;
 
 /// One planned motion: its tip positions (m, base frame) and the RM at each waypoint (kg). The two slices may
 /// differ in length (e.g. a densely sampled tip path beside RM at the waypoints).

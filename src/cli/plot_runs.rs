@@ -6,8 +6,8 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use crate::planning::plot::{equal_ranges, font_available, tip_chart, view, Area, DrawResult, FONT_FAMILY, PALETTE};
-use crate::Error;
+use super::plot::{equal_ranges, font_available, tip_chart, view, Area, DrawResult, FONT_FAMILY, PALETTE};
+use rmplan::Error;
 
 /// The runs of one method: per run its tip positions and RM per waypoint (all runs the same length).
 pub struct RunGroup<'a> {

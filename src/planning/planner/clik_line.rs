@@ -5,11 +5,15 @@
 
 use nalgebra::Vector3;
 
+use crate::clik::{self, ClikSettings, ClikWorkspace};
+use crate::collision::CollisionChecker;
 use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, point_position};
-use crate::planning::clik::{self, ClikSettings, ClikWorkspace};
-use crate::planning::objective::RmSense;
-use crate::planning::validity::CollisionChecker;
+use crate::objective::RmSense;
+use crate::planning::context::Context;
+use crate::planning::planner::{PlannerReport, Route, Solution};
+use crate::planning::start::choose_start;
+use crate::planning::task::Task;
 use crate::robot::RobotModel;
 use crate::workspace::Workspace;
 
@@ -62,4 +66,18 @@ pub fn straight_line_path(
         )));
     }
     Ok(path)
+}
+
+/// The clik-rm path from `start` in the context's world.
+pub fn line(ctx: &Context, task: &Task, start: &[f64], waypoints: usize) -> Result<Vec<Vec<f64>>> {
+    straight_line_path(&ctx.model, start, &task.goal, &task.direction, task.sense, waypoints, &ctx.world)
+}
+
+/// clik-rm: the straight tip line by CLIK with nullspace RM descent, checked in the context's world.
+pub fn solve(ctx: &Context, task: &Task, waypoints: usize) -> Result<Solution> {
+    let t0 = std::time::Instant::now();
+    let start = choose_start(ctx, &task.start_candidates, &task.goal, &|_| true)?.to_vec();
+    let path = line(ctx, task, &start, waypoints)?;
+    let report = PlannerReport { planning_time_s: t0.elapsed().as_secs_f64(), ..PlannerReport::default() };
+    Ok(Solution { start, routes: vec![Route { name: "line", paths: vec![path], path_cost: f64::NAN }], report })
 }

@@ -1,4 +1,5 @@
-//! The diffusion planners `dm` and `dm-rm` as a stage of the planning pipeline: one guided batch → the valid
+//! The diffusion planners `dm` and `dm-rm` (the model itself is `crate::diffusion`, which knows nothing of
+//! planning): one guided batch → the valid
 //! samples → a short CLIK correction of the last waypoints onto the goal → the best sample as the joint path.
 //!
 //! * Valid: every waypoint within the joint limits, no joint jumping more than [`MAX_JOINT_STEP`] between
@@ -17,14 +18,19 @@ use burn::tensor::Device;
 use nalgebra::Vector3;
 use serde::Serialize;
 
+use crate::clik::{self, ClikSettings, ClikWorkspace};
+use crate::collision::CollisionChecker;
 use crate::diffusion::model::DiffusionModel;
 use crate::diffusion::sampling::{sample, GuidanceSettings, RmGuidance, SampleRequest};
 use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, point_position};
-use crate::planning::clik::{self, ClikSettings, ClikWorkspace};
-use crate::planning::metrics::max_joint_step;
-use crate::planning::objective::RmSense;
-use crate::planning::validity::CollisionChecker;
+use crate::metrics::max_joint_step;
+use crate::objective::RmSense;
+use crate::planning::context::Context;
+use crate::planning::options::DiffusionConfig;
+use crate::planning::planner::{PlannerReport, Route, Solution};
+use crate::planning::start::choose_start;
+use crate::planning::task::Task;
 use crate::reflected_mass::{reflected_mass, RmOptions};
 use crate::robot::RobotModel;
 use crate::workspace::Workspace;
@@ -266,4 +272,71 @@ pub fn plan_with_diffusion(
         samples,
     };
     Ok(DiffusionOutcome { spline_nodes: spline_nodes(&best.positions, SPLINE_NODES), path: best.positions, report })
+}
+
+/// One guided batch of the diffusion model from the start among the task's candidates that the model knows and
+/// that reaches the goal best; with the chosen start.
+pub fn batch(
+    ctx: &Context,
+    task: &Task,
+    config: &DiffusionConfig,
+    waypoints: usize,
+) -> Result<(Vec<f64>, DiffusionOutcome)> {
+    let model_path = match &config.model {
+        Some(path) => path.clone(),
+        None => default_model_path(&ctx.urdf).ok_or_else(|| {
+            Error::Invalid(format!(
+                "no diffusion model: give --model, or train one (rmplan train) as {}",
+                model_path_beside(&ctx.urdf).display()
+            ))
+        })?,
+    };
+    let device = burn::tensor::Device::flex();
+    let dm = DiffusionModel::read(&model_path, &device)?;
+    dm.check_robot(&ctx.model)?;
+    // Diffusion plans keep the model's waypoints, so that they compare waypoint for waypoint (the paper's Table I).
+    if waypoints != dm.info.horizon {
+        return Err(Error::Invalid(format!(
+            "the diffusion model's horizon is {} waypoints, but {waypoints} were asked for (--waypoints)",
+            dm.info.horizon
+        )));
+    }
+    let norm = &dm.info.normalization;
+    let start = choose_start(ctx, &task.start_candidates, &task.goal, &|q| norm.start_is_inside(q))?.to_vec();
+    let rm = config.rm_guided.then_some((task.direction, task.sense));
+    let mut settings = DiffusionSettings::new(rm, task.goal_tolerance, config.seed);
+    settings.batch = config.batch;
+    if let (Some(weight), Some(rm)) = (config.rm_guidance, settings.guidance.rm.as_mut()) {
+        rm.weight = weight;
+    }
+    if let Some(weight) = config.goal_guidance {
+        settings.guidance.goal_weight = weight;
+    }
+    let outcome = plan_with_diffusion(
+        &ctx.model,
+        &dm,
+        &model_path,
+        &start,
+        &task.goal,
+        &task.direction,
+        task.sense,
+        &ctx.world,
+        &settings,
+        &device,
+    )?;
+    Ok((start, outcome))
+}
+
+/// dm and dm-rm: one guided batch; the route is the chosen sample, smoothed through a few of its waypoints, or
+/// where that spline (or its polyline) collides, through all of them.
+pub fn solve(ctx: &Context, task: &Task, config: &DiffusionConfig, waypoints: usize) -> Result<Solution> {
+    let t0 = std::time::Instant::now();
+    let (start, outcome) = batch(ctx, task, config, waypoints)?;
+    let report = PlannerReport {
+        planning_time_s: t0.elapsed().as_secs_f64(),
+        diffusion: Some(outcome.report),
+        ..PlannerReport::default()
+    };
+    let paths = vec![outcome.spline_nodes, outcome.path];
+    Ok(Solution { start, routes: vec![Route { name: "sample", paths, path_cost: f64::NAN }], report })
 }

@@ -6,7 +6,7 @@
 //! `F(Q) = Σ_k m_u(q_k) + w Σ_k ‖Δ³q_k‖² / Δt⁵`
 //!
 //! (to maximise, the first sum is the mobility `Σ_k 1/m_u(q_k)`, which stays bounded where `m_u` grows without
-//! bound towards a singularity, so the descent does not run into one) where the second sum is the trajectory's summed squared jerk ([`crate::planning::metrics::summed_squared_jerk`])
+//! bound towards a singularity, so the descent does not run into one) where the second sum is the trajectory's summed squared jerk ([`crate::metrics::summed_squared_jerk`])
 //! at the fixed, uniform waypoint times. It is a projected-gradient descent with backtracking on the waypoints
 //! 1…N−1 (the start is fixed): the RM gradient is the core's closed-form `∂m_u/∂q`, the jerk gradient is linear,
 //! and the last waypoint moves only in the nullspace of its tip Jacobian, followed by a Gauss–Newton step back
@@ -14,7 +14,7 @@
 //! waypoints keep every limit the output states:
 //! - joint position limits;
 //! - joint speeds and accelerations between waypoints (the same finite differences as
-//!   [`crate::planning::metrics::limit_ratios`], at rest at both ends) within the timing limits;
+//!   [`crate::metrics::limit_ratios`], at rest at both ends) within the timing limits;
 //! - the tip within the goal tolerance and no farther from the goal than before (or than the IK tolerance);
 //! - a distance from singularities: the smallest singular value of the tip's linear Jacobian stays above a
 //!   margin (or the trajectory's own least value), and RM below the cap of `RmOptions` — when maximising, below
@@ -34,9 +34,9 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, point_jacobian, point_position};
-use crate::planning::metrics::summed_squared_jerk;
-use crate::planning::objective::{RmNormalization, RmSense};
-use crate::planning::postprocess::{TimedTrajectory, TimingLimits};
+use crate::metrics::summed_squared_jerk;
+use crate::objective::{RmNormalization, RmSense};
+use crate::planning::post::timing::{TimedTrajectory, TimingLimits};
 use crate::reflected_mass::{reflected_mass, reflected_mass_gradient, RmOptions};
 use crate::robot::RobotModel;
 use crate::workspace::Workspace;
@@ -73,7 +73,7 @@ impl RefineSettings {
             goal_tolerance,
             smoothness_weight: Self::DEFAULT_SMOOTHNESS_WEIGHT,
             max_iterations: Self::DEFAULT_MAX_ITERATIONS,
-            check_resolution: 0.02,
+            check_resolution: crate::collision::MOTION_RESOLUTION,
         }
     }
 }
@@ -650,9 +650,9 @@ const METRIC_FACTOR_CACHE: usize = 64;
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::planning::metrics::limit_ratios;
-    use crate::planning::plan::timing_limits;
-    use crate::planning::postprocess::smooth_and_time;
+    use crate::metrics::limit_ratios;
+    use crate::planning::context::timing_limits;
+    use crate::planning::post::timing::smooth_and_time;
     use crate::robot::ChainSpec;
 
     fn ur5() -> RobotModel {

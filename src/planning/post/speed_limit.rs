@@ -23,7 +23,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::iso15066::{max_transient_speed, BodyRegion, BODY_REGIONS};
 use crate::kinematics::{forward_kinematics, point_jacobian};
-use crate::planning::postprocess::{Curve, Shape, TimedTrajectory, TimingLimits};
+use crate::planning::post::timing::{Curve, Shape, TimedTrajectory, TimingLimits};
 use crate::reflected_mass::{reflected_mass, unit_direction, RmOptions};
 use crate::robot::RobotModel;
 use crate::workspace::Workspace;
@@ -80,7 +80,7 @@ pub fn body_region(name: &str) -> Result<BodyRegion> {
 }
 
 /// The permissible-speed constraint of one body region.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SpeedLimit {
     pub region: BodyRegion,
     pub contact: ContactDirection,
@@ -493,8 +493,8 @@ pub fn check_trajectory(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::planning::plan::timing_limits;
-    use crate::planning::postprocess::smooth;
+    use crate::planning::context::timing_limits;
+    use crate::planning::post::timing::smooth;
     use crate::robot::ChainSpec;
 
     fn ur5() -> RobotModel {
@@ -535,7 +535,7 @@ mod tests {
             let (fine, fine_profile) = time_with_speed_limit(&model, &curve, shape, &limits, &limit, dense).unwrap();
             assert!((fine_profile.duration_s - profile.duration_s).abs() < 1e-12);
             assert!(fine_profile.ratio.iter().all(|r| *r <= 1.0), "{region}");
-            let (v, a) = crate::planning::metrics::limit_ratios(
+            let (v, a) = crate::metrics::limit_ratios(
                 &fine.times,
                 &fine.positions,
                 &limits.max_velocity,

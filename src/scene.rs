@@ -185,9 +185,7 @@ pub fn default_collision_file(urdf: &Path) -> std::path::PathBuf {
 
 /// The primitive `<collision>` elements of every moving link of `model` in the URDF at `urdf`, placed on their
 /// bodies. Meshes are skipped.
-pub fn urdf_collision_shapes(urdf: &Path, model: &RobotModel) -> Result<Vec<RobotShape>> {
-    let robot =
-        urdf_rs::read_file(urdf).map_err(|e| Error::UrdfRead { path: urdf.to_path_buf(), reason: e.to_string() })?;
+pub fn urdf_collision_shapes(robot: &urdf_rs::Robot, model: &RobotModel) -> Result<Vec<RobotShape>> {
     let mut out = Vec::new();
     for link in &robot.links {
         let Some(frame) = model.links().iter().find(|f| f.name == link.name) else { continue };
@@ -222,8 +220,14 @@ pub fn urdf_collision_shapes(urdf: &Path, model: &RobotModel) -> Result<Vec<Robo
 }
 
 /// The robot's collision geometry: the collision file when one is given or `NAME.collision.json` exists beside the
-/// URDF, else the URDF's primitive collision elements.
-pub fn robot_shapes(urdf: &Path, collision_file: Option<&Path>, model: &RobotModel) -> Result<Vec<RobotShape>> {
+/// URDF, else the URDF's primitive collision elements (of `parsed` when the caller has the URDF parsed already,
+/// else read from `urdf`).
+pub fn robot_shapes(
+    urdf: &Path,
+    parsed: Option<&urdf_rs::Robot>,
+    collision_file: Option<&Path>,
+    model: &RobotModel,
+) -> Result<Vec<RobotShape>> {
     let default = default_collision_file(urdf);
     let from_file = |file: &Path| {
         CollisionFile::read(file)?.robot_shapes(model).map_err(|e| match e {
@@ -242,7 +246,10 @@ pub fn robot_shapes(urdf: &Path, collision_file: Option<&Path>, model: &RobotMod
     match collision_file {
         Some(file) => from_file(file),
         None if default.exists() => from_file(&default),
-        None => urdf_collision_shapes(urdf, model),
+        None => match parsed {
+            Some(robot) => urdf_collision_shapes(robot, model),
+            None => urdf_collision_shapes(&crate::robot::parse_urdf_file(urdf)?, model),
+        },
     }
 }
 
@@ -255,11 +262,13 @@ mod tests {
     fn shipped_ur5_files_parse() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots");
         let model = RobotModel::from_urdf_file(dir.join("ur5.urdf"), &ChainSpec::default()).unwrap();
-        let shapes = robot_shapes(&dir.join("ur5.urdf"), None, &model).unwrap();
+        let shapes = robot_shapes(&dir.join("ur5.urdf"), None, None, &model).unwrap();
         assert_eq!(shapes.len(), 6, "the shipped collision file: one capsule per moving body");
         assert!(shapes.iter().all(|s| s.shape == Shape::Capsule));
         // The UR5 URDF itself only has meshes.
-        assert!(urdf_collision_shapes(&dir.join("ur5.urdf"), &model).unwrap().is_empty());
+        assert!(urdf_collision_shapes(&crate::robot::parse_urdf_file(&dir.join("ur5.urdf")).unwrap(), &model)
+            .unwrap()
+            .is_empty());
         let scene = SceneFile::read(&dir.join("ur5_paper_scene.json")).unwrap();
         let names: Vec<&str> = scene.objects.iter().map(|o| o.name.as_str()).collect();
         assert_eq!(names, ["table", "cup", "hand"]);
@@ -270,7 +279,7 @@ mod tests {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots");
         let model =
             RobotModel::from_urdf_file(dir.join("ur5.urdf"), &ChainSpec::new(Some("upper_arm_link"), None)).unwrap();
-        let message = robot_shapes(&dir.join("ur5.urdf"), None, &model).unwrap_err().to_string();
+        let message = robot_shapes(&dir.join("ur5.urdf"), None, None, &model).unwrap_err().to_string();
         assert!(message.contains("ur5.collision.json") && message.contains("'shoulder_link'"), "{message}");
         assert!(message.contains("upper_arm_link -> tool0") && !message.contains('\n'), "{message}");
     }
@@ -280,7 +289,7 @@ mod tests {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots");
         let urdf = dir.join("panda_collision.urdf");
         let model = RobotModel::from_urdf_file(&urdf, &ChainSpec::new(None, Some("panda_hand_tcp"))).unwrap();
-        let shapes = robot_shapes(&urdf, None, &model).unwrap();
+        let shapes = robot_shapes(&urdf, None, None, &model).unwrap();
         // Every moving body has geometry; link0 (the fixed base) contributes none.
         assert!((0..model.dof()).all(|b| shapes.iter().any(|s| s.body == b)));
         assert!(shapes.iter().any(|s| s.shape == Shape::Cylinder) && shapes.iter().any(|s| s.shape == Shape::Sphere));

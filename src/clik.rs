@@ -12,7 +12,7 @@ use nalgebra::{DMatrix, Matrix3, Matrix6, Rotation3, Vector3, Vector6};
 
 use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, point_jacobian, point_position};
-use crate::planning::objective::RmSense;
+use crate::objective::RmSense;
 use crate::reflected_mass::{reflected_mass_gradient, RmOptions};
 use crate::robot::{BodyPoint, RobotModel};
 use crate::workspace::Workspace;

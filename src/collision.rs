@@ -1,16 +1,19 @@
-//! Collision checks for the planners that run in Rust (diffusion sampling, the training data set): the same FCL
-//! scene and robot shapes as the OMPL planners' validity checker, with the same motion resolution.
+//! The FCL world of a request: the robot the Rust core has loaded, among the parsed scene, in the C++ shim. The
+//! planners that run in Rust (the start choice, the clik-rm line, diffusion sampling, post-processing, the
+//! training data set) query it here, and the RRT* session plans in the same world.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use cxx::UniquePtr;
 
 use crate::error::{Error, Result};
-use crate::ffi::{bridge, require_shapes_on_every_body, scene_objects};
-use crate::planning::scene::{robot_shapes, SceneFile};
+use crate::ffi::{bridge, scene_spec, RobotHandle};
 use crate::robot::RobotModel;
+use crate::scene::{robot_shapes, SceneFile, SceneObject};
 
-/// Joint travel (rad) between checked states of a motion, as in the OMPL planners (`session.cpp`).
+/// Joint travel (rad) between checked states of a motion, in every check of a plan: the RRT* session's motion
+/// validator, the Rust-side planners and post-processing.
 pub const MOTION_RESOLUTION: f64 = 0.02;
 
 /// Which obstacles of a scene file to check.
@@ -24,16 +27,42 @@ pub enum ObstacleFilter {
 /// The robot in a scene. Not shared between threads: make one per worker.
 pub struct CollisionChecker {
     inner: UniquePtr<bridge::CollisionChecker>,
-    dof: usize,
+    model: Arc<RobotModel>,
+}
+
+/// Where the robot's collision shapes come from: the collision file when one is given or `NAME.collision.json`
+/// exists beside the URDF, else the URDF's primitive collision elements (of `parsed` where the URDF is parsed
+/// already).
+pub struct ShapeSource<'a> {
+    pub urdf: &'a Path,
+    pub parsed: Option<&'a urdf_rs::Robot>,
+    pub collision: Option<&'a Path>,
 }
 
 impl CollisionChecker {
-    /// `scene`: the obstacles (none when `None`); `collision`: the robot's shapes as for `rmplan plan`;
+    /// The world of `model` among `objects` (from `source`, for messages); `self_collision`: the reference
+    /// configuration of the self-collision check.
+    pub fn from_objects(
+        model: Arc<RobotModel>,
+        shapes: &ShapeSource,
+        objects: &[SceneObject],
+        source: &str,
+        self_collision: Option<Vec<f64>>,
+    ) -> Result<CollisionChecker> {
+        let spec =
+            scene_spec(&model, objects, &robot_shapes(shapes.urdf, shapes.parsed, shapes.collision, &model)?, source)?;
+        let handle = Box::new(RobotHandle::new(Arc::clone(&model), shapes.urdf.to_path_buf()));
+        let reference = self_collision.unwrap_or_default();
+        let inner =
+            bridge::new_collision_world(handle, &spec, &reference).map_err(|e| Error::Invalid(e.what().to_string()))?;
+        Ok(CollisionChecker { inner, model })
+    }
+
+    /// `scene`: the obstacles (none when `None`), `filter`ed; `collision`: the robot's shapes as for `rmplan plan`;
     /// `self_collision`: the reference configuration of the self-collision check.
     pub fn new(
         model: &RobotModel,
         urdf: &Path,
-        chain: (Option<&str>, Option<&str>),
         scene: Option<&Path>,
         filter: &ObstacleFilter,
         collision: Option<&Path>,
@@ -50,21 +79,18 @@ impl CollisionChecker {
             }
             objects.retain(|o| names.contains(&o.name));
         }
-        if !objects.is_empty() {
-            let shapes = robot_shapes(urdf, collision, model)?;
-            let source = scene.map(|p| p.display().to_string()).unwrap_or_default();
-            require_shapes_on_every_body(model, &shapes, &source)?;
-        }
-        let request = bridge::CheckerRequest {
-            urdf: urdf.display().to_string(),
-            base: chain.0.unwrap_or_default().to_string(),
-            tip: chain.1.unwrap_or_default().to_string(),
-            collision_file: collision.map(|p| p.display().to_string()).unwrap_or_default(),
-            objects: scene_objects(&objects)?,
-            self_collision_reference: self_collision.unwrap_or_default(),
-        };
-        let inner = bridge::new_collision_checker(&request).map_err(|e| Error::Invalid(e.what().to_string()))?;
-        Ok(CollisionChecker { inner, dof: model.dof() })
+        let source = scene.map(|p| p.display().to_string()).unwrap_or_default();
+        let shapes = ShapeSource { urdf, parsed: None, collision };
+        Self::from_objects(Arc::new(model.clone()), &shapes, &objects, &source, self_collision)
+    }
+
+    pub fn model(&self) -> &Arc<RobotModel> {
+        &self.model
+    }
+
+    /// The C++ world, for the RRT* session that plans in it.
+    pub fn world(&self) -> &bridge::CollisionChecker {
+        &self.inner
     }
 
     pub fn obstacle_count(&self) -> usize {
@@ -73,17 +99,17 @@ impl CollisionChecker {
 
     /// The first obstacle touched at `q`, `None` when free.
     pub fn contact(&self, q: &[f64]) -> Result<Option<String>> {
-        if q.len() != self.dof {
-            return Err(Error::Invalid(format!("a configuration needs {} joint values", self.dof)));
+        if q.len() != self.model.dof() {
+            return Err(Error::Invalid(format!("a configuration needs {} joint values", self.model.dof())));
         }
         let name = self.inner.first_contact(q).map_err(|e| Error::Invalid(e.what().to_string()))?;
         Ok((!name.is_empty()).then_some(name))
     }
 
     /// Within the joint limits and collision-free at `q` (a query that fails counts as a collision): the validity
-    /// check of post-processing for the planners that run in Rust.
-    pub fn is_valid(&self, model: &RobotModel, q: &[f64]) -> bool {
-        model.within_limits(q) && matches!(self.contact(q), Ok(None))
+    /// check of the planners that run in Rust and of post-processing.
+    pub fn is_valid(&self, q: &[f64]) -> bool {
+        self.model.within_limits(q) && matches!(self.contact(q), Ok(None))
     }
 
     /// The first contact along the straight joint motion from `a` to `b` (both ends included), checked every

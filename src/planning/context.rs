@@ -1,0 +1,85 @@
+//! What a plan request loads once and every stage shares (MoveIt's planning scene): the robot model (its URDF
+//! parsed once, the payload attached), the scene (read once) in one FCL world that the RRT* session plans in and
+//! the Rust-side stages check against, and the timing limits.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use crate::collision::{CollisionChecker, ShapeSource};
+use crate::error::Result;
+use crate::planning::post::timing::TimingLimits;
+use crate::robot::{parse_urdf_file, ChainSpec, Payload, RobotModel};
+use crate::scene::SceneFile;
+
+/// Where a request's robot and scene come from.
+#[derive(Clone, Debug, Default)]
+pub struct ContextSpec {
+    pub urdf: PathBuf,
+    pub base: Option<String>,
+    pub tip: Option<String>,
+    pub payload: Option<Payload>,
+    /// Obstacles; `None`: an empty scene.
+    pub scene: Option<PathBuf>,
+    /// Robot collision shapes; `None`: `NAME.collision.json` beside the URDF when it exists, else the URDF's
+    /// primitive collision elements.
+    pub collision: Option<PathBuf>,
+    /// Also check the robot against itself (pairs at least two joints apart that are apart in the neutral
+    /// configuration).
+    pub self_collision: bool,
+}
+
+/// The loaded request: read-only for every stage.
+pub struct Context {
+    pub model: Arc<RobotModel>,
+    pub urdf: PathBuf,
+    pub world: CollisionChecker,
+    pub timing: TimingLimits,
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+}
+
+impl Context {
+    /// The robot model alone (the URDF parsed once), for checks that come before the scene.
+    pub fn load_model(spec: &ContextSpec) -> Result<(urdf_rs::Robot, RobotModel)> {
+        let parsed = parse_urdf_file(&spec.urdf)?;
+        let mut model = RobotModel::from_urdf(&parsed, &ChainSpec::new(spec.base.as_deref(), spec.tip.as_deref()))?;
+        if let Some(payload) = &spec.payload {
+            model.attach_payload(payload);
+        }
+        Ok((parsed, model))
+    }
+
+    pub fn load(spec: &ContextSpec) -> Result<Context> {
+        let (parsed, model) = Self::load_model(spec)?;
+        Self::with_model(spec, &parsed, model)
+    }
+
+    /// The context of `model` (made from `parsed` by [`Self::load_model`]): the scene read, the world built.
+    pub fn with_model(spec: &ContextSpec, parsed: &urdf_rs::Robot, model: RobotModel) -> Result<Context> {
+        let objects = match &spec.scene {
+            Some(path) => SceneFile::read(path)?.objects,
+            None => Vec::new(),
+        };
+        let model = Arc::new(model);
+        let shapes = ShapeSource { urdf: &spec.urdf, parsed: Some(parsed), collision: spec.collision.as_deref() };
+        let source = spec.scene.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+        let reference = spec.self_collision.then(|| model.neutral_configuration());
+        let world = CollisionChecker::from_objects(Arc::clone(&model), &shapes, &objects, &source, reference)?;
+        let lower = model.joints().iter().map(|j| j.lower).collect();
+        let upper = model.joints().iter().map(|j| j.upper).collect();
+        Ok(Context { timing: timing_limits(&model), model, urdf: spec.urdf.clone(), world, lower, upper })
+    }
+
+    /// Within the joint limits and collision-free: the validity check of every Rust-side stage.
+    pub fn is_valid(&self, q: &[f64]) -> bool {
+        self.world.is_valid(q)
+    }
+}
+
+/// Joint speed limits from the URDF (1 rad/s where it gives none) and accelerations of twice that per second.
+pub fn timing_limits(model: &RobotModel) -> TimingLimits {
+    let max_velocity: Vec<f64> =
+        model.joints().iter().map(|j| if j.max_velocity > 0.0 { j.max_velocity } else { 1.0 }).collect();
+    let max_acceleration = max_velocity.iter().map(|v| 2.0 * v).collect();
+    TimingLimits { max_velocity, max_acceleration }
+}

@@ -1,0 +1,849 @@
+//! The one options type of a plan request: the command line flattens it into `rmplan plan` (clap, with the `cli`
+//! feature), Python maps its keyword arguments onto it (serde), and bench fills it in. Every setting is an
+//! `Option` (or a flag that is off by default), so "was it given?" is known, and a setting that the chosen planner
+//! does not take is refused by name instead of ignored. [`PlanOptions::resolve`] checks the ranges and turns the
+//! options into the typed configuration of each stage ([`PlanConfig`]).
+
+use std::path::PathBuf;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+use crate::error::{Error, Result};
+use crate::objective::{ObjectiveSettings, RmNormalization, RmSense};
+use crate::planning::post::speed_limit::{body_region, ContactDirection, SpeedLimit};
+use crate::robot::Payload;
+
+/// Which planner.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Planner {
+    /// The paper's baseline: RRT* with β = 1 and plain CLIK.
+    RrtStar,
+    /// The paper's RRT*-RM: the RM cost and CLIK with nullspace RM descent (and, minimising, the line seed).
+    RrtStarRm,
+    /// The diffusion model with start and goal guidance only (the paper's unguided DM).
+    Dm,
+    /// The diffusion model with RM guidance (the paper's DM-RM).
+    DmRm,
+    /// The straight tip line to the goal by CLIK with the nullspace RM term (a control-method baseline).
+    ClikRm,
+    /// DM-RM samples seed RRT*-RM, whose result is refined.
+    Hybrid,
+}
+
+impl Planner {
+    pub const ALL: [Planner; 6] =
+        [Planner::RrtStar, Planner::RrtStarRm, Planner::Dm, Planner::DmRm, Planner::ClikRm, Planner::Hybrid];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Planner::RrtStar => "rrtstar",
+            Planner::RrtStarRm => "rrtstar-rm",
+            Planner::Dm => "dm",
+            Planner::DmRm => "dm-rm",
+            Planner::ClikRm => "clik-rm",
+            Planner::Hybrid => "hybrid",
+        }
+    }
+
+    pub fn parse(text: &str) -> Result<Planner> {
+        Planner::ALL.into_iter().find(|p| p.name() == text).ok_or_else(|| {
+            Error::Invalid(format!(
+                "unknown planner '{text}' (choose rrtstar, rrtstar-rm, dm, dm-rm, clik-rm or hybrid)"
+            ))
+        })
+    }
+
+    /// The planners that run RRT* (and so take its settings).
+    pub fn runs_rrt(self) -> bool {
+        matches!(self, Planner::RrtStar | Planner::RrtStarRm | Planner::Hybrid)
+    }
+
+    /// Whether its plans depend on the seed (clik-rm's do not, and it refuses one).
+    pub fn has_randomness(self) -> bool {
+        self != Planner::ClikRm
+    }
+
+    /// The planners that sample the diffusion model.
+    pub fn samples_diffusion(self) -> bool {
+        matches!(self, Planner::Dm | Planner::DmRm | Planner::Hybrid)
+    }
+
+    /// The planning budget it gets when none is given: hybrid's RRT* refines seeds (after a diffusion batch of
+    /// ~0.8 s; on the paper task 0.2, 0.4 and 0.6 s of RRT* gave the same cumulative RM), the others search. The
+    /// last RRT* iteration may overrun it by ~15 ms, so plans are ready within 1 s.
+    pub fn default_time(self) -> f64 {
+        match self {
+            Planner::Hybrid => 0.3,
+            _ => 0.9,
+        }
+    }
+}
+
+impl Serialize for Planner {
+    fn serialize<S: Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for Planner {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        let text = String::deserialize(deserializer)?;
+        Planner::parse(&text).map_err(serde::de::Error::custom)
+    }
+}
+
+/// How RRT* draws its samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sampler {
+    /// Tip positions in the workspace box, solved by CLIK (with the nullspace RM term for rrtstar-rm).
+    Clik,
+    /// Joint values uniformly within the limits (OMPL's default sampler).
+    Uniform,
+}
+
+impl Sampler {
+    pub fn parse(text: &str) -> Result<Sampler> {
+        match text {
+            "clik" => Ok(Sampler::Clik),
+            "uniform" => Ok(Sampler::Uniform),
+            other => Err(Error::Invalid(format!("unknown sampler '{other}' (choose clik or uniform)"))),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Sampler::Clik => "clik",
+            Sampler::Uniform => "uniform",
+        }
+    }
+}
+
+impl Serialize for Sampler {
+    fn serialize<S: Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for Sampler {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        Sampler::parse(&String::deserialize(deserializer)?).map_err(serde::de::Error::custom)
+    }
+}
+
+/// `--rm-normalization`: `auto` (from the robot), `paper` (RM / 1 kg) or an explicit offset and scale.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum NormalizationChoice {
+    Auto,
+    Fixed(RmNormalization),
+}
+
+impl NormalizationChoice {
+    fn refused(text: &str) -> Error {
+        Error::Invalid(format!("--rm-normalization takes auto, paper or OFFSET,SCALE, got '{text}'"))
+    }
+
+    pub fn parse(text: &str) -> Result<NormalizationChoice> {
+        match text {
+            "auto" => Ok(NormalizationChoice::Auto),
+            "paper" => Ok(NormalizationChoice::Fixed(RmNormalization::PAPER)),
+            _ => match parse_numbers(text).as_deref() {
+                Ok([offset, scale]) => {
+                    Ok(NormalizationChoice::Fixed(RmNormalization { offset: *offset, scale: *scale }))
+                }
+                _ => Err(Self::refused(text)),
+            },
+        }
+    }
+
+    /// `None` for auto.
+    pub fn fixed(self) -> Option<RmNormalization> {
+        match self {
+            NormalizationChoice::Auto => None,
+            NormalizationChoice::Fixed(n) => Some(n),
+        }
+    }
+}
+
+impl Serialize for NormalizationChoice {
+    fn serialize<S: Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        match self {
+            NormalizationChoice::Auto => serializer.serialize_str("auto"),
+            NormalizationChoice::Fixed(n) => [n.offset, n.scale].serialize(serializer),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for NormalizationChoice {
+    /// A name or `"OFFSET,SCALE"`, or a pair of numbers (Python's `(offset, scale)`).
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Given {
+            Text(String),
+            Pair(Vec<f64>),
+        }
+        match Given::deserialize(deserializer) {
+            Ok(Given::Text(text)) => NormalizationChoice::parse(&text).map_err(serde::de::Error::custom),
+            Ok(Given::Pair(pair)) => match pair.as_slice() {
+                [offset, scale] => Ok(NormalizationChoice::Fixed(RmNormalization { offset: *offset, scale: *scale })),
+                _ => Err(serde::de::Error::custom(Self::refused(&format!("{pair:?}")))),
+            },
+            Err(_) => Err(serde::de::Error::custom(Self::refused("a value of another type"))),
+        }
+    }
+}
+
+/// A comma-separated list of numbers, e.g. `-0.5,1.2,3`.
+pub fn parse_numbers(text: &str) -> std::result::Result<Vec<f64>, String> {
+    text.split(',')
+        .map(|part| {
+            let part = part.trim();
+            part.parse::<f64>().map_err(|_| format!("'{part}' is not a number (expected a comma-separated list)"))
+        })
+        .collect()
+}
+
+/// A comma-separated 3-vector.
+pub fn parse_vector3(text: &str) -> std::result::Result<[f64; 3], String> {
+    let v = parse_numbers(text)?;
+    <[f64; 3]>::try_from(v.as_slice()).map_err(|_| format!("expected 3 comma-separated numbers, got {}", v.len()))
+}
+
+#[cfg(feature = "cli")]
+fn parse_six(text: &str) -> std::result::Result<[f64; 6], String> {
+    let v = parse_numbers(text)?;
+    <[f64; 6]>::try_from(v.as_slice())
+        .map_err(|_| format!("--payload-inertia takes 6 numbers (IXX,IYY,IZZ,IXY,IXZ,IYZ), got {}", v.len()))
+}
+
+#[cfg(feature = "cli")]
+fn parse_planner(text: &str) -> std::result::Result<Planner, String> {
+    Planner::parse(text).map_err(|e| e.to_string())
+}
+
+#[cfg(feature = "cli")]
+fn parse_sampler(text: &str) -> std::result::Result<Sampler, String> {
+    Sampler::parse(text).map_err(|e| e.to_string())
+}
+
+#[cfg(feature = "cli")]
+fn parse_normalization(text: &str) -> std::result::Result<NormalizationChoice, String> {
+    NormalizationChoice::parse(text).map_err(|e| e.to_string())
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// `--payload KG [--payload-com X,Y,Z] [--payload-inertia IXX,IYY,IZZ,IXY,IXZ,IYZ]`: a rigid body on the tip link.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
+pub struct PayloadOptions {
+    /// Payload mass (kg) on the tip link (a gripper, tool or workpiece): it changes M and so RM.
+    #[cfg_attr(feature = "cli", arg(long, value_name = "KG", allow_hyphen_values = true))]
+    #[serde(default)]
+    pub payload: Option<f64>,
+    /// The payload's centre of mass in the tip link's frame (m; default: the tip link's origin).
+    #[cfg_attr(feature = "cli", arg(long, value_name = "X,Y,Z", allow_hyphen_values = true,
+        value_parser = parse_vector3, requires = "payload"))]
+    #[serde(default)]
+    pub payload_com: Option<[f64; 3]>,
+    /// The payload's rotational inertia about its centre of mass, in the tip link's frame (kg m²; default: a
+    /// point mass).
+    #[cfg_attr(feature = "cli", arg(long, value_name = "IXX,IYY,IZZ,IXY,IXZ,IYZ", allow_hyphen_values = true,
+        value_parser = parse_six, requires = "payload"))]
+    #[serde(default)]
+    pub payload_inertia: Option<[f64; 6]>,
+}
+
+impl PayloadOptions {
+    pub fn payload(&self) -> Result<Option<Payload>> {
+        let Some(mass) = self.payload else {
+            if self.payload_com.is_some() || self.payload_inertia.is_some() {
+                return Err(Error::Invalid(
+                    "--payload-com and --payload-inertia need --payload (the mass in kg)".into(),
+                ));
+            }
+            return Ok(None);
+        };
+        let com = Vector3::from(self.payload_com.unwrap_or([0.0; 3]));
+        Payload::new(mass, com, self.payload_inertia.unwrap_or([0.0; 6])).map(Some)
+    }
+}
+
+/// Every setting of `rmplan plan` that is not the task itself (robot, start, goal, direction) or an output file.
+// Unknown keys are refused by `from_keywords` (serde's deny_unknown_fields does not work with the flattened payload).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
+pub struct PlanOptions {
+    /// rrtstar (paper baseline: beta = 1, plain CLIK), rrtstar-rm (beta = 0.2, nullspace RM descent), dm (the
+    /// diffusion model, start and goal guidance), dm-rm (plus RM guidance), clik-rm (the straight tip line by
+    /// CLIK with nullspace RM descent) or hybrid (the best dm-rm samples seed rrtstar-rm; then --refine)
+    /// [default: rrtstar-rm].
+    #[cfg_attr(feature = "cli", arg(long, value_name = "PLANNER", value_parser = parse_planner))]
+    #[serde(default)]
+    pub planner: Option<Planner>,
+    /// Goal region radius (m) [default: 0.005].
+    #[cfg_attr(feature = "cli", arg(long, value_name = "M", allow_hyphen_values = true))]
+    #[serde(default)]
+    pub goal_tolerance: Option<f64>,
+    /// Maximise RM instead of minimising it.
+    #[cfg_attr(feature = "cli", arg(long))]
+    #[serde(default)]
+    pub maximize: bool,
+    /// Weight of the travelled distance against RM (default: 0.2 for rrtstar-rm, 1 for rrtstar; the paper: 0.5).
+    #[cfg_attr(feature = "cli", arg(long, value_name = "B", allow_hyphen_values = true))]
+    #[serde(default)]
+    pub beta: Option<f64>,
+    /// How RM enters the cost: auto (from the robot's RM range along the direction), paper (RM / 1 kg), or
+    /// OFFSET,SCALE (r = max(0, RM - OFFSET) / SCALE; maximising: of the mobility 1/RM) [default: auto].
+    #[cfg_attr(feature = "cli", arg(long, value_name = "auto|paper|OFFSET,SCALE", value_parser = parse_normalization))]
+    #[serde(default)]
+    pub rm_normalization: Option<NormalizationChoice>,
+    /// clik (tip positions solved by CLIK; with the nullspace RM term for rrtstar-rm) or uniform (joint values
+    /// uniformly within the limits, OMPL's default sampler) [default: clik].
+    #[cfg_attr(feature = "cli", arg(long, value_name = "SAMPLER", value_parser = parse_sampler))]
+    #[serde(default)]
+    pub sampler: Option<Sampler>,
+    /// RRT*'s planning time (s) (default 0.9; hybrid: 0.3, after its diffusion batch).
+    #[cfg_attr(feature = "cli", arg(long, value_name = "S", allow_hyphen_values = true))]
+    #[serde(default)]
+    pub time: Option<f64>,
+    /// Independent RRT* runs that share the budget (--time and --iterations); the cheapest path is kept
+    /// [default: 2].
+    #[cfg_attr(feature = "cli", arg(long, value_name = "N"))]
+    #[serde(default)]
+    pub runs: Option<u32>,
+    /// Stop after N RRT* iterations (still capped by --time): with --seed, the same plan on every machine.
+    #[cfg_attr(feature = "cli", arg(long, value_name = "N"))]
+    #[serde(default)]
+    pub iterations: Option<u64>,
+    /// Waypoints of the output trajectory [default: 48].
+    #[cfg_attr(feature = "cli", arg(long, value_name = "N"))]
+    #[serde(default)]
+    pub waypoints: Option<usize>,
+    /// Scene JSON (obstacles).
+    #[cfg_attr(feature = "cli", arg(long, value_name = "FILE"))]
+    #[serde(default)]
+    pub scene: Option<PathBuf>,
+    /// Robot collision capsules JSON (default: NAME.collision.json beside the URDF if present, else the URDF's
+    /// primitive collision shapes).
+    #[cfg_attr(feature = "cli", arg(long, value_name = "FILE"))]
+    #[serde(default)]
+    pub collision: Option<PathBuf>,
+    /// Also check the robot against itself (body pairs two or more joints apart that are apart in the zero pose).
+    #[cfg_attr(feature = "cli", arg(long))]
+    #[serde(default)]
+    pub self_collision: bool,
+    /// Random seed (default 1): the same seed gives the same plan. clik-rm has no randomness and refuses it.
+    #[cfg_attr(feature = "cli", arg(long, value_name = "N"))]
+    #[serde(default)]
+    pub seed: Option<u64>,
+    /// RRT* steering range (rad, joint space) [default: 0.5].
+    #[cfg_attr(feature = "cli", arg(long, value_name = "RAD", allow_hyphen_values = true))]
+    #[serde(default)]
+    pub range: Option<f64>,
+    /// Diffusion model for dm and dm-rm (default: NAME_diffusion.dm beside the URDF, shipped for the UR5).
+    #[cfg_attr(feature = "cli", arg(long, value_name = "MODEL"))]
+    #[serde(default)]
+    pub model: Option<PathBuf>,
+    /// Trajectories in the guided diffusion batch (dm, dm-rm, hybrid) [default: 64].
+    #[cfg_attr(feature = "cli", arg(long, value_name = "B"))]
+    #[serde(default)]
+    pub batch: Option<usize>,
+    /// dm-rm's RM guidance weight λ₁ (model units per kg/rad of the RM gradient).
+    #[cfg_attr(feature = "cli", arg(long, value_name = "L1"))]
+    #[serde(default)]
+    pub rm_guidance: Option<f64>,
+    /// The goal guidance weight λ₂ of dm and dm-rm (model units per metre/rad of the goal distance gradient).
+    #[cfg_attr(feature = "cli", arg(long, value_name = "L2"))]
+    #[serde(default)]
+    pub goal_guidance: Option<f64>,
+    /// hybrid: how many of the best valid DM-RM samples seed RRT*-RM [default: 3].
+    #[cfg_attr(feature = "cli", arg(long, value_name = "K"))]
+    #[serde(default)]
+    pub hybrid_seeds: Option<usize>,
+    /// rrtstar-rm, minimising: the source paper's RRT*-RM. By default the tree is seeded with the clik-rm path
+    /// (the straight tip line with the nullspace RM descent) where that path is valid, and the plan is the line
+    /// where its cumulative RM is lower than RRT*'s path's; the output's line_seed says what happened.
+    #[cfg_attr(feature = "cli", arg(long = "no-line-seed", action = clap::ArgAction::SetFalse))]
+    #[serde(default = "yes")]
+    pub line_seed: bool,
+    /// Refine the timed trajectory: lower (or with --maximize raise) its cumulative RM and its jerk by a
+    /// gradient descent that keeps the start, the goal, the limits and the collision checks.
+    #[cfg_attr(feature = "cli", arg(long))]
+    #[serde(default)]
+    pub refine: bool,
+    /// Time the trajectory so that the tip never exceeds the ISO/TS 15066 permissible transient-contact speed of
+    /// this body region (a name of `rmplan iso15066`, or a unique start of one: hands, chest, ...).
+    #[cfg_attr(feature = "cli", arg(long, value_name = "REGION"))]
+    #[serde(default)]
+    pub region: Option<String>,
+    /// With --region: the contact direction, motion (the tip's direction of motion at each instant) or X,Y,Z.
+    #[cfg_attr(
+        feature = "cli",
+        arg(long, value_name = "motion|X,Y,Z", requires = "region", allow_hyphen_values = true)
+    )]
+    #[serde(default)]
+    pub contact_direction: Option<String>,
+    #[cfg_attr(feature = "cli", command(flatten))]
+    #[serde(flatten)]
+    pub payload: PayloadOptions,
+    /// What RRT* optimises: bench's objective comparison plans with OMPL's path length objective.
+    #[cfg_attr(feature = "cli", arg(skip))]
+    #[serde(skip)]
+    pub objective: ObjectiveKind,
+}
+
+impl PlanOptions {
+    /// The options with every setting at its default (the line seed on).
+    pub fn new() -> PlanOptions {
+        PlanOptions { line_seed: true, ..PlanOptions::default() }
+    }
+
+    /// The options for `planner`.
+    pub fn for_planner(planner: Planner) -> PlanOptions {
+        PlanOptions { planner: Some(planner), ..PlanOptions::new() }
+    }
+
+    /// The names the options have as keys (Python keyword arguments, serde fields).
+    pub fn keys() -> Vec<String> {
+        match serde_json::to_value(PlanOptions::new()) {
+            Ok(serde_json::Value::Object(map)) => map.keys().cloned().collect(),
+            _ => Vec::new(),
+        }
+    }
+
+    /// The options from a map of keyword arguments (Python's), their keys as in [`Self::keys`]; an unknown key is
+    /// an [`Error::UnknownOption`].
+    pub fn from_keywords(map: serde_json::Map<String, serde_json::Value>) -> Result<PlanOptions> {
+        let keys = Self::keys();
+        if let Some(unknown) = map.keys().find(|k| !keys.contains(k)) {
+            return Err(Error::UnknownOption(unknown.clone()));
+        }
+        serde_json::from_value(serde_json::Value::Object(map)).map_err(|e| Error::Invalid(e.to_string()))
+    }
+
+    pub fn planner(&self) -> Planner {
+        self.planner.unwrap_or(Planner::RrtStarRm)
+    }
+
+    pub fn sense(&self) -> RmSense {
+        if self.maximize {
+            RmSense::Maximize
+        } else {
+            RmSense::Minimize
+        }
+    }
+}
+
+/// What RRT* optimises.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ObjectiveKind {
+    /// rmplan's ReflectedMassObjective (distance and RM, weighted by beta).
+    #[default]
+    ReflectedMass,
+    /// OMPL's PathLengthOptimizationObjective in joint space: the reference for objective-cost benchmarks.
+    JointPathLength,
+}
+
+/// RRT*'s settings (rrtstar, rrtstar-rm, and hybrid's RRT*).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RrtConfig {
+    /// Distance weight of the RM objective.
+    pub beta: f64,
+    /// How RM enters the cost; `None`: estimated from the robot.
+    pub rm_normalization: Option<RmNormalization>,
+    /// Planning time (s); infinite: none.
+    pub time_limit: f64,
+    pub max_iterations: Option<u64>,
+    pub runs: u32,
+    pub range: f64,
+    pub goal_bias: f64,
+    pub sampler: Sampler,
+    pub objective: ObjectiveKind,
+    /// The RM objective and the CLIK sampler's nullspace term (off: the paper's baseline, plain path length).
+    pub rm_aware: bool,
+    pub seed: u64,
+}
+
+/// The diffusion planners' settings (dm, dm-rm, and hybrid's batch).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DiffusionConfig {
+    /// `None`: `NAME_diffusion.dm` beside the URDF.
+    pub model: Option<PathBuf>,
+    pub batch: usize,
+    /// RM guidance (dm-rm, hybrid).
+    pub rm_guided: bool,
+    pub rm_guidance: Option<f64>,
+    pub goal_guidance: Option<f64>,
+    pub seed: u64,
+}
+
+/// The planner stage with its typed settings.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PlannerConfig {
+    /// rrtstar and rrtstar-rm; `line_seed`: seed the tree with the clik-rm path (rrtstar-rm, minimising).
+    Rrt {
+        rrt: RrtConfig,
+        line_seed: bool,
+    },
+    Diffusion(DiffusionConfig),
+    ClikLine,
+    Hybrid {
+        diffusion: DiffusionConfig,
+        rrt: RrtConfig,
+        seeds: usize,
+    },
+}
+
+/// The post-processing stages' settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PostConfig {
+    pub waypoints: usize,
+    pub refine: bool,
+    pub speed_limit: Option<SpeedLimit>,
+}
+
+/// A request's options, checked and typed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanConfig {
+    pub planner: Planner,
+    pub stage: PlannerConfig,
+    pub post: PostConfig,
+    pub goal_tolerance: f64,
+    pub sense: RmSense,
+    pub seed: u64,
+}
+
+impl PlanConfig {
+    pub const DEFAULT_GOAL_TOLERANCE: f64 = 0.005;
+    pub const DEFAULT_WAYPOINTS: usize = 48;
+    pub const DEFAULT_RANGE: f64 = 0.5;
+    pub const DEFAULT_GOAL_BIAS: f64 = 0.05;
+    /// Two runs of half the budget each: on the paper task a half budget gives nearly the same RM, and a second
+    /// tree avoids the poor routes that one run sometimes commits to early (BENCHMARKS.md, issue 6).
+    pub const DEFAULT_RUNS: u32 = 2;
+    pub const MAX_RUNS: u32 = 64;
+    pub const DEFAULT_HYBRID_SEEDS: usize = 3;
+    pub const MAX_HYBRID_SEEDS: usize = 64;
+    /// The most output waypoints a plan may ask for (each is evaluated and written out).
+    pub const MAX_WAYPOINTS: usize = 100_000;
+    /// Time limits from this many seconds on mean "no time limit" (a deadline that far ahead would overflow
+    /// OMPL's clock).
+    pub const UNLIMITED_TIME: f64 = 1e6;
+}
+
+/// A planning time must be a positive number (`inf` and values from [`PlanConfig::UNLIMITED_TIME`] on: none).
+pub fn check_time_limit(time: f64) -> Result<()> {
+    if time > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::Invalid(format!("planning time must be a positive number of seconds, got {time}")))
+    }
+}
+
+fn check_positive(value: f64, what: &str) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::Invalid(format!("{what} must be a positive number, got {value}")))
+    }
+}
+
+fn check_count<T: PartialOrd + std::fmt::Display + Copy>(value: T, range: (T, T), what: &str) -> Result<T> {
+    if value >= range.0 && value <= range.1 {
+        Ok(value)
+    } else {
+        Err(Error::Invalid(format!("{what} must be between {} and {}, got {value}", range.0, range.1)))
+    }
+}
+
+fn check_weight(weight: Option<f64>, flag: &str) -> Result<()> {
+    match weight {
+        Some(w) if !(w.is_finite() && w >= 0.0) => Err(Error::Invalid(format!("{flag} must be a number >= 0"))),
+        _ => Ok(()),
+    }
+}
+
+impl PlanOptions {
+    /// The first given option that `planner` does not take, with the planners it belongs to.
+    fn foreign_option(&self, planner: Planner) -> Option<(&'static str, &'static str)> {
+        let rrt = planner.runs_rrt();
+        let diffusion = planner.samples_diffusion();
+        let rrt_only = [
+            (self.beta.is_some(), "--beta"),
+            (self.rm_normalization.is_some(), "--rm-normalization"),
+            (self.iterations.is_some(), "--iterations"),
+            (self.runs.is_some(), "--runs"),
+            (self.sampler.is_some(), "--sampler"),
+            (self.time.is_some(), "--time"),
+            (self.range.is_some(), "--range"),
+        ];
+        let diffusion_only = [
+            (self.model.is_some(), "--model"),
+            (self.batch.is_some(), "--batch"),
+            (self.rm_guidance.is_some(), "--rm-guidance"),
+            (self.goal_guidance.is_some(), "--goal-guidance"),
+        ];
+        let found = |flags: &[(bool, &'static str)]| flags.iter().find(|(given, _)| *given).map(|(_, f)| *f);
+        if !rrt {
+            if let Some(flag) = found(&rrt_only) {
+                return Some((flag, "the RRT* planners (rrtstar, rrtstar-rm, hybrid)"));
+            }
+        }
+        if !diffusion {
+            if let Some(flag) = found(&diffusion_only) {
+                return Some((flag, "the diffusion planners (dm, dm-rm, hybrid)"));
+            }
+        }
+        if planner != Planner::Hybrid && self.hybrid_seeds.is_some() {
+            return Some(("--hybrid-seeds", "hybrid"));
+        }
+        if planner != Planner::RrtStarRm && !self.line_seed {
+            return Some(("--no-line-seed", "rrtstar-rm (its seeding with the clik-rm path)"));
+        }
+        if !planner.has_randomness() && self.seed.is_some() {
+            return Some(("--seed", "the planners with randomness (clik-rm has none)"));
+        }
+        None
+    }
+
+    /// Check every option against its range and the planner, and type them. `clik_tolerance` is the IK position
+    /// tolerance of the robot (goal regions must be larger).
+    pub fn resolve(&self, clik_tolerance: f64) -> Result<PlanConfig> {
+        let planner = self.planner();
+        let name = planner.name();
+        if let Some((flag, owners)) = self.foreign_option(planner) {
+            return Err(Error::Invalid(format!("{flag} is a setting of {owners}, not of {name}")));
+        }
+        let sense = self.sense();
+        let goal_tolerance = self.goal_tolerance.unwrap_or(PlanConfig::DEFAULT_GOAL_TOLERANCE);
+        check_positive(goal_tolerance, "goal tolerance")?;
+        if goal_tolerance <= clik_tolerance {
+            return Err(Error::Invalid(format!(
+                "goal tolerance {goal_tolerance} m is not above the IK tolerance {clik_tolerance} m: goal states \
+                 cannot be placed that precisely"
+            )));
+        }
+        let waypoints = check_count(
+            self.waypoints.unwrap_or(PlanConfig::DEFAULT_WAYPOINTS),
+            (2, PlanConfig::MAX_WAYPOINTS),
+            "the number of waypoints",
+        )?;
+        self.check_combinations(planner)?;
+        let seed = self.seed.unwrap_or(1);
+        let stage = match planner {
+            Planner::RrtStar | Planner::RrtStarRm => PlannerConfig::Rrt {
+                rrt: self.rrt_config(planner)?,
+                line_seed: self.line_seed && planner == Planner::RrtStarRm && sense == RmSense::Minimize,
+            },
+            Planner::Dm | Planner::DmRm => PlannerConfig::Diffusion(self.diffusion_config(planner == Planner::DmRm)?),
+            Planner::ClikRm => PlannerConfig::ClikLine,
+            Planner::Hybrid => PlannerConfig::Hybrid {
+                diffusion: self.diffusion_config(true)?,
+                rrt: self.rrt_config(planner)?,
+                seeds: check_count(
+                    self.hybrid_seeds.unwrap_or(PlanConfig::DEFAULT_HYBRID_SEEDS),
+                    (1, PlanConfig::MAX_HYBRID_SEEDS),
+                    "the hybrid planner's seeds",
+                )?,
+            },
+        };
+        let speed_limit = match &self.region {
+            None if self.contact_direction.is_some() => {
+                return Err(Error::Invalid("--contact-direction needs --region (an ISO/TS 15066 body region)".into()))
+            }
+            None => None,
+            Some(region) => {
+                let contact =
+                    self.contact_direction.as_deref().map_or(Ok(ContactDirection::Motion), ContactDirection::parse)?;
+                Some(SpeedLimit { region: body_region(region)?, contact })
+            }
+        };
+        Ok(PlanConfig {
+            planner,
+            stage,
+            // hybrid refines always: its RRT* polishes seeds, the refinement does the rest.
+            post: PostConfig { waypoints, refine: self.refine || planner == Planner::Hybrid, speed_limit },
+            goal_tolerance,
+            sense,
+            seed,
+        })
+    }
+
+    /// Combinations that cannot act: refused with what to do instead.
+    fn check_combinations(&self, planner: Planner) -> Result<()> {
+        if self.refine && planner == Planner::Hybrid {
+            return Err(Error::Invalid("hybrid always refines its trajectory: --refine has no effect on it".into()));
+        }
+        if !self.line_seed && self.maximize {
+            return Err(Error::Invalid(
+                "--no-line-seed has no effect when maximising: rrtstar-rm seeds its tree with the clik-rm path only \
+                 when minimising"
+                    .into(),
+            ));
+        }
+        if self.maximize && planner == Planner::Dm {
+            return Err(Error::Invalid(
+                "maximising has no effect with the dm planner (no RM guidance): use --planner dm-rm".into(),
+            ));
+        }
+        if planner == Planner::Dm && self.rm_guidance.is_some() {
+            return Err(Error::Invalid("--rm-guidance needs RM guidance: use --planner dm-rm".into()));
+        }
+        if self.maximize && planner == Planner::RrtStar && self.beta.unwrap_or(1.0) == 1.0 {
+            return Err(Error::Invalid(
+                "maximising has no effect with the rrtstar planner at beta = 1 (its cost is path length alone): \
+                 use --planner rrtstar-rm, or a beta below 1"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
+
+    fn rrt_config(&self, planner: Planner) -> Result<RrtConfig> {
+        let time_limit = self.time.unwrap_or(planner.default_time());
+        check_time_limit(time_limit)?;
+        let range = self.range.unwrap_or(PlanConfig::DEFAULT_RANGE);
+        check_positive(range, "range")?;
+        let runs = check_count(
+            self.runs.unwrap_or(PlanConfig::DEFAULT_RUNS),
+            (1, PlanConfig::MAX_RUNS),
+            "the number of runs",
+        )?;
+        if self.iterations == Some(0) {
+            return Err(Error::Invalid("--iterations must be at least 1".into()));
+        }
+        let rm_aware = planner != Planner::RrtStar;
+        let beta = self.beta.unwrap_or(if rm_aware { ObjectiveSettings::DEFAULT_BETA } else { 1.0 });
+        if !(0.0..=1.0).contains(&beta) {
+            return Err(Error::Invalid(format!("beta must be in [0, 1], got {beta}")));
+        }
+        Ok(RrtConfig {
+            beta,
+            rm_normalization: self.rm_normalization.and_then(NormalizationChoice::fixed),
+            time_limit: if time_limit >= PlanConfig::UNLIMITED_TIME { f64::INFINITY } else { time_limit },
+            max_iterations: self.iterations,
+            runs,
+            range,
+            goal_bias: PlanConfig::DEFAULT_GOAL_BIAS,
+            sampler: self.sampler.unwrap_or(Sampler::Clik),
+            objective: self.objective,
+            rm_aware,
+            seed: self.seed.unwrap_or(1),
+        })
+    }
+
+    fn diffusion_config(&self, rm_guided: bool) -> Result<DiffusionConfig> {
+        check_weight(self.rm_guidance, "--rm-guidance")?;
+        check_weight(self.goal_guidance, "--goal-guidance")?;
+        let batch = check_count(
+            self.batch.unwrap_or(crate::planning::planner::diffusion::DEFAULT_BATCH),
+            (1, crate::diffusion::sampling::MAX_BATCH),
+            "the diffusion batch",
+        )?;
+        Ok(DiffusionConfig {
+            model: self.model.clone(),
+            batch,
+            rm_guided,
+            rm_guidance: self.rm_guidance,
+            goal_guidance: self.goal_guidance,
+            seed: self.seed.unwrap_or(1),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const IK_TOLERANCE: f64 = 1e-4;
+
+    fn refused(options: PlanOptions, needle: &str) {
+        match options.resolve(IK_TOLERANCE) {
+            Err(e) => assert!(e.to_string().contains(needle), "'{e}' does not contain '{needle}'"),
+            Ok(config) => panic!("accepted: {config:?}"),
+        }
+    }
+
+    #[test]
+    fn defaults_resolve_to_rrtstar_rm_with_the_line_seed() {
+        let config = PlanOptions::new().resolve(IK_TOLERANCE).unwrap();
+        assert_eq!(config.planner, Planner::RrtStarRm);
+        assert_eq!(config.post, PostConfig { waypoints: 48, refine: false, speed_limit: None });
+        let PlannerConfig::Rrt { rrt, line_seed } = config.stage else { panic!("not RRT*: {:?}", config.stage) };
+        assert!(line_seed);
+        assert_eq!((rrt.beta, rrt.time_limit, rrt.runs, rrt.range), (0.2, 0.9, 2, 0.5));
+        // Maximising turns the line seed off; hybrid refines always and gets 0.3 s of RRT*.
+        let config = PlanOptions { maximize: true, ..PlanOptions::new() }.resolve(IK_TOLERANCE).unwrap();
+        assert!(matches!(config.stage, PlannerConfig::Rrt { line_seed: false, .. }));
+        let config = PlanOptions::for_planner(Planner::Hybrid).resolve(IK_TOLERANCE).unwrap();
+        assert!(config.post.refine);
+        let PlannerConfig::Hybrid { rrt, seeds, .. } = config.stage else { panic!() };
+        assert_eq!((rrt.time_limit, seeds), (0.3, 3));
+    }
+
+    #[test]
+    fn given_options_of_another_planner_are_refused_by_name() {
+        // Each of these equals the default value: refused because it was given, not because of its value.
+        let dm = || PlanOptions::for_planner(Planner::Dm);
+        refused(PlanOptions { time: Some(0.9), ..dm() }, "--time is a setting of the RRT* planners");
+        refused(PlanOptions { runs: Some(2), ..PlanOptions::for_planner(Planner::ClikRm) }, "not of clik-rm");
+        refused(PlanOptions { range: Some(0.5), ..PlanOptions::for_planner(Planner::ClikRm) }, "--range");
+        refused(PlanOptions { batch: Some(64), ..PlanOptions::new() }, "--batch is a setting of the diffusion");
+        refused(PlanOptions { hybrid_seeds: Some(3), ..PlanOptions::new() }, "--hybrid-seeds is a setting of hybrid");
+        refused(PlanOptions { line_seed: false, ..dm() }, "--no-line-seed");
+        refused(PlanOptions { seed: Some(1), ..PlanOptions::for_planner(Planner::ClikRm) }, "--seed");
+        refused(PlanOptions { refine: true, ..PlanOptions::for_planner(Planner::Hybrid) }, "always refines");
+        // ... and accepted where they belong.
+        let hybrid = PlanOptions {
+            time: Some(0.5),
+            batch: Some(8),
+            hybrid_seeds: Some(2),
+            ..PlanOptions::for_planner(Planner::Hybrid)
+        };
+        assert!(hybrid.resolve(IK_TOLERANCE).is_ok());
+    }
+
+    #[test]
+    fn ranges_are_checked() {
+        refused(PlanOptions { runs: Some(0), ..PlanOptions::new() }, "number of runs");
+        refused(PlanOptions { waypoints: Some(1), ..PlanOptions::new() }, "between 2");
+        refused(PlanOptions { beta: Some(1.5), ..PlanOptions::new() }, "beta must be in [0, 1], got 1.5");
+        refused(PlanOptions { time: Some(-1.0), ..PlanOptions::new() }, "planning time must be a positive");
+        refused(PlanOptions { goal_tolerance: Some(1e-5), ..PlanOptions::new() }, "IK tolerance");
+        refused(PlanOptions { iterations: Some(0), ..PlanOptions::new() }, "at least 1");
+        refused(PlanOptions { contact_direction: Some("motion".into()), ..PlanOptions::new() }, "needs --region");
+        let infinite = PlanOptions { time: Some(f64::INFINITY), ..PlanOptions::new() }.resolve(IK_TOLERANCE).unwrap();
+        assert!(
+            matches!(infinite.stage, PlannerConfig::Rrt { rrt: RrtConfig { time_limit, .. }, .. } if time_limit.is_infinite())
+        );
+    }
+
+    #[test]
+    fn options_read_from_keyword_maps() {
+        let options: PlanOptions = serde_json::from_value(serde_json::json!({
+            "planner": "hybrid", "rm_normalization": [0.5, 2.0], "payload": 1.0, "payload_com": [0.0, 0.0, 0.1],
+            "line_seed": true, "time": 0.4
+        }))
+        .unwrap();
+        assert_eq!(options.planner, Some(Planner::Hybrid));
+        assert_eq!(
+            options.rm_normalization,
+            Some(NormalizationChoice::Fixed(RmNormalization { offset: 0.5, scale: 2.0 }))
+        );
+        assert_eq!(options.payload.payload, Some(1.0));
+        let map = |value: serde_json::Value| value.as_object().cloned().unwrap();
+        let unknown = PlanOptions::from_keywords(map(serde_json::json!({ "no_such_option": 1 })));
+        assert!(matches!(unknown, Err(Error::UnknownOption(key)) if key == "no_such_option"));
+        let planner = PlanOptions::from_keywords(map(serde_json::json!({ "planner": "prm" })));
+        assert!(planner.unwrap_err().to_string().contains("unknown planner 'prm'"));
+        let keys = PlanOptions::keys();
+        for key in ["planner", "time", "line_seed", "payload", "payload_com", "payload_inertia", "region"] {
+            assert!(keys.iter().any(|k| k == key), "{key} missing from {keys:?}");
+        }
+        assert!(!keys.iter().any(|k| k == "objective"));
+    }
+}

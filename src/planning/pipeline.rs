@@ -1,0 +1,161 @@
+//! The planning pipeline, shaped like MoveIt 2's: the context loaded once → the planner → its candidate routes →
+//! the post-processing chain on each → evaluation → the choice of the best route, once → the plan.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use nalgebra::Vector3;
+
+use crate::clik::ClikSettings;
+use crate::error::{Error, Result};
+use crate::planning::context::{Context, ContextSpec};
+use crate::planning::evaluate::{evaluate, set_trajectory, Origin, Plan};
+use crate::planning::options::{PlanConfig, PlanOptions};
+use crate::planning::planner::{self, Solution};
+use crate::planning::post::refine::{refine, RefineSettings};
+use crate::planning::post::speed_limit::{time_with_speed_limit, SpeedLimit, SpeedProfile};
+use crate::planning::post::timing::{smooth, TimedTrajectory};
+use crate::planning::post::{self as post_stages, chain};
+use crate::planning::select::select;
+use crate::planning::start;
+use crate::planning::task::{Start, Task};
+use crate::trajectory::JointTrajectory;
+
+/// A plan request: the robot, the task, and the options.
+#[derive(Clone, Debug)]
+pub struct PlanSpec {
+    pub urdf: PathBuf,
+    pub base: Option<String>,
+    pub tip: Option<String>,
+    pub start: Start,
+    pub goal_position: Vector3<f64>,
+    /// Unit RM direction in base axes.
+    pub direction: Vector3<f64>,
+    /// Joint-space paths inserted into the RRT* tree before planning; their joint names must be the chain's.
+    pub seed_paths: Vec<JointTrajectory>,
+    /// RRT*'s tip-sampling box; `None`: the box around start and goal tips, grown by 0.15 m.
+    pub workspace: Option<(Vector3<f64>, Vector3<f64>)>,
+    pub options: PlanOptions,
+}
+
+impl PlanSpec {
+    pub fn new(urdf: impl Into<PathBuf>, start: Start, goal_position: Vector3<f64>, direction: Vector3<f64>) -> Self {
+        PlanSpec {
+            urdf: urdf.into(),
+            base: None,
+            tip: None,
+            start,
+            goal_position,
+            direction,
+            seed_paths: Vec::new(),
+            workspace: None,
+            options: PlanOptions::new(),
+        }
+    }
+
+    /// Where the context comes from.
+    pub fn context_spec(&self) -> Result<ContextSpec> {
+        Ok(ContextSpec {
+            urdf: self.urdf.clone(),
+            base: self.base.clone(),
+            tip: self.tip.clone(),
+            payload: self.options.payload.payload()?,
+            scene: self.options.scene.clone(),
+            collision: self.options.collision.clone(),
+            self_collision: self.options.self_collision,
+        })
+    }
+
+    /// The options checked against the robot, and the task.
+    fn configure(&self, ctx: &Context) -> Result<(PlanConfig, Task)> {
+        let config = self.options.resolve(ClikSettings::new(&ctx.model).tolerance)?;
+        if !config.planner.runs_rrt() && !self.seed_paths.is_empty() {
+            return Err(Error::Invalid(format!(
+                "--seed-path is a setting of the RRT* planners (rrtstar, rrtstar-rm, hybrid), not of {}",
+                config.planner.name()
+            )));
+        }
+        if !self.goal_position.iter().all(|v| v.is_finite()) {
+            return Err(Error::Invalid("goal position must be finite".into()));
+        }
+        let task = Task {
+            start_candidates: start::candidates(&ctx.model, &self.start)?,
+            goal: self.goal_position,
+            goal_tolerance: config.goal_tolerance,
+            direction: self.direction,
+            sense: config.sense,
+            seed_paths: self.seed_paths.clone(),
+            workspace: self.workspace,
+        };
+        Ok((config, task))
+    }
+}
+
+/// Load the context, plan, post-process, choose and evaluate.
+pub fn plan(spec: &PlanSpec) -> Result<Plan> {
+    let ctx = Context::load(&spec.context_spec()?)?;
+    plan_in(&ctx, spec)
+}
+
+/// [`plan`] in a context loaded already (from `spec.context_spec()`).
+pub fn plan_in(ctx: &Context, spec: &PlanSpec) -> Result<Plan> {
+    let (config, task) = spec.configure(ctx)?;
+    let t0 = Instant::now();
+    let solution = planner::solve(ctx, &task, &config)?;
+    let mut plan = finish(ctx, &task, &config, solution)?;
+    if plan.line_seed.as_ref().is_some_and(|l| l.chosen.is_some()) || plan.hybrid.is_some() {
+        // With several routes, choosing among them is part of planning.
+        plan.planning_time_s = t0.elapsed().as_secs_f64();
+    }
+    Ok(plan)
+}
+
+/// Post-process and evaluate every route, keep the best.
+fn finish(ctx: &Context, task: &Task, config: &PlanConfig, solution: Solution) -> Result<Plan> {
+    let stages = chain(&config.post);
+    let Solution { routes, mut report, .. } = solution;
+    let outcomes: Vec<Result<Plan>> = routes
+        .iter()
+        .map(|route| {
+            let processed = post_stages::run_first(ctx, task, &stages, &route.paths)?;
+            let origin = Origin { planner: config.planner.name(), seed: config.seed, route, report: &report };
+            evaluate(ctx, task, &origin, processed)
+        })
+        .collect();
+    let scores: Vec<(&'static str, f64)> = routes
+        .iter()
+        .zip(&outcomes)
+        .map(|(route, plan)| (route.name, plan.as_ref().map_or(f64::NAN, |p| p.cumulative_rm)))
+        .collect();
+    let (chosen, mut plan) = select(outcomes, |p| p.cumulative_rm, task.sense)?;
+    report.record_choice(routes[chosen].name, &scores);
+    plan.line_seed = report.line_seed;
+    plan.hybrid = report.hybrid;
+    Ok(plan)
+}
+
+/// The path of `plan` (made from `spec` in `ctx`) timed again within the permissible speed of `limit`, as
+/// `--region` would time it: for benchmarks that compare regions and payloads on the same plans.
+pub fn speed_limited(ctx: &Context, plan: &Plan, limit: &SpeedLimit) -> Result<(TimedTrajectory, SpeedProfile)> {
+    let resolution = crate::collision::MOTION_RESOLUTION;
+    let (curve, shape) = smooth(&plan.positions, &ctx.lower, &ctx.upper, resolution, &mut |q: &[f64]| ctx.is_valid(q))?;
+    time_with_speed_limit(&ctx.model, &curve, shape, &ctx.timing, limit, plan.positions.len())
+}
+
+/// `plan` (made from `spec` in `ctx` without `--refine`) refined afterwards, as `--refine` would have: for
+/// benchmarks, which compare a planner with and without refinement on the same plan.
+pub fn refine_plan(ctx: &Context, spec: &PlanSpec, plan: &Plan) -> Result<Plan> {
+    if plan.refinement.is_some() {
+        return Err(Error::Invalid("the plan is refined already".into()));
+    }
+    let (_, task) = spec.configure(ctx)?;
+    let t0 = Instant::now();
+    let settings = RefineSettings::new(task.direction, task.sense, task.goal, task.goal_tolerance);
+    let trajectory = TimedTrajectory { positions: plan.positions.clone(), times: plan.times.clone() };
+    let (refined, report) = refine(&ctx.model, &trajectory, &ctx.timing, &settings, &mut |q: &[f64]| ctx.is_valid(q))?;
+    let mut out = plan.clone();
+    set_trajectory(&mut out, ctx, &task, refined)?;
+    out.refinement = Some(report);
+    out.planning_time_s += t0.elapsed().as_secs_f64();
+    Ok(out)
+}

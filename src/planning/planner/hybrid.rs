@@ -1,0 +1,91 @@
+//! hybrid: the best DM-RM samples seed RRT*-RM, which refines them for its time budget. Its path and the best
+//! seed on its own are both routes (smoothed, timed and refined by the pipeline), and the one with the better
+//! cumulative RM is the plan: never worse than its best seed, in cumulative RM by that choice, in RRT*'s cost
+//! because the seeds are in its tree from the start.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::error::Result;
+use crate::objective::RmSense;
+use crate::planning::context::Context;
+use crate::planning::options::{DiffusionConfig, RrtConfig};
+use crate::planning::planner::diffusion::{batch, spline_nodes, SPLINE_NODES};
+use crate::planning::planner::rrtstar::solve_rrt;
+use crate::planning::planner::{Route, Solution};
+use crate::planning::task::Task;
+use crate::trajectory::JointTrajectory;
+
+/// What the hybrid planner did.
+#[derive(Clone, Debug, Serialize)]
+pub struct HybridReport {
+    /// Cumulative RM of each seed (the DM-RM samples, best first).
+    pub seed_cumulative_rm: Vec<f64>,
+    /// RRT*-RM's cost of each seed path (null where a seed did not reach the goal region in its tree).
+    pub seed_path_costs: Vec<f64>,
+    /// RRT*-RM's cost of its path (never above the cheapest seed's).
+    pub rrt_path_cost: f64,
+    /// Cumulative RM after smoothing, timing and refinement: of RRT*'s path (null if its post-processing failed),
+    /// and of the best seed on its own.
+    pub rrt_cumulative_rm: f64,
+    pub best_seed_cumulative_rm: f64,
+    /// "rrt" or "seed": the route with the better cumulative RM, which the plan is.
+    pub chosen: &'static str,
+    pub diffusion_time_s: f64,
+    pub rrt_time_s: f64,
+}
+
+pub fn solve(
+    ctx: &Context,
+    task: &Task,
+    diffusion: &DiffusionConfig,
+    rrt: &RrtConfig,
+    seeds: usize,
+    waypoints: usize,
+) -> Result<Solution> {
+    let t0 = Instant::now();
+    let (start, outcome) = batch(ctx, task, diffusion, waypoints)?;
+    let diffusion_time_s = t0.elapsed().as_secs_f64();
+    let mut samples = outcome.report.samples.clone();
+    // Best first; a stable sort keeps the batch's order among equals.
+    samples.sort_by(|a, b| {
+        match task.sense {
+            RmSense::Minimize => a.cumulative_rm.partial_cmp(&b.cumulative_rm),
+            RmSense::Maximize => b.cumulative_rm.partial_cmp(&a.cumulative_rm),
+        }
+        .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    samples.truncate(seeds);
+    let joint_names = ctx.model.joint_names();
+    let dm_seeds =
+        samples.iter().map(|s| JointTrajectory { joint_names: joint_names.clone(), positions: s.positions.clone() });
+    let seed_paths: Vec<JointTrajectory> = dm_seeds.chain(task.seed_paths.iter().cloned()).collect();
+    let t_rrt = Instant::now();
+    let found = solve_rrt(ctx, task, rrt, &start, &seed_paths)?;
+    let rrt_time_s = t_rrt.elapsed().as_secs_f64();
+    let best = &samples[0];
+    let seed_cost = found.seed_costs.first().copied().unwrap_or(f64::INFINITY);
+    let routes = vec![
+        Route { name: "rrt", paths: vec![found.path], path_cost: found.path_cost },
+        // The best seed alone, as dm-rm post-processes it: the spline through a few of its waypoints, else all.
+        Route {
+            name: "seed",
+            paths: vec![spline_nodes(&best.positions, SPLINE_NODES), best.positions.clone()],
+            path_cost: seed_cost,
+        },
+    ];
+    let mut report = found.report;
+    report.hybrid = Some(HybridReport {
+        seed_cumulative_rm: samples.iter().map(|s| s.cumulative_rm).collect(),
+        seed_path_costs: found.seed_costs,
+        rrt_path_cost: found.path_cost,
+        rrt_cumulative_rm: f64::NAN,
+        best_seed_cumulative_rm: f64::NAN,
+        chosen: "rrt",
+        diffusion_time_s,
+        rrt_time_s,
+    });
+    report.diffusion = Some(outcome.report);
+    Ok(Solution { start, routes, report })
+}

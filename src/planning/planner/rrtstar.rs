@@ -1,0 +1,211 @@
+//! rrtstar and rrtstar-rm: OMPL's RRT* (`rmplan::RRTstarRM`) in the C++ session, planning in the context's world.
+//! rrtstar-rm, minimising, also seeds its tree with the clik-rm line and offers it as a second route.
+
+use std::time::Instant;
+
+use nalgebra::Vector3;
+use serde::Serialize;
+
+use crate::clik::{ClikSettings, NullspaceSettings};
+use crate::collision::MOTION_RESOLUTION;
+use crate::error::{Error, Result};
+use crate::ffi::bridge;
+use crate::kinematics::{forward_kinematics, point_position};
+use crate::objective::{ObjectiveSettings, RmSense};
+use crate::planning::context::Context;
+use crate::planning::options::{ObjectiveKind, RrtConfig, Sampler};
+use crate::planning::planner::{clik_line, PlannerReport, Route, Solution};
+use crate::planning::start::choose_start;
+use crate::planning::task::Task;
+use crate::trajectory::JointTrajectory;
+use crate::workspace::Workspace;
+
+/// What rrtstar-rm's line seed did.
+#[derive(Clone, Debug, Serialize)]
+pub struct LineSeedReport {
+    /// Whether the clik-rm path was valid and seeded the tree.
+    pub used: bool,
+    /// RRT*'s cost of it: RRT*'s own path costs at most this (null where it was not used).
+    pub path_cost: Option<f64>,
+    /// Why it was not used (the line is blocked, leaves the joint limits, ...): RRT* then planned alone.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub skipped_because: Option<String>,
+    /// Cumulative RM of RRT*'s path and of the line, each post-processed (null where that failed), and "rrt" or
+    /// "line": the lower, which the plan is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub chosen: Option<&'static str>,
+    pub rrt_cumulative_rm: f64,
+    pub line_cumulative_rm: f64,
+}
+
+impl LineSeedReport {
+    /// Used, or skipped for this reason; nothing planned yet.
+    fn new(skipped_because: Option<String>) -> LineSeedReport {
+        LineSeedReport {
+            used: skipped_because.is_none(),
+            path_cost: None,
+            skipped_because,
+            chosen: None,
+            rrt_cumulative_rm: f64::NAN,
+            line_cumulative_rm: f64::NAN,
+        }
+    }
+}
+
+/// RRT*'s path and statistics.
+pub struct RrtOutcome {
+    pub path: Vec<Vec<f64>>,
+    pub path_cost: f64,
+    /// RRT*'s cost of each seed path (infinite where a seed did not reach the goal region in its tree).
+    pub seed_costs: Vec<f64>,
+    pub report: PlannerReport,
+}
+
+/// rrtstar, rrtstar-rm: RRT*'s path, and where `line_seed` is on and the clik-rm line valid, the line too (it is
+/// in the tree from the start; RRT*'s cost is not the cumulative RM over the timed waypoints, so both routes go
+/// to post-processing and the choice). Measured on the held-out task set (BENCHMARKS.md, issue 6), seed and choice
+/// bring the largest spread over seeds from 11.6% to 2.7% and lower the mean on every task.
+pub fn solve(ctx: &Context, task: &Task, rrt: &RrtConfig, line_seed: bool, waypoints: usize) -> Result<Solution> {
+    let t0 = Instant::now();
+    let start = choose_start(ctx, &task.start_candidates, &task.goal, &|_| true)?.to_vec();
+    let mut seed_paths = task.seed_paths.clone();
+    let line = line_seed.then(|| clik_line::line(ctx, task, &start, waypoints));
+    let line_report = match &line {
+        None => None,
+        Some(Ok(positions)) => {
+            seed_paths.push(JointTrajectory { joint_names: ctx.model.joint_names(), positions: positions.clone() });
+            Some(LineSeedReport::new(None))
+        }
+        // Planned as without the line seed.
+        Some(Err(e)) => Some(LineSeedReport::new(Some(e.to_string()))),
+    };
+    let seeding_time_s = t0.elapsed().as_secs_f64();
+    let mut outcome = solve_rrt(ctx, task, rrt, &start, &seed_paths)?;
+    outcome.report.planning_time_s += seeding_time_s;
+    let mut routes = vec![Route { name: "rrt", paths: vec![outcome.path], path_cost: outcome.path_cost }];
+    let mut report = outcome.report;
+    if let (Some(Ok(positions)), Some(mut line_report)) = (line, line_report.clone()) {
+        // The line is the last seed path.
+        line_report.path_cost = outcome.seed_costs.last().copied();
+        routes.push(Route {
+            name: "line",
+            paths: vec![positions],
+            path_cost: line_report.path_cost.unwrap_or(f64::NAN),
+        });
+        report.line_seed = Some(line_report);
+    } else {
+        report.line_seed = line_report;
+    }
+    Ok(Solution { start, routes, report })
+}
+
+/// The request of one RRT* session from `start`, with `seed_paths` in the tree.
+fn request(
+    ctx: &Context,
+    task: &Task,
+    rrt: &RrtConfig,
+    start: &[f64],
+    seed_paths: &[JointTrajectory],
+) -> bridge::PlanRequest {
+    let model = &*ctx.model;
+    let mut ws = Workspace::new(model);
+    forward_kinematics(model, &mut ws, start);
+    let start_tip = point_position(&ws, &model.tip_point());
+    let (lo, hi) = task.workspace.unwrap_or_else(|| {
+        let margin = Vector3::repeat(0.15);
+        (start_tip.inf(&task.goal) - margin, start_tip.sup(&task.goal) + margin)
+    });
+    let maximize = task.sense == RmSense::Maximize;
+    let mut clik = ClikSettings::new(model);
+    if rrt.rm_aware {
+        clik = clik.with_nullspace(task.direction, task.sense);
+    }
+    let array3 = |v: &Vector3<f64>| [v.x, v.y, v.z];
+    bridge::PlanRequest {
+        start: start.to_vec(),
+        goal_position: array3(&task.goal),
+        goal_tolerance: task.goal_tolerance,
+        objective: bridge::ObjectiveConfig {
+            direction: array3(&task.direction),
+            beta: rrt.beta,
+            maximize,
+            joint_weight: ObjectiveSettings::DEFAULT_JOINT_WEIGHT,
+            auto_normalization: rrt.rm_normalization.is_none(),
+            rm_offset: rrt.rm_normalization.map_or(0.0, |n| n.offset),
+            rm_scale: rrt.rm_normalization.map_or(1.0, |n| n.scale),
+            link: String::new(),
+            point: [0.0; 3],
+        },
+        clik: bridge::ClikConfig {
+            nullspace: clik.nullspace.is_some(),
+            direction: array3(&task.direction),
+            maximize,
+            step: clik.nullspace.as_ref().map_or(0.0, |ns| ns.step),
+            max_travel: clik.nullspace.as_ref().map_or(NullspaceSettings::DEFAULT_MAX_TRAVEL, |ns| ns.max_travel),
+            tolerance: clik.tolerance,
+            max_iterations: clik.max_iterations as u32,
+            has_orientation: false,
+            orientation: [0.0; 9],
+        },
+        time_limit: rrt.time_limit,
+        max_iterations: rrt.max_iterations.unwrap_or(0),
+        seed: rrt.seed,
+        range: rrt.range,
+        goal_bias: rrt.goal_bias,
+        workspace_min: array3(&lo),
+        workspace_max: array3(&hi),
+        motion_resolution: MOTION_RESOLUTION,
+        seed_paths: seed_paths.iter().flat_map(|p| p.positions.iter().flatten()).copied().collect(),
+        seed_path_lengths: seed_paths.iter().map(|p| p.positions.len() as u64).collect(),
+        path_length_objective: rrt.objective == ObjectiveKind::JointPathLength,
+        uniform_sampler: rrt.sampler == Sampler::Uniform,
+        runs: rrt.runs,
+    }
+}
+
+/// One RRT* session in the context's world from `start`: its path (continuous joints unwrapped to continue from
+/// the start) or the budget that ran out.
+pub fn solve_rrt(
+    ctx: &Context,
+    task: &Task,
+    rrt: &RrtConfig,
+    start: &[f64],
+    seed_paths: &[JointTrajectory],
+) -> Result<RrtOutcome> {
+    let joint_names = ctx.model.joint_names();
+    for seed_path in seed_paths {
+        seed_path.check_joints(&joint_names).map_err(|e| Error::Invalid(format!("seed path: {e}")))?;
+    }
+    let request = request(ctx, task, rrt, start, seed_paths);
+    let bridge_error = |e: cxx::Exception| Error::Invalid(e.what().to_string());
+    let mut session = bridge::new_planning_session(ctx.world.world(), &request).map_err(bridge_error)?;
+    let result = session.pin_mut().solve().map_err(bridge_error)?;
+    if !result.exact {
+        let closest = match result.goal_distance.is_finite() {
+            true => format!(" (closest approach {:.4} m from the goal)", result.goal_distance),
+            false => String::new(),
+        };
+        // Name the budget that ran out.
+        let budget = match rrt.max_iterations {
+            Some(i) if result.iterations >= i => format!("{i} iterations"),
+            _ => format!("{} s of planning", rrt.time_limit),
+        };
+        return Err(Error::Invalid(format!("no solution within {budget}{closest}")));
+    }
+    let mut path: Vec<Vec<f64>> = result.path.chunks(ctx.model.dof()).map(<[f64]>::to_vec).collect();
+    // OMPL wraps continuous joints into [-π, π]; the trajectory continues from the start as given.
+    ctx.model.unwrap_path(start, &mut path);
+    Ok(RrtOutcome {
+        path,
+        path_cost: result.best_cost,
+        seed_costs: result.seed_costs.iter().copied().collect(),
+        report: PlannerReport {
+            planning_time_s: result.planning_time,
+            first_solution_time_s: (result.first_solution_time >= 0.0).then_some(result.first_solution_time),
+            beta: rrt.beta,
+            iterations: result.iterations,
+            tree_size: result.tree_size,
+            ..PlannerReport::default()
+        },
+    })
+}

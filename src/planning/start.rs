@@ -1,0 +1,128 @@
+//! The one start choice of every planner: candidate configurations for a start position, and the candidate a
+//! plan starts from. The C++ session plans from the configuration chosen here.
+
+use nalgebra::Vector3;
+
+use crate::clik::{self, ClikSettings, ClikWorkspace};
+use crate::error::{Error, Result};
+use crate::planning::context::Context;
+use crate::planning::task::Start;
+use crate::robot::RobotModel;
+
+/// IK solutions tried as the start of a plan from a tip position.
+pub const START_CANDIDATES: usize = 16;
+
+fn lcg(state: &mut u64) -> f64 {
+    *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    (*state >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// The configurations a plan may start from: the given one (checked), or the IK solutions of a start position.
+pub fn candidates(model: &RobotModel, start: &Start) -> Result<Vec<Vec<f64>>> {
+    match start {
+        Start::Configuration(q) => {
+            model.check_configuration(q)?;
+            if !model.within_limits(q) {
+                return Err(Error::Invalid("start configuration is outside the joint limits".into()));
+            }
+            Ok(vec![q.clone()])
+        }
+        Start::TipPosition(p) => {
+            let found = start_candidates(model, p, START_CANDIDATES);
+            if found.is_empty() {
+                return Err(Error::Invalid(format!(
+                    "start position ({:.4}, {:.4}, {:.4}) is unreachable",
+                    p.x, p.y, p.z
+                )));
+            }
+            Ok(found)
+        }
+    }
+}
+
+/// Candidate start configurations for a tip position, in a fixed order that does not depend on the plan's seed:
+/// plain CLIK from the neutral configuration, then from deterministic pseudo-random ones within the limits, each
+/// with whole turns of its revolute joints folded towards zero.
+pub fn start_candidates(model: &RobotModel, target: &Vector3<f64>, count: usize) -> Vec<Vec<f64>> {
+    let settings = ClikSettings::new(model);
+    let mut buffers = ClikWorkspace::new(model);
+    let mut q = vec![0.0; model.dof()];
+    let mut state = 0x9e37_79b9_7f4a_7c15;
+    let mut start = model.neutral_configuration();
+    let mut found: Vec<Vec<f64>> = Vec::new();
+    for _ in 0..4 * count {
+        if found.len() == count {
+            break;
+        }
+        let distinct = |q: &[f64]| found.iter().all(|f| f.iter().zip(q).any(|(a, b)| (a - b).abs() > 1e-3));
+        if clik::solve(model, &mut buffers, &start, target, &settings, &mut q).is_some() {
+            model.fold_turns(&mut q);
+            if distinct(&q) {
+                found.push(q.clone());
+            }
+        }
+        for (v, j) in start.iter_mut().zip(model.joints()) {
+            let (lo, hi) = (j.lower.max(-std::f64::consts::PI), j.upper.min(std::f64::consts::PI));
+            *v = lo + (hi - lo) * lcg(&mut state);
+        }
+    }
+    found
+}
+
+/// Why a candidate cannot be a start, `None` where it can.
+fn refusal(ctx: &Context, q: &[f64]) -> Result<Option<String>> {
+    if !ctx.model.within_limits(q) {
+        return Ok(Some("is outside the joint limits".into()));
+    }
+    // The world names self-contacts "itself (...)".
+    Ok(ctx.world.contact(q)?.map(|name| match name.starts_with("itself") {
+        true => format!("collides with {name}"),
+        false => format!("collides with '{name}'"),
+    }))
+}
+
+/// The start among `candidates`: valid (within the limits, collision-free) and, among several, the IK branch that
+/// reaches the goal by the shortest collision-free joint motion (plain CLIK from it), so the planner does not
+/// begin on a branch that the obstacles cut off from the goal; candidates that are not `preferred` come last.
+/// Deterministic: the same for every seed.
+pub fn choose_start<'a>(
+    ctx: &Context,
+    candidates: &'a [Vec<f64>],
+    goal: &Vector3<f64>,
+    preferred: &dyn Fn(&[f64]) -> bool,
+) -> Result<&'a [f64]> {
+    let model = &*ctx.model;
+    let clik_settings = ClikSettings::new(model);
+    let mut buffers = ClikWorkspace::new(model);
+    let mut reached = vec![0.0; model.dof()];
+    let mut motion = Vec::new();
+    let mut best: Option<(f64, &Vec<f64>)> = None;
+    let mut problem = String::new();
+    for q in candidates {
+        if let Some(why) = refusal(ctx, q)? {
+            problem = why;
+            continue;
+        }
+        let mut score = if preferred(q) { 0.0 } else { 1e9 };
+        if candidates.len() > 1 {
+            score += match clik::solve(model, &mut buffers, q, goal, &clik_settings, &mut reached) {
+                Some(_) => {
+                    let blocked = ctx.world.motion_contact(q, &reached, &mut motion)?.is_some();
+                    model.joint_distance(q, &reached) + if blocked { 1e3 } else { 0.0 }
+                }
+                None => 1e6,
+            };
+        }
+        if best.is_none_or(|(s, _)| score < s) {
+            best = Some((score, q));
+        }
+    }
+    match best {
+        Some((_, q)) => Ok(q),
+        None if candidates.len() == 1 => Err(Error::Invalid(format!("start configuration {problem}"))),
+        None => Err(Error::Invalid(format!(
+            "none of the {} IK solutions for the start position is valid (the last {problem})",
+            candidates.len()
+        ))),
+    }
+}
