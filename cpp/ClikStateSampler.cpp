@@ -37,11 +37,9 @@ namespace rmplan
             std::array<double, 3> target;
             for (int a = 0; a < 3; ++a)
                 target[a] = rng_.uniformReal(box_.min[a], box_.max[a]);
-            // Early on, only one sample in kEarlyDescentEvery descends RM in the nullspace: the descent carries
-            // samples away from their seeds, towards RM minima the tree cannot reach yet, and plain samples grow it
-            // everywhere first. (The 182 cube tasks in the paper scene, seed 1: with descent on every sample and no
-            // travel limit 8 went unsolved, on every other sample 3, with this schedule none.)
-            const bool descend = drawn_ >= kEarlySamples || drawn_ % kEarlyDescentEvery == kEarlyDescentEvery - 1;
+            // The schedule of the nullspace descent lives in the Rust core (`clik::sample_descends`), shared with
+            // the Python sampler.
+            const bool descend = ffi::clik_sample_descends(drawn_);
             ++drawn_;
             if (solver_->solve(target, nullptr, q, descend))
             {

@@ -125,6 +125,8 @@ pub mod bridge {
     extern "Rust" {
         type RobotHandle;
         fn load_robot(urdf: &str, base: &str, tip: &str) -> Result<Box<RobotHandle>>;
+        /// Whether the CLIK state sampler's sample after `drawn` others uses the nullspace RM descent.
+        fn clik_sample_descends(drawn: u64) -> bool;
         /// The chain with a rigid payload on the tip link (mass kg; centre of mass m and inertia about it kg m²,
         /// Ixx, Iyy, Izz, Ixy, Ixz, Iyz, in the tip link's frame).
         fn load_robot_with_payload(
@@ -233,6 +235,10 @@ pub struct RobotHandle {
     model: Arc<RobotModel>,
     urdf: PathBuf,
     workspace: Mutex<Workspace>,
+}
+
+fn clik_sample_descends(drawn: u64) -> bool {
+    crate::clik::sample_descends(drawn)
 }
 
 fn load_robot(urdf: &str, base: &str, tip: &str) -> Result<Box<RobotHandle>> {

@@ -21,7 +21,7 @@ namespace rmplan
     };
 
     /// OMPL state sampler: sampleUniform draws a tip position uniformly in the workspace box and solves for it
-    /// with the CLIK solver. Of its first kEarlySamples solves only one in kEarlyDescentEvery uses the solver's
+    /// with the CLIK solver. Of its first 600 solves only one in 3 uses the solver's
     /// nullspace RM descent (the others are plain CLIK, which grow the tree before the descent pulls it to low RM);
     /// every later solve uses it. After `attempts` failed solves it falls back to a uniform joint sample.
     /// sampleUniformNear and sampleGaussian perturb the joints (uniformly / normally) within the bounds, wrapping
@@ -44,8 +44,6 @@ namespace rmplan
             return fallbacks_;
         }
 
-        static constexpr std::uint64_t kEarlySamples = 600;
-        static constexpr std::uint64_t kEarlyDescentEvery = 3;
 
     private:
         bool wraps(std::size_t k) const;  // joint k is continuous in a rmplan::JointStateSpace

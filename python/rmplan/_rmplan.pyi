@@ -11,6 +11,8 @@ import numpy.typing as npt
 __version__: str
 #: Default RM cap (kg): near singularities RM saturates smoothly at this value (at most twice it).
 DEFAULT_RM_CAP_KG: float
+#: Joint travel (rad) between two motion checks in every planner and checker of the core.
+MOTION_RESOLUTION: float
 
 ArrayLike = npt.ArrayLike
 FloatArray = npt.NDArray[np.float64]

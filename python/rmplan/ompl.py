@@ -51,8 +51,8 @@ _Cost = ob.Cost
 DEFAULT_BETA = 0.2
 #: Joint-space weight of the travelled distance (m/rad), as in the C++ objective.
 DEFAULT_JOINT_WEIGHT = 0.05
-#: Joint travel (rad) between two motion checks of :func:`joint_space`, as in ``rmplan plan``.
-MOTION_CHECK_RESOLUTION = 0.02
+#: Joint travel (rad) between two motion checks of :func:`joint_space`: the core's, as in ``rmplan plan``.
+MOTION_CHECK_RESOLUTION = _rmplan.MOTION_RESOLUTION
 
 
 def _normalization(value) -> tuple[float, float] | None:

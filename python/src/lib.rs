@@ -118,6 +118,7 @@ fn _rmplan(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let _ = numpy::PyArray1::<f64>::zeros(m.py(), 1, false);
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("DEFAULT_RM_CAP_KG", rmplan::DEFAULT_RM_CAP_KG)?;
+    m.add("MOTION_RESOLUTION", rmplan::collision::MOTION_RESOLUTION)?;
     m.add_class::<robot::Robot>()?;
     m.add_function(wrap_pyfunction!(plan::plan, m)?)?;
     m.add_function(wrap_pyfunction!(plan::planner_names, m)?)?;

@@ -439,10 +439,6 @@ struct ClikSamplerCore {
     progress: Mutex<SamplerProgress>,
 }
 
-/// `ClikStateSampler::kEarlySamples` and `kEarlyDescentEvery` of the C++ sampler.
-const EARLY_SAMPLES: u64 = 600;
-const EARLY_DESCENT_EVERY: u64 = 3;
-
 impl ClikSamplerCore {
     fn progress(&self) -> std::sync::MutexGuard<'_, SamplerProgress> {
         self.progress.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
@@ -515,7 +511,7 @@ impl ClikSamplerCore {
             let (target, descend) = {
                 let mut p = self.progress();
                 let target: [f64; 3] = std::array::from_fn(|a| p.rng.random_range(self.box_min[a]..=self.box_max[a]));
-                let descend = p.drawn >= EARLY_SAMPLES || p.drawn % EARLY_DESCENT_EVERY == EARLY_DESCENT_EVERY - 1;
+                let descend = rmplan::clik::sample_descends(p.drawn);
                 p.drawn += 1;
                 (Vector3::from(target), descend)
             };

@@ -132,6 +132,50 @@ enum Verdict {
     Valid,
     Limits,
     Collision,
+    /// Ending too far from the goal, or not within the tolerance after the correction.
+    Goal,
+}
+
+/// Checks, corrects and evaluates the samples of one batch.
+struct SampleJudge<'a> {
+    robot: &'a RobotModel,
+    checker: &'a CollisionChecker,
+    goal: &'a Vector3<f64>,
+    direction: &'a Vector3<f64>,
+    goal_tolerance: f64,
+    clik: ClikSettings,
+    buffers: ClikWorkspace,
+    ws: Workspace,
+}
+
+impl SampleJudge<'_> {
+    /// The sample checked, moved onto the goal and evaluated; or why it is dropped.
+    fn judge(&mut self, path: Vec<Vec<f64>>) -> Result<std::result::Result<EvaluatedSample, Verdict>> {
+        let (robot, checker, goal) = (self.robot, self.checker, self.goal);
+        match check_sample(robot, checker, &path)? {
+            Verdict::Valid => {}
+            other => return Ok(Err(other)),
+        }
+        let before = tip_error(robot, &mut self.ws, path.last().expect("horizon >= 2"), goal);
+        if before > MAX_CORRECTION {
+            return Ok(Err(Verdict::Goal));
+        }
+        let corrected = correct_goal(robot, &path, goal, &self.clik, &mut self.buffers)
+            .filter(|c| matches!(check_sample(robot, checker, c), Ok(Verdict::Valid)));
+        let Some(path) = corrected.or_else(|| (before <= self.goal_tolerance).then_some(path)) else {
+            return Ok(Err(Verdict::Goal));
+        };
+        let after = tip_error(robot, &mut self.ws, path.last().expect("horizon >= 2"), goal);
+        if after > self.goal_tolerance {
+            return Ok(Err(Verdict::Goal));
+        }
+        let (tip, options) = (robot.tip_point(), RmOptions::default());
+        let mut cumulative_rm = 0.0;
+        for q in &path {
+            cumulative_rm += reflected_mass(robot, &mut self.ws, q, self.direction, &tip, &options)?.value;
+        }
+        Ok(Ok(EvaluatedSample { positions: path, cumulative_rm, goal_error_before_m: before, goal_error_m: after }))
+    }
 }
 
 fn check_sample(robot: &RobotModel, checker: &CollisionChecker, path: &[Vec<f64>]) -> Result<Verdict> {
@@ -191,55 +235,30 @@ pub fn plan_with_diffusion(
     let request =
         SampleRequest { start, goal: *goal, batch: settings.batch, seed: settings.seed, guidance: &settings.guidance };
     let batch = sample(model, robot, &request, device)?;
-    let mut ws = Workspace::new(robot);
-    let mut buffers = ClikWorkspace::new(robot);
-    let mut clik_settings = ClikSettings::new(robot);
     let rm_guided = settings.guidance.rm.is_some();
+    let mut clik = ClikSettings::new(robot);
     if rm_guided {
-        clik_settings = clik_settings.with_nullspace(*direction, sense);
+        clik = clik.with_nullspace(*direction, sense);
     }
-    let options = RmOptions::default();
-    let tip = robot.tip_point();
+    let mut judge = SampleJudge {
+        robot,
+        checker,
+        goal,
+        direction,
+        goal_tolerance: settings.goal_tolerance,
+        clik,
+        buffers: ClikWorkspace::new(robot),
+        ws: Workspace::new(robot),
+    };
     let (mut rejected_collision, mut rejected_limits, mut rejected_goal) = (0, 0, 0);
     let mut samples = Vec::new();
     for path in batch.trajectories {
-        match check_sample(robot, checker, &path)? {
-            Verdict::Limits => {
-                rejected_limits += 1;
-                continue;
-            }
-            Verdict::Collision => {
-                rejected_collision += 1;
-                continue;
-            }
-            Verdict::Valid => {}
+        match judge.judge(path)? {
+            Ok(sample) => samples.push(sample),
+            Err(Verdict::Limits) => rejected_limits += 1,
+            Err(Verdict::Collision) => rejected_collision += 1,
+            Err(_) => rejected_goal += 1,
         }
-        let before = tip_error(robot, &mut ws, path.last().expect("horizon >= 2"), goal);
-        if before > MAX_CORRECTION {
-            rejected_goal += 1;
-            continue;
-        }
-        let corrected = correct_goal(robot, &path, goal, &clik_settings, &mut buffers)
-            .filter(|c| matches!(check_sample(robot, checker, c), Ok(Verdict::Valid)));
-        let Some(path) = corrected.or_else(|| (before <= settings.goal_tolerance).then_some(path)) else {
-            rejected_goal += 1;
-            continue;
-        };
-        let after = tip_error(robot, &mut ws, path.last().expect("horizon >= 2"), goal);
-        if after > settings.goal_tolerance {
-            rejected_goal += 1;
-            continue;
-        }
-        let mut cumulative_rm = 0.0;
-        for q in &path {
-            cumulative_rm += reflected_mass(robot, &mut ws, q, direction, &tip, &options)?.value;
-        }
-        samples.push(EvaluatedSample {
-            positions: path,
-            cumulative_rm,
-            goal_error_before_m: before,
-            goal_error_m: after,
-        });
     }
     let best = if rm_guided {
         let key = |s: &EvaluatedSample| match sense {

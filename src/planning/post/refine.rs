@@ -520,104 +520,136 @@ impl<'a> Refiner<'a> {
             // Only the start and the goal waypoint: nothing between them to lower.
             return Ok((0, 0, score));
         }
-        let mut gradient = vec![vec![0.0; n]; count];
-        let metric = smoothness_metric(count);
-        let mut step_size = INITIAL_STEP;
+        let mut search = LineSearch {
+            gradient: vec![vec![0.0; n]; count],
+            metric: smoothness_metric(count),
+            step_size: INITIAL_STEP,
+            covariant: true,
+            goal_bound,
+        };
         let (mut iterations, mut accepted) = (0, 0);
-        let mut covariant = true;
-        let unheld = || -> Vec<bool> { (0..count * n).map(|e| e < n).collect() };
         while iterations < self.settings.max_iterations {
             iterations += 1;
-            self.gradient(&mut gradient)?;
-            let largest = gradient.iter().flatten().fold(0.0_f64, |m, g| m.max(g.abs()));
+            self.gradient(&mut search.gradient)?;
+            let largest = search.gradient.iter().flatten().fold(0.0_f64, |m, g| m.max(g.abs()));
             if !(largest > GRADIENT_TOLERANCE) {
                 break; // stationary (or not finite): nothing left to gain
             }
-            let mut held = unheld();
-            let mut direction = self.direction(&gradient, &held, covariant, &metric);
-            let mut improved = false;
-            let mut rounds = 0;
-            while step_size >= MIN_STEP {
-                let largest = direction.iter().flatten().fold(0.0_f64, |m, d| m.max(d.abs()));
-                if !(largest > 0.0 && largest.is_finite()) {
-                    if rounds == 0 {
-                        break;
-                    }
-                    // Everything that could move is held: try a shorter step with nothing held.
-                    step_size *= 0.5;
-                    held = unheld();
-                    direction = self.direction(&gradient, &held, covariant, &metric);
-                    rounds = 0;
-                    continue;
-                }
-                let scale = step_size / largest;
-                let mut candidate = self.positions.clone();
-                for k in 1..count {
-                    for j in 0..n {
-                        candidate[k][j] += scale * direction[k][j];
-                    }
-                }
-                if direction[count - 1].iter().any(|d| *d != 0.0) {
-                    let mut end = candidate[count - 1].clone();
-                    self.goal_step(&mut end);
-                    candidate[count - 1] = end;
-                }
-                let mut offenders = self.limit_offenders(&candidate, goal_bound);
-                let mut trial = None;
-                if offenders.is_empty() {
-                    let s = self.score(&self.candidate_rm, &candidate);
-                    if s.total < score.total && self.sign * s.rm <= self.sign * score.rm {
-                        offenders = self.collision_offenders(&candidate, is_valid);
-                        trial = Some(s);
-                    }
-                }
-                let fresh: Vec<usize> = offenders.iter().copied().filter(|&e| !held[e]).collect();
-                if !fresh.is_empty() && rounds < HOLD_ROUNDS {
-                    for e in fresh {
-                        held[e] = true;
-                    }
-                    // The goal step moves every joint of the last waypoint: it is held whole or not at all.
-                    if (0..n).any(|j| held[(count - 1) * n + j]) {
-                        (0..n).for_each(|j| held[(count - 1) * n + j] = true);
-                    }
-                    direction = self.direction(&gradient, &held, covariant, &metric);
-                    rounds += 1;
-                    continue;
-                }
-                match trial {
-                    Some(s) if offenders.is_empty() => {
-                        self.positions = candidate;
-                        std::mem::swap(&mut self.rm_values, &mut self.candidate_rm);
-                        score = s;
-                        improved = true;
-                        accepted += 1;
-                        step_size = (step_size * 2.0).min(INITIAL_STEP);
-                        break;
-                    }
-                    _ => {
-                        step_size *= 0.5;
-                        if rounds > 0 {
-                            held = unheld();
-                            direction = self.direction(&gradient, &held, covariant, &metric);
-                            rounds = 0;
-                        }
-                    }
-                }
-            }
+            let improved = self.line_search(&mut search, &mut score, is_valid);
+            accepted += usize::from(improved);
             if !improved {
                 // The smooth step is blocked: try the plain gradient, which moves single entries; stop when that
                 // is blocked too.
-                if !covariant {
+                if !search.covariant {
                     break;
                 }
-                covariant = false;
-                step_size = INITIAL_STEP;
-            } else if !covariant {
-                covariant = true;
+                search.covariant = false;
+                search.step_size = INITIAL_STEP;
+            } else if !search.covariant {
+                search.covariant = true;
             }
         }
         Ok((iterations, accepted, score))
     }
+
+    /// One step along the (covariant or plain) descent direction: the step is halved until the candidate keeps
+    /// every limit and check, with entries that break them held in place for a few rounds. Whether a step was
+    /// taken (`score` and the positions are then the new ones).
+    fn line_search(
+        &mut self,
+        search: &mut LineSearch,
+        score: &mut Score,
+        is_valid: &mut dyn FnMut(&[f64]) -> bool,
+    ) -> bool {
+        let count = self.positions.len();
+        let n = self.model.dof();
+        let unheld = || -> Vec<bool> { (0..count * n).map(|e| e < n).collect() };
+        let mut held = unheld();
+        let mut direction = self.direction(&search.gradient, &held, search.covariant, &search.metric);
+        let mut rounds = 0;
+        while search.step_size >= MIN_STEP {
+            let largest = direction.iter().flatten().fold(0.0_f64, |m, d| m.max(d.abs()));
+            if !(largest > 0.0 && largest.is_finite()) {
+                if rounds == 0 {
+                    return false;
+                }
+                // Everything that could move is held: try a shorter step with nothing held.
+                search.step_size *= 0.5;
+                held = unheld();
+                direction = self.direction(&search.gradient, &held, search.covariant, &search.metric);
+                rounds = 0;
+                continue;
+            }
+            let candidate = self.stepped(&direction, search.step_size / largest);
+            let mut offenders = self.limit_offenders(&candidate, search.goal_bound);
+            let mut trial = None;
+            if offenders.is_empty() {
+                let s = self.score(&self.candidate_rm, &candidate);
+                if s.total < score.total && self.sign * s.rm <= self.sign * score.rm {
+                    offenders = self.collision_offenders(&candidate, is_valid);
+                    trial = Some(s);
+                }
+            }
+            let fresh: Vec<usize> = offenders.iter().copied().filter(|&e| !held[e]).collect();
+            if !fresh.is_empty() && rounds < HOLD_ROUNDS {
+                for e in fresh {
+                    held[e] = true;
+                }
+                // The goal step moves every joint of the last waypoint: it is held whole or not at all.
+                if (0..n).any(|j| held[(count - 1) * n + j]) {
+                    (0..n).for_each(|j| held[(count - 1) * n + j] = true);
+                }
+                direction = self.direction(&search.gradient, &held, search.covariant, &search.metric);
+                rounds += 1;
+                continue;
+            }
+            match trial {
+                Some(s) if offenders.is_empty() => {
+                    self.positions = candidate;
+                    std::mem::swap(&mut self.rm_values, &mut self.candidate_rm);
+                    *score = s;
+                    search.step_size = (search.step_size * 2.0).min(INITIAL_STEP);
+                    return true;
+                }
+                _ => {
+                    search.step_size *= 0.5;
+                    if rounds > 0 {
+                        held = unheld();
+                        direction = self.direction(&search.gradient, &held, search.covariant, &search.metric);
+                        rounds = 0;
+                    }
+                }
+            }
+        }
+        false
+    }
+
+    /// The positions moved by `scale × direction` (the start stays), the last waypoint then put back on the goal
+    /// where it moved.
+    fn stepped(&mut self, direction: &[Vec<f64>], scale: f64) -> Vec<Vec<f64>> {
+        let count = self.positions.len();
+        let mut candidate = self.positions.clone();
+        for k in 1..count {
+            for (v, d) in candidate[k].iter_mut().zip(&direction[k]) {
+                *v += scale * d;
+            }
+        }
+        if direction[count - 1].iter().any(|d| *d != 0.0) {
+            let mut end = candidate[count - 1].clone();
+            self.goal_step(&mut end);
+            candidate[count - 1] = end;
+        }
+        candidate
+    }
+}
+
+/// What the descent carries from one line search to the next.
+struct LineSearch {
+    gradient: Vec<Vec<f64>>,
+    metric: DMatrix<f64>,
+    step_size: f64,
+    covariant: bool,
+    goal_bound: f64,
 }
 
 /// The smoothness metric of the free waypoints 1…N−1: `DᵀD + εI` with `D` the third-difference operator (the start

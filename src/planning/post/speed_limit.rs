@@ -193,60 +193,11 @@ pub fn time_with_speed_limit(
     if waypoints < 2 || limits.max_velocity.len() != n || limits.max_acceleration.len() != n {
         return Err(Error::Invalid("speed-limited timing needs 2 waypoints or more and limits for every joint".into()));
     }
-    let step = curve.length() / GRID as f64;
-    let mut pieces = Vec::new();
-    for i in 0..curve.segments() {
-        let h = curve.segment_length(i);
-        // At least two pieces: a piece between two rests (start, end, polyline corners) could not be traversed.
-        let count = ((h / step).ceil() as usize).max(2);
-        for k in 0..count {
-            let (t0, t1) =
-                (h * k as f64 / count as f64, if k + 1 == count { h } else { h * (k + 1) as f64 / count as f64 });
-            let (mut slope, mut curvature) = (vec![0.0; n], vec![0.0; n]);
-            curve.derivative_bounds(i, t0, t1, &mut slope, &mut curvature);
-            pieces.push(Piece { segment: i, t0, t1, slope, curvature });
-        }
-    }
+    let pieces = grid_pieces(curve, n);
     let points = pieces.len() + 1;
-    // Caps on x = ṡ² at the grid points: joint speeds and curvature (from both neighbouring pieces), rest at the
-    // ends and at polyline corners, and the permissible contact speed.
-    let mut cap = vec![f64::INFINITY; points];
-    for (g, piece) in pieces.iter().enumerate() {
-        for j in 0..n {
-            let (p, c) = (piece.slope[j], piece.curvature[j]);
-            let mut bound = f64::INFINITY;
-            if p > 0.0 {
-                bound = bound.min((limits.max_velocity[j] / p).powi(2));
-            }
-            if c > 0.0 {
-                bound = bound.min(limits.max_acceleration[j] / c);
-            }
-            cap[g] = cap[g].min(bound);
-            cap[g + 1] = cap[g + 1].min(bound);
-        }
-    }
-    cap[0] = 0.0;
-    cap[points - 1] = 0.0;
-    if shape == Shape::Linear {
-        for (g, piece) in pieces.iter().enumerate().skip(1) {
-            if piece.t0 == 0.0 && curve.is_corner(piece.segment) {
-                cap[g] = 0.0;
-            }
-        }
-    }
+    let cap = joint_caps(curve, shape, &pieces, limits);
     let mut contact = ContactEvaluator::new(model, limit);
-    let mut iso_cap = vec![f64::INFINITY; points];
-    for g in 0..points {
-        let (segment, t) = if g < pieces.len() {
-            (pieces[g].segment, pieces[g].t0)
-        } else {
-            (pieces[g - 1].segment, pieces[g - 1].t1)
-        };
-        let (c, _, v) = contact.at(curve, segment, t)?;
-        if c > 1e-12 {
-            iso_cap[g] = (MARGIN * v / c).powi(2);
-        }
-    }
+    let mut iso_cap = contact_caps(curve, &pieces, &mut contact)?;
     let unlimited = TimeLaw::new(&pieces, &passes_over(&pieces, &cap, limits))?.duration;
     let mut passes = 0;
     loop {
@@ -254,23 +205,7 @@ pub fn time_with_speed_limit(
         let caps: Vec<f64> = cap.iter().zip(&iso_cap).map(|(a, b)| a.min(*b)).collect();
         let x = passes_over(&pieces, &caps, limits);
         let law = TimeLaw::new(&pieces, &x)?;
-        // Verify the contact speed every millisecond and at the waypoints.
-        let mut worst = (0.0_f64, 0usize);
-        let mut samples = 0usize;
-        let checks = (law.duration / CHECK_STEP).ceil() as usize;
-        let waypoint_times = (0..waypoints).map(|k| law.duration * k as f64 / (waypoints - 1) as f64);
-        for t in (0..=checks).map(|k| (k as f64 * CHECK_STEP).min(law.duration)).chain(waypoint_times) {
-            let (g, tau) = law.locate(t);
-            let (_, s_dot) = law.state(g, tau);
-            let piece = &pieces[g];
-            let offset = (piece.t0 + law.distance(g, tau)).min(piece.t1);
-            let (c, _, v) = contact.at(curve, piece.segment, offset)?;
-            samples += 1;
-            let ratio = c * s_dot / v;
-            if ratio > worst.0 {
-                worst = (ratio, g);
-            }
-        }
+        let (worst, samples) = worst_contact_ratio(curve, &pieces, &law, &mut contact, waypoints)?;
         if worst.0 <= 1.0 {
             let (trajectory, profile) = law.resample(curve, &pieces, &mut contact, waypoints, limit)?;
             let mut profile = profile;
@@ -294,6 +229,103 @@ pub fn time_with_speed_limit(
             iso_cap[g] = current * factor;
         }
     }
+}
+
+/// The grid: every segment of `curve` cut into pieces of about 1/[`GRID`] of its length, each with bounds of the
+/// joints' slope and curvature.
+fn grid_pieces(curve: &Curve, n: usize) -> Vec<Piece> {
+    let step = curve.length() / GRID as f64;
+    let mut pieces = Vec::new();
+    for i in 0..curve.segments() {
+        let h = curve.segment_length(i);
+        // At least two pieces: a piece between two rests (start, end, polyline corners) could not be traversed.
+        let count = ((h / step).ceil() as usize).max(2);
+        for k in 0..count {
+            let (t0, t1) =
+                (h * k as f64 / count as f64, if k + 1 == count { h } else { h * (k + 1) as f64 / count as f64 });
+            let (mut slope, mut curvature) = (vec![0.0; n], vec![0.0; n]);
+            curve.derivative_bounds(i, t0, t1, &mut slope, &mut curvature);
+            pieces.push(Piece { segment: i, t0, t1, slope, curvature });
+        }
+    }
+    pieces
+}
+
+/// Caps on x = ṡ² at the grid points: joint speeds and curvature (from both neighbouring pieces), rest at the
+/// ends and at polyline corners.
+fn joint_caps(curve: &Curve, shape: Shape, pieces: &[Piece], limits: &TimingLimits) -> Vec<f64> {
+    let points = pieces.len() + 1;
+    let mut cap = vec![f64::INFINITY; points];
+    for (g, piece) in pieces.iter().enumerate() {
+        for j in 0..piece.slope.len() {
+            let (p, c) = (piece.slope[j], piece.curvature[j]);
+            let mut bound = f64::INFINITY;
+            if p > 0.0 {
+                bound = bound.min((limits.max_velocity[j] / p).powi(2));
+            }
+            if c > 0.0 {
+                bound = bound.min(limits.max_acceleration[j] / c);
+            }
+            cap[g] = cap[g].min(bound);
+            cap[g + 1] = cap[g + 1].min(bound);
+        }
+    }
+    cap[0] = 0.0;
+    cap[points - 1] = 0.0;
+    if shape == Shape::Linear {
+        for (g, piece) in pieces.iter().enumerate().skip(1) {
+            if piece.t0 == 0.0 && curve.is_corner(piece.segment) {
+                cap[g] = 0.0;
+            }
+        }
+    }
+    cap
+}
+
+/// Caps on x = ṡ² at the grid points from the permissible contact speed (with a margin).
+fn contact_caps(curve: &Curve, pieces: &[Piece], contact: &mut ContactEvaluator) -> Result<Vec<f64>> {
+    let points = pieces.len() + 1;
+    let mut iso_cap = vec![f64::INFINITY; points];
+    for g in 0..points {
+        let (segment, t) = if g < pieces.len() {
+            (pieces[g].segment, pieces[g].t0)
+        } else {
+            (pieces[g - 1].segment, pieces[g - 1].t1)
+        };
+        let (c, _, v) = contact.at(curve, segment, t)?;
+        if c > 1e-12 {
+            iso_cap[g] = (MARGIN * v / c).powi(2);
+        }
+    }
+    Ok(iso_cap)
+}
+
+/// The largest ratio of the tip's contact speed to the permissible one under `law`, checked every millisecond
+/// and at the waypoints, with its piece; and the number of checks.
+fn worst_contact_ratio(
+    curve: &Curve,
+    pieces: &[Piece],
+    law: &TimeLaw,
+    contact: &mut ContactEvaluator,
+    waypoints: usize,
+) -> Result<((f64, usize), usize)> {
+    let mut worst = (0.0_f64, 0usize);
+    let mut samples = 0usize;
+    let checks = (law.duration / CHECK_STEP).ceil() as usize;
+    let waypoint_times = (0..waypoints).map(|k| law.duration * k as f64 / (waypoints - 1) as f64);
+    for t in (0..=checks).map(|k| (k as f64 * CHECK_STEP).min(law.duration)).chain(waypoint_times) {
+        let (g, tau) = law.locate(t);
+        let (_, s_dot) = law.state(g, tau);
+        let piece = &pieces[g];
+        let offset = (piece.t0 + law.distance(g, tau)).min(piece.t1);
+        let (c, _, v) = contact.at(curve, piece.segment, offset)?;
+        samples += 1;
+        let ratio = c * s_dot / v;
+        if ratio > worst.0 {
+            worst = (ratio, g);
+        }
+    }
+    Ok((worst, samples))
 }
 
 /// The forward–backward passes: the largest `x` at every grid point that the caps and the pieces' acceleration

@@ -421,10 +421,11 @@ fn curve_is_valid(
 /// Path-speed and path-acceleration limits `(v_s, a_s)` of the fastest trapezoid over `segments` of `curve` whose
 /// joint speeds and accelerations stay within `limits` everywhere (see the module docs): per segment and joint,
 /// `P v ≤ V` and `C v² + P a ≤ A` with `P = max|θ'|` and `C = max|θ''|` on the segment.
-fn path_limits(curve: &Curve, segments: std::ops::Range<usize>, limits: &TimingLimits) -> (f64, f64) {
+/// (P, C, V, A) for every piece of the segments and moving joint, and the segments' length. The bound is exact per
+/// piece but pairs the largest slope with the largest curvature: pieces shorter than the segments keep it close to
+/// the truth.
+fn piece_bounds(curve: &Curve, segments: std::ops::Range<usize>, limits: &TimingLimits) -> (Vec<[f64; 4]>, f64) {
     let n = limits.max_velocity.len();
-    // (P, C, V, A) for every piece of a segment and moving joint. The bound is exact per piece but pairs the
-    // largest slope with the largest curvature: pieces shorter than the segments keep it close to the truth.
     let mut bounds: Vec<[f64; 4]> = Vec::with_capacity(segments.len() * n * BOUND_PIECES);
     let mut length = 0.0;
     for i in segments {
@@ -441,6 +442,11 @@ fn path_limits(curve: &Curve, segments: std::ops::Range<usize>, limits: &TimingL
             }
         }
     }
+    (bounds, length)
+}
+
+fn path_limits(curve: &Curve, segments: std::ops::Range<usize>, limits: &TimingLimits) -> (f64, f64) {
+    let (bounds, length) = piece_bounds(curve, segments, limits);
     // The highest cruise speed: speed limits, and curvature alone must leave some acceleration (C v² < A).
     let mut v_top = f64::INFINITY;
     for &[p, c, v, a] in &bounds {
