@@ -24,6 +24,7 @@ pub mod metrics;
 pub mod objective;
 pub mod output;
 pub mod planning;
+pub mod reads;
 pub mod reflected_mass;
 pub mod robot;
 pub mod scene;

@@ -145,6 +145,7 @@ fn read_json<T: for<'de> Deserialize<'de>>(path: &Path, what: &str) -> Result<T>
 
 impl SceneFile {
     pub fn read(path: &Path) -> Result<SceneFile> {
+        crate::reads::count(&crate::reads::SCENE_READS);
         let scene: SceneFile = read_json(path, "scene")?;
         for o in &scene.objects {
             o.dimensions()?;

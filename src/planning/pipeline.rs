@@ -159,3 +159,40 @@ pub fn refine_plan(ctx: &Context, spec: &PlanSpec, plan: &Plan) -> Result<Plan> 
     out.planning_time_s += t0.elapsed().as_secs_f64();
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planning::options::Planner;
+    use crate::planning::task::{PAPER_DIRECTION, PAPER_GOAL, PAPER_START};
+
+    fn paper_spec(planner: Planner) -> PlanSpec {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let mut spec = PlanSpec::new(
+            root.join("robots/ur5.urdf"),
+            Start::Configuration(PAPER_START.to_vec()),
+            Vector3::from(PAPER_GOAL),
+            Vector3::from(PAPER_DIRECTION),
+        );
+        spec.options.planner = Some(planner);
+        spec.options.scene = Some(root.join("robots/ur5_paper_scene.json"));
+        spec
+    }
+
+    #[test]
+    fn a_plan_parses_its_urdf_once_and_reads_its_scene_once() {
+        for planner in [Planner::RrtStarRm, Planner::RrtStar, Planner::ClikRm] {
+            let mut spec = paper_spec(planner);
+            if planner.runs_rrt() {
+                spec.options.iterations = Some(300);
+                spec.options.time = Some(30.0);
+            }
+            spec.options.refine = true;
+            let before = crate::reads::on_this_thread();
+            let plan = plan(&spec).unwrap();
+            let after = crate::reads::on_this_thread();
+            assert_eq!((after.0 - before.0, after.1 - before.1), (1, 1), "{}", planner.name());
+            assert!(plan.goal_error_m <= 0.005 && plan.refinement.is_some());
+        }
+    }
+}

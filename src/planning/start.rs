@@ -126,3 +126,51 @@ pub fn choose_start<'a>(
         ))),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planning::context::ContextSpec;
+    use crate::planning::task::{iso_cube_point, PAPER_GOAL, PAPER_START};
+
+    fn paper_context() -> Context {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let spec = ContextSpec {
+            urdf: root.join("robots/ur5.urdf"),
+            scene: Some(root.join("robots/ur5_paper_scene.json")),
+            ..ContextSpec::default()
+        };
+        Context::load(&spec).unwrap()
+    }
+
+    #[test]
+    fn a_given_start_is_checked_and_kept() {
+        let ctx = paper_context();
+        let goal = Vector3::from(PAPER_GOAL);
+        let given = candidates(&ctx.model, &Start::Configuration(PAPER_START.to_vec())).unwrap();
+        assert_eq!(choose_start(&ctx, &given, &goal, &|_| true).unwrap(), PAPER_START.as_slice());
+        let outside = candidates(&ctx.model, &Start::Configuration(vec![0.0, -1.0, 4.0, 0.0, 0.0, 0.0]));
+        assert!(outside.unwrap_err().to_string().contains("outside the joint limits"));
+        let in_table = [vec![0.0, 0.6, 0.0, 0.0, 0.0, 0.0]];
+        let refused = choose_start(&ctx, &in_table, &goal, &|_| true).unwrap_err().to_string();
+        assert_eq!(refused, "start configuration collides with 'table'");
+    }
+
+    #[test]
+    fn among_ik_solutions_the_start_is_valid_preferred_and_the_same_every_time() {
+        let ctx = paper_context();
+        let (from, goal) = (iso_cube_point("C1").unwrap(), iso_cube_point("C7").unwrap());
+        let found = candidates(&ctx.model, &Start::TipPosition(from)).unwrap();
+        assert!(found.len() > 1 && found.iter().all(|q| ctx.model.within_limits(q)));
+        let chosen = choose_start(&ctx, &found, &goal, &|_| true).unwrap();
+        assert!(ctx.is_valid(chosen));
+        assert_eq!(choose_start(&ctx, &found, &goal, &|_| true).unwrap(), chosen);
+        // A preference wins over the reach: only the last candidate is preferred.
+        let last = found.last().unwrap().clone();
+        if ctx.is_valid(&last) {
+            assert_eq!(choose_start(&ctx, &found, &goal, &|q| q == last.as_slice()).unwrap(), last.as_slice());
+        }
+        let unreachable = candidates(&ctx.model, &Start::TipPosition(Vector3::new(3.0, 0.0, 0.2)));
+        assert!(unreachable.unwrap_err().to_string().contains("unreachable"));
+    }
+}

@@ -68,6 +68,7 @@ impl RobotModel {
 
 /// The URDF file at `path`, parsed: a plan request reads it once, for the chain and its collision elements.
 pub fn parse_urdf_file(path: &Path) -> Result<urdf_rs::Robot> {
+    crate::reads::count(&crate::reads::URDF_PARSES);
     let text = std::fs::read_to_string(path)
         .map_err(|e| Error::UrdfRead { path: path.to_path_buf(), reason: e.to_string() })?;
     urdf_rs::read_from_string(&text).map_err(|e| Error::UrdfMalformed(one_line(&e.to_string())))

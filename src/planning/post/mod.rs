@@ -110,3 +110,19 @@ pub fn run_first(ctx: &Context, task: &Task, stages: &[Stage], paths: &[Vec<Vec<
     }
     Err(failure)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::iso15066::BODY_REGIONS;
+    use crate::planning::post::speed_limit::ContactDirection;
+
+    #[test]
+    fn the_chain_smooths_and_times_first_then_refines_then_limits_the_speed() {
+        let plain = PostConfig { waypoints: 48, refine: false, speed_limit: None };
+        assert_eq!(chain(&plain), [Stage::SmoothAndTime { waypoints: 48 }]);
+        let limit = SpeedLimit { region: BODY_REGIONS[0], contact: ContactDirection::Motion };
+        let all = PostConfig { waypoints: 20, refine: true, speed_limit: Some(limit) };
+        assert_eq!(chain(&all), [Stage::SmoothAndTime { waypoints: 20 }, Stage::Refine, Stage::SpeedLimit(limit)]);
+    }
+}
