@@ -16,13 +16,17 @@ namespace rmplan
             return state->as<ompl::base::RealVectorStateSpace::StateType>()->values;
         }
 
-        /// Half-width (rad or m per joint) of the perturbation that restarts CLIK near an earlier goal sample.
+        /// Half-width (rad or m per joint) of the perturbation that restarts CLIK near an earlier goal sample
+        /// (`clik::GoalMemory::RESTART_SPREAD`).
         constexpr double kRestartSpread = 0.3;
-        /// Earlier samples kept for restarts and the distinctness check.
-        constexpr std::size_t kKeptSamples = 256;
-        /// Joint-space distance below which a solution is the same state as an earlier sample.
-        constexpr double kSameState = 1e-9;
     }  // namespace
+
+    struct TipPositionGoal::Memory
+    {
+        rust::Box<ffi::GoalMemoryHandle> handle;
+    };
+
+    TipPositionGoal::~TipPositionGoal() = default;
 
     TipPositionGoal::TipPositionGoal(const ompl::base::SpaceInformationPtr &si, ClikSolverPtr solver,
                                      std::array<double, 3> position, double tolerance,
@@ -31,6 +35,7 @@ namespace rmplan
       , solver_(std::move(solver))
       , position_(position)
       , orientation_(orientation)
+      , memory_(std::make_unique<Memory>(Memory{ffi::new_goal_memory()}))
     {
         if (!(tolerance > 0.0) || !std::isfinite(tolerance))
             throw std::runtime_error("TipPositionGoal: tolerance must be positive");
@@ -67,59 +72,49 @@ namespace rmplan
         const auto &bounds = si_->getStateSpace()->as<ompl::base::RealVectorStateSpace>()->getBounds();
         const std::size_t n = bounds.low.size();
         double *q = values(state);
-        const auto isNew = [&] {
-            for (const auto &s : samples_)
-            {
-                double d2 = 0.0;
-                for (std::size_t k = 0; k < n; ++k)
-                    d2 += (q[k] - s[k]) * (q[k] - s[k]);
-                if (d2 <= kSameState * kSameState)
-                    return false;
-            }
-            return true;
-        };
+        auto &memory = *memory_->handle;
         ompl::base::State *seed = si_->allocState();
         double *r = values(seed);
+        std::vector<double> offsets(n);
         bool found = false;
         for (unsigned i = 0; i < attempts_ && !found; ++i)
         {
-            const double *from = nullptr;  // the first sample: from the nearest known configuration
-            if (!samples_.empty() && i < attempts_ / 2)
+            const double *from = nullptr;  // 0: from the nearest known configuration
+            switch (memory.restart(i, attempts_))
             {
-                // The nearest known configuration is now an earlier goal sample, which CLIK would return again.
-                const auto &base = samples_[rng_.uniformInt(0, static_cast<int>(samples_.size()) - 1)];
-                for (std::size_t k = 0; k < n; ++k)
-                    r[k] = std::clamp(base[k] + rng_.uniformReal(-kRestartSpread, kRestartSpread), bounds.low[k],
-                                      bounds.high[k]);
-                from = r;
+                case 1:
+                {
+                    const auto index = rng_.uniformInt(0, static_cast<int>(memory.sample_count()) - 1);
+                    for (std::size_t k = 0; k < n; ++k)
+                        offsets[k] = rng_.uniformReal(-kRestartSpread, kRestartSpread);
+                    callRust([&] {
+                        memory.perturbed(static_cast<std::size_t>(index), slice(offsets.data(), n),
+                                         slice(bounds.low.data(), n), slice(bounds.high.data(), n),
+                                         rust::Slice<double>(r, n));
+                    });
+                    from = r;
+                    break;
+                }
+                case 2:
+                    uniformJoints(bounds, rng_, r);
+                    from = r;
+                    break;
+                default:
+                    break;
             }
-            else if (i > 0 || !samples_.empty())
-            {
-                uniformJoints(bounds, rng_, r);
-                from = r;
-            }
-            // Goal samples alternate between the solver's nullspace RM descent and plain CLIK: descended goal
-            // states alone can all lie where the tree cannot reach them (cube tasks ending at C2 or C13 in the
-            // paper scene went unsolved), plain ones alone leave RM at the goal to chance.
-            const bool descend = drawn_ % 2 == 1;
-            if (!solver_->solve(position_, from, q, descend))
+            if (!solver_->solve(position_, from, q, memory.descends()))
                 continue;
             si_->enforceBounds(state);
-            found = isSatisfied(state) && si_->isValid(state) && isNew();
+            found = isSatisfied(state) && si_->isValid(state) && memory.is_new(slice(q, n));
         }
         si_->freeState(seed);
-        ++drawn_;
+        memory.record(found ? slice(q, n) : rust::Slice<const double>());
         if (!found)
         {
-            ++failed_;
             for (std::size_t k = 0; k < n; ++k)
                 q[k] = bounds.high[k] + 1.0;
             return false;
         }
-        if (samples_.size() < kKeptSamples)
-            samples_.emplace_back(q, q + n);
-        else
-            std::copy(q, q + n, samples_[nextReplaced_++ % kKeptSamples].begin());
         return true;
     }
 
@@ -136,6 +131,7 @@ namespace rmplan
     std::array<std::uint64_t, 2> TipPositionGoal::sampleStatistics() const
     {
         std::lock_guard<std::mutex> lock(mutex_);
-        return {drawn_, failed_};
+        const auto statistics = memory_->handle->statistics();
+        return {statistics[0], statistics[1]};
     }
 }  // namespace rmplan

@@ -456,3 +456,135 @@ mod tests {
         assert!(sampler.add_seed(&[0.0; 3]).is_err());
     }
 }
+
+/// The memory of a tip-goal sampler, shared by the C++ `rmplan::TipPositionGoal` and Python's
+/// `rmplan.ompl.TipPositionGoal` (each face keeps its own random numbers and its CLIK calls): where each attempt
+/// restarts CLIK, whether the sample descends in the nullspace, which solutions are new, and the kept samples.
+#[derive(Clone, Debug, Default)]
+pub struct GoalMemory {
+    samples: Vec<Vec<f64>>,
+    next_replaced: usize,
+    drawn: u64,
+    failed: u64,
+}
+
+/// Where attempt `i` of a goal sample starts CLIK.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GoalRestart {
+    /// From the known configuration whose tip is nearest (the solver's memory): the first attempt of the first
+    /// sample.
+    Nearest,
+    /// From a random perturbation of an earlier goal sample (another state on the same IK branch): the first half
+    /// of the attempts once there are samples (the nearest known configuration would be an earlier sample, which
+    /// CLIK would return again).
+    NearEarlierSample,
+    /// From a random configuration within the bounds.
+    Uniform,
+}
+
+impl GoalMemory {
+    /// Half-width (rad or m per joint) of the perturbation that restarts CLIK near an earlier goal sample.
+    pub const RESTART_SPREAD: f64 = 0.3;
+    /// Earlier samples kept for restarts and the distinctness check.
+    pub const KEPT_SAMPLES: usize = 256;
+    /// Joint-space distance below which a solution is the same state as an earlier sample.
+    pub const SAME_STATE: f64 = 1e-9;
+
+    pub fn restart(&self, attempt: u32, attempts: u32) -> GoalRestart {
+        if !self.samples.is_empty() && attempt < attempts / 2 {
+            GoalRestart::NearEarlierSample
+        } else if attempt > 0 || !self.samples.is_empty() {
+            GoalRestart::Uniform
+        } else {
+            GoalRestart::Nearest
+        }
+    }
+
+    pub fn sample_count(&self) -> usize {
+        self.samples.len()
+    }
+
+    /// Earlier sample `index` moved by `offsets` (each drawn in ±[`Self::RESTART_SPREAD`]), within the bounds.
+    pub fn perturbed(
+        &self,
+        index: usize,
+        offsets: &[f64],
+        lower: &[f64],
+        upper: &[f64],
+        out: &mut [f64],
+    ) -> Result<()> {
+        let base = self.samples.get(index).ok_or_else(|| Error::Invalid(format!("no goal sample {index}")))?;
+        if [offsets.len(), lower.len(), upper.len(), out.len()].iter().any(|&len| len != base.len()) {
+            return Err(Error::Invalid(format!("a goal restart needs {} values", base.len())));
+        }
+        for k in 0..base.len() {
+            // max then min, as numpy.clip and std::clamp do (f64::clamp would panic on crossed bounds).
+            out[k] = (base[k] + offsets[k]).max(lower[k]).min(upper[k]);
+        }
+        Ok(())
+    }
+
+    /// Goal samples alternate between the solver's nullspace RM descent and plain CLIK: descended goal states
+    /// alone can all lie where the tree cannot reach them (cube tasks ending at C2 or C13 in the paper scene went
+    /// unsolved), plain ones alone leave RM at the goal to chance.
+    pub fn descends(&self) -> bool {
+        self.drawn % 2 == 1
+    }
+
+    /// Whether `q` differs from every kept sample.
+    pub fn is_new(&self, q: &[f64]) -> bool {
+        self.samples.iter().all(|s| {
+            let d2: f64 = s.iter().zip(q).map(|(a, b)| (a - b) * (a - b)).sum();
+            d2 > Self::SAME_STATE * Self::SAME_STATE
+        })
+    }
+
+    /// The end of one goal sample: its state, or `None` where every attempt failed.
+    pub fn record(&mut self, found: Option<&[f64]>) {
+        self.drawn += 1;
+        let Some(q) = found else {
+            self.failed += 1;
+            return;
+        };
+        if self.samples.len() < Self::KEPT_SAMPLES {
+            self.samples.push(q.to_vec());
+        } else {
+            self.samples[self.next_replaced % Self::KEPT_SAMPLES] = q.to_vec();
+            self.next_replaced += 1;
+        }
+    }
+
+    /// Goal samples drawn so far and how many of them failed.
+    pub fn statistics(&self) -> [u64; 2] {
+        [self.drawn, self.failed]
+    }
+}
+
+#[cfg(test)]
+mod goal_memory_tests {
+    use super::*;
+
+    #[test]
+    fn restarts_descent_and_memory_follow_the_schedule() {
+        let mut memory = GoalMemory::default();
+        assert_eq!(memory.restart(0, 10), GoalRestart::Nearest);
+        assert_eq!(memory.restart(1, 10), GoalRestart::Uniform);
+        assert!(!memory.descends());
+        memory.record(Some(&[0.5, 0.5]));
+        assert!(memory.descends());
+        assert_eq!(memory.restart(0, 10), GoalRestart::NearEarlierSample);
+        assert_eq!(memory.restart(4, 10), GoalRestart::NearEarlierSample);
+        assert_eq!(memory.restart(5, 10), GoalRestart::Uniform);
+        assert!(!memory.is_new(&[0.5, 0.5]) && memory.is_new(&[0.5, 0.6]));
+        let mut out = [0.0; 2];
+        memory.perturbed(0, &[0.3, -0.2], &[0.0, 0.0], &[0.7, 1.0], &mut out).unwrap();
+        assert_eq!(out, [0.7, 0.3]);
+        assert!(memory.perturbed(1, &[0.0; 2], &[0.0; 2], &[1.0; 2], &mut out).is_err());
+        memory.record(None);
+        assert_eq!(memory.statistics(), [2, 1]);
+        for i in 0..GoalMemory::KEPT_SAMPLES + 3 {
+            memory.record(Some(&[i as f64, 0.0]));
+        }
+        assert_eq!(memory.sample_count(), GoalMemory::KEPT_SAMPLES);
+    }
+}

@@ -11,7 +11,7 @@ use std::sync::{Arc, Mutex};
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::clik::{ClikSampler, ClikSettings, NullspaceSettings};
+use crate::clik::{ClikSampler, ClikSettings, GoalMemory, GoalRestart, NullspaceSettings};
 use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, tip_pose};
 use crate::objective::{ObjectiveSettings, RmNormalization, RmObjective, RmSense};
@@ -127,6 +127,28 @@ pub mod bridge {
         fn load_robot(urdf: &str, base: &str, tip: &str) -> Result<Box<RobotHandle>>;
         /// Whether the CLIK state sampler's sample after `drawn` others uses the nullspace RM descent.
         fn clik_sample_descends(drawn: u64) -> bool;
+
+        /// The memory of a tip-goal sampler (`clik::GoalMemory`).
+        type GoalMemoryHandle;
+        fn new_goal_memory() -> Box<GoalMemoryHandle>;
+        /// Where attempt `attempt` of `attempts` restarts CLIK: 0 the nearest known configuration, 1 a perturbed
+        /// earlier sample, 2 a random configuration.
+        fn restart(self: &GoalMemoryHandle, attempt: u32, attempts: u32) -> u8;
+        fn sample_count(self: &GoalMemoryHandle) -> usize;
+        fn perturbed(
+            self: &GoalMemoryHandle,
+            index: usize,
+            offsets: &[f64],
+            lower: &[f64],
+            upper: &[f64],
+            out: &mut [f64],
+        ) -> Result<()>;
+        fn descends(self: &GoalMemoryHandle) -> bool;
+        fn is_new(self: &GoalMemoryHandle, q: &[f64]) -> bool;
+        /// The end of one goal sample: its state, or an empty slice where it failed.
+        fn record(self: &mut GoalMemoryHandle, found: &[f64]);
+        /// `[drawn, failed]`.
+        fn statistics(self: &GoalMemoryHandle) -> [u64; 2];
         /// The chain with a rigid payload on the tip link (mass kg; centre of mass m and inertia about it kg m²,
         /// Ixx, Iyy, Izz, Ixy, Ixz, Iyz, in the tip link's frame).
         fn load_robot_with_payload(
@@ -239,6 +261,47 @@ pub struct RobotHandle {
 
 fn clik_sample_descends(drawn: u64) -> bool {
     crate::clik::sample_descends(drawn)
+}
+
+/// The goal sampler's memory as C++ sees it.
+pub struct GoalMemoryHandle(GoalMemory);
+
+fn new_goal_memory() -> Box<GoalMemoryHandle> {
+    Box::new(GoalMemoryHandle(GoalMemory::default()))
+}
+
+impl GoalMemoryHandle {
+    fn restart(&self, attempt: u32, attempts: u32) -> u8 {
+        match self.0.restart(attempt, attempts) {
+            GoalRestart::Nearest => 0,
+            GoalRestart::NearEarlierSample => 1,
+            GoalRestart::Uniform => 2,
+        }
+    }
+
+    fn sample_count(&self) -> usize {
+        self.0.sample_count()
+    }
+
+    fn perturbed(&self, index: usize, offsets: &[f64], lower: &[f64], upper: &[f64], out: &mut [f64]) -> Result<()> {
+        no_panic_result(|| self.0.perturbed(index, offsets, lower, upper, out))
+    }
+
+    fn descends(&self) -> bool {
+        self.0.descends()
+    }
+
+    fn is_new(&self, q: &[f64]) -> bool {
+        self.0.is_new(q)
+    }
+
+    fn record(&mut self, found: &[f64]) {
+        self.0.record((!found.is_empty()).then_some(found));
+    }
+
+    fn statistics(&self) -> [u64; 2] {
+        self.0.statistics()
+    }
 }
 
 fn load_robot(urdf: &str, base: &str, tip: &str) -> Result<Box<RobotHandle>> {

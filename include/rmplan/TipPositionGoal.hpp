@@ -10,6 +10,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <vector>
@@ -31,6 +32,7 @@ namespace rmplan
         TipPositionGoal(const ompl::base::SpaceInformationPtr &si, ClikSolverPtr solver,
                         std::array<double, 3> position, double tolerance,
                         std::optional<std::array<double, 9>> orientation = std::nullopt);
+        ~TipPositionGoal() override;
 
         double distanceGoal(const ompl::base::State *state) const override;
 
@@ -81,8 +83,9 @@ namespace rmplan
         unsigned maxSampleCount_{kDefaultMaxSampleCount};
         mutable std::mutex mutex_;  // planners may sample goals from several threads (PRM*)
         mutable ompl::RNG rng_;
-        mutable std::vector<std::vector<double>> samples_;  // earlier goal samples (the most recent ones)
-        mutable std::size_t nextReplaced_{0};
-        mutable std::uint64_t drawn_{0}, failed_{0};
+        // The samples' memory (restarts, distinctness, kept samples, statistics) lives in the Rust core, shared with
+        // Python's TipPositionGoal.
+        struct Memory;
+        std::unique_ptr<Memory> memory_;
     };
 }  // namespace rmplan

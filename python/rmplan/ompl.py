@@ -298,10 +298,10 @@ class TipPositionGoal(ob.GoalSampleableRegion):
 
     #: Goal samples planners may take (OMPL's planners loop over ``maxSampleCount`` of them).
     DEFAULT_MAX_SAMPLE_COUNT = 10
-    #: Half-width (rad or m) of the perturbation that restarts CLIK near an earlier goal sample.
-    RESTART_SPREAD = 0.3
-    #: Earlier samples kept for restarts and the distinctness check.
-    KEPT_SAMPLES = 256
+    #: Half-width (rad or m) of the perturbation that restarts CLIK near an earlier goal sample (the core's).
+    RESTART_SPREAD = _rmplan.GoalMemoryCore.RESTART_SPREAD
+    #: Earlier samples kept for restarts and the distinctness check (the core's).
+    KEPT_SAMPLES = _rmplan.GoalMemoryCore.KEPT_SAMPLES
 
     def __init__(
         self,
@@ -325,10 +325,8 @@ class TipPositionGoal(ob.GoalSampleableRegion):
         self._distance = distance
         self._attempts = attempts
         self._rng = np.random.default_rng(seed)
-        self._samples: list[np.ndarray] = []
-        self._next_replaced = 0
-        self._drawn = 0
-        self._failed = 0
+        # Restarts, the descent schedule, distinctness and the kept samples: the core's, as for the C++ goal.
+        self._memory = _rmplan.GoalMemoryCore()
         self._max_sample_count = self.DEFAULT_MAX_SAMPLE_COUNT
         self._lower, self._upper = (np.array(b) for b in _bounds(si.getStateSpace()))
 
@@ -348,39 +346,34 @@ class TipPositionGoal(ob.GoalSampleableRegion):
     def try_sample_goal(self, state) -> bool:
         """Write a new goal state into ``state``; False (and a state outside the bounds) when none was found."""
         found = None
+        memory = self._memory
         for attempt in range(self._attempts):
             near = None
-            if self._samples and attempt < self._attempts // 2:
-                base = self._samples[self._rng.integers(len(self._samples))]
-                spread = self._rng.uniform(-self.RESTART_SPREAD, self.RESTART_SPREAD, base.shape)
-                near = np.clip(base + spread, self._lower, self._upper)
-            elif attempt > 0 or self._samples:
+            restart = memory.restart(attempt, self._attempts)
+            if restart == "near_sample":
+                index = int(self._rng.integers(memory.sample_count()))
+                spread = self._rng.uniform(-self.RESTART_SPREAD, self.RESTART_SPREAD, self._lower.shape)
+                near = np.array(memory.perturbed(index, spread.tolist(), self._lower.tolist(), self._upper.tolist()))
+            elif restart == "uniform":
                 near = self._rng.uniform(self._lower, self._upper)
-            q = self.solver.solve(self.position, near, descend=self._drawn % 2 == 1)
+            q = self.solver.solve(self.position, near, descend=memory.descends())
             if q is None:
                 continue
             q = np.clip(q, self._lower, self._upper)
             self._distance.write(state, q)
-            is_new = all(np.linalg.norm(q - s) > 1e-9 for s in self._samples)
-            if self.distanceGoal(state) < self.getThreshold() and is_new and self._si.isValid(state):
+            if self.distanceGoal(state) < self.getThreshold() and memory.is_new(q.tolist()) and self._si.isValid(state):
                 found = q
                 break
-        self._drawn += 1
+        memory.record(None if found is None else found.tolist())
         if found is None:
-            self._failed += 1
             self._distance.write(state, self._upper + 1.0)
             return False
-        if len(self._samples) < self.KEPT_SAMPLES:
-            self._samples.append(found)
-        else:
-            self._samples[self._next_replaced % self.KEPT_SAMPLES] = found
-            self._next_replaced += 1
         return True
 
     @property
     def sample_statistics(self) -> tuple[int, int]:
         """Goal samples drawn so far and how many of them failed."""
-        return self._drawn, self._failed
+        return self._memory.statistics()
 
 
 class SceneValidityChecker(ob.StateValidityChecker):

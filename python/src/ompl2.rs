@@ -27,7 +27,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-use rmplan::clik::{ClikSampler, NullspaceSettings};
+use rmplan::clik::{ClikSampler, GoalMemory, GoalRestart, NullspaceSettings};
 use rmplan::collision::{CollisionChecker, ObstacleFilter};
 use rmplan::ffi::bridge::{ClikConfig, ObjectiveConfig};
 use rmplan::ffi::{clik_settings, objective_settings};
@@ -577,6 +577,73 @@ impl ClikSamplerCore {
     }
 }
 
+/// The memory of `rmplan.ompl.TipPositionGoal`: the core's `clik::GoalMemory`, which the C++
+/// `rmplan::TipPositionGoal` uses too (restarts, nullspace schedule, distinctness, kept samples, statistics); the
+/// random numbers stay Python's.
+#[pyclass(frozen, module = "rmplan._rmplan")]
+struct GoalMemoryCore {
+    memory: Mutex<GoalMemory>,
+}
+
+#[pymethods]
+impl GoalMemoryCore {
+    #[new]
+    fn new() -> GoalMemoryCore {
+        GoalMemoryCore { memory: Mutex::new(GoalMemory::default()) }
+    }
+
+    #[classattr]
+    const RESTART_SPREAD: f64 = GoalMemory::RESTART_SPREAD;
+    #[classattr]
+    const KEPT_SAMPLES: usize = GoalMemory::KEPT_SAMPLES;
+
+    /// Where attempt `attempt` of `attempts` restarts CLIK: "nearest", "near_sample" or "uniform".
+    fn restart(&self, attempt: u32, attempts: u32) -> &'static str {
+        match self.lock().restart(attempt, attempts) {
+            GoalRestart::Nearest => "nearest",
+            GoalRestart::NearEarlierSample => "near_sample",
+            GoalRestart::Uniform => "uniform",
+        }
+    }
+
+    fn sample_count(&self) -> usize {
+        self.lock().sample_count()
+    }
+
+    /// Earlier sample `index` moved by `offsets`, within `lower` and `upper`.
+    fn perturbed(&self, index: usize, offsets: Vec<f64>, lower: Vec<f64>, upper: Vec<f64>) -> PyResult<Vec<f64>> {
+        let mut out = vec![0.0; offsets.len()];
+        self.lock().perturbed(index, &offsets, &lower, &upper, &mut out).map_err(to_py_err)?;
+        Ok(out)
+    }
+
+    fn descends(&self) -> bool {
+        self.lock().descends()
+    }
+
+    fn is_new(&self, q: Vec<f64>) -> bool {
+        self.lock().is_new(&q)
+    }
+
+    /// The end of one goal sample: its state, or None where it failed.
+    #[pyo3(signature = (found=None))]
+    fn record(&self, found: Option<Vec<f64>>) {
+        self.lock().record(found.as_deref());
+    }
+
+    /// `(drawn, failed)`.
+    fn statistics(&self) -> (u64, u64) {
+        let [drawn, failed] = self.lock().statistics();
+        (drawn, failed)
+    }
+}
+
+impl GoalMemoryCore {
+    fn lock(&self) -> std::sync::MutexGuard<'_, GoalMemory> {
+        self.memory.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+}
+
 /// The tip's distance to a goal position, for `rmplan.ompl.TipPositionGoal`, and state conversions for it.
 #[pyclass(frozen, module = "rmplan._rmplan")]
 struct TipDistanceCore {
@@ -823,6 +890,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<ClikCore>()?;
     m.add_class::<ClikSamplerCore>()?;
     m.add_class::<TipDistanceCore>()?;
+    m.add_class::<GoalMemoryCore>()?;
     m.add_class::<SceneCore>()?;
     m.add_function(wrap_pyfunction!(set_state_sampler_allocator, m)?)?;
     m.add_function(wrap_pyfunction!(joint_space_bounds, m)?)?;
