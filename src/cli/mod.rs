@@ -3,10 +3,6 @@
 
 mod args;
 mod bench;
-mod bench_dm;
-mod bench_iso;
-mod bench_paper;
-mod bench_tasks;
 mod dataset;
 mod info;
 mod iso;

@@ -1,25 +1,30 @@
+//! The paper task's reports.
+//!
 //! `rmplan bench paper`: the paper's Table I, extended, from one command. Every planner (and each with
 //! `--refine`) on the paper task and two more cube pairs, RM along base x in the paper scene, plus maximising on the
 //! paper task; a Markdown and a CSV table, a JSON summary, and figures in the style of the paper's Figs. 3–4.
-//!
 //! A run that fails (no solution, no valid diffusion sample) is counted in the table, not fatal. Each `--refine`
 //! row refines the plan of the row above it (`planning::refine_plan`), so the pair differs only by the
 //! refinement.
+//!
+//! `rmplan bench` (`--tasks paper`): rrtstar against rrtstar-rm on the paper task over seeds (the paper's Table I
+//! measures), and the per-iteration cost of the RM objective against OMPL's path-length objective.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use super::plot_runs::{plot_runs, RunGroup};
+use crate::cli::plot::{plot_plan, PlotSeries};
+use crate::cli::plot_runs::{plot_runs, RunGroup};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::Vector3;
 use rmplan::objective::RmSense;
 use rmplan::output::Outputs;
-use rmplan::planning::task::{parse_point, PAPER_DIRECTION, PAPER_GOAL, PAPER_START};
-use rmplan::planning::{plan_in, refine_plan, Context, Plan, PlanSpec, Planner, Start};
+use rmplan::planning::task::{parse_point, PAPER_GOAL, PAPER_START};
+use rmplan::planning::{plan, plan_in, refine_plan, Context, ObjectiveKind, Plan, PlanSpec, Planner, Start};
 use rmplan::{Error, Result};
 use serde_json::json;
 
-use super::bench::stats;
+use super::common::{create_out_dir, machine, progress_bar, stage_json, stats, SceneTask, Stats};
+use super::experiment::{Experiment, Outcome, Runs};
 
 #[derive(Args, Debug)]
 pub struct PaperArgs {
@@ -38,6 +43,7 @@ pub struct PaperArgs {
 }
 
 const MAX_RUNS: u64 = 10_000;
+const FILES: [&str; 6] = ["table.md", "table.csv", "summary.json", "fig_rrt.png", "fig_dm.png", "fig_hybrid.png"];
 
 /// One row of the table: a planner, with or without refinement.
 #[derive(Clone, Copy)]
@@ -122,6 +128,16 @@ fn tasks() -> Result<Vec<Task>> {
     ])
 }
 
+/// What the experiment runs: one unrefined method on one task, with the refined method that refines its plans.
+struct Variant<'t> {
+    task: &'t Task,
+    plain: Method,
+    refined: Option<Method>,
+}
+
+/// One run's plan, and its refinement when the variant has a refined row.
+type Planned = (Plan, Option<Outcome<Plan>>);
+
 /// What one method achieved on one task.
 struct Row {
     task: &'static str,
@@ -132,6 +148,24 @@ struct Row {
 }
 
 pub fn run(args: &PaperArgs) -> Result<()> {
+    check_paper_args(args)?;
+    let mut outputs = Outputs::new();
+    for f in FILES {
+        let path = args.out.join(f);
+        outputs.declare(&path, path.extension().and_then(|e| e.to_str()).unwrap_or(""))?;
+    }
+    let tasks = tasks()?;
+    let t0 = std::time::Instant::now();
+    let rows = plan_rows(args, &tasks)?;
+    let elapsed = t0.elapsed().as_secs_f64();
+    write_tables(args, &rows, elapsed, &mut outputs)?;
+    draw_figures(args, tasks[0].name, &rows, &mut outputs)?;
+    outputs.commit()?;
+    println!("wrote {} ({})", args.out.display(), FILES.join(", "));
+    Ok(())
+}
+
+fn check_paper_args(args: &PaperArgs) -> Result<()> {
     if !(1..=MAX_RUNS).contains(&args.runs) {
         return Err(Error::Invalid(format!("--runs must be between 1 and {MAX_RUNS}, got {}", args.runs)));
     }
@@ -141,62 +175,93 @@ pub fn run(args: &PaperArgs) -> Result<()> {
     if !args.scene.is_file() {
         return Err(Error::Io { path: args.scene.clone(), reason: "no such file".into() });
     }
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| Error::Io { path: args.out.clone(), reason: format!("cannot create the directory: {e}") })?;
-    let files = ["table.md", "table.csv", "summary.json", "fig_rrt.png", "fig_dm.png", "fig_hybrid.png"];
-    let mut outputs = Outputs::new();
-    for f in files {
-        let path = args.out.join(f);
-        outputs.declare(&path, path.extension().and_then(|e| e.to_str()).unwrap_or(""))?;
+    create_out_dir(&args.out)
+}
+
+/// Every method on every task for seeds 1..=`runs`, as table rows in the order of the tasks and their methods.
+fn plan_rows(args: &PaperArgs, tasks: &[Task]) -> Result<Vec<Row>> {
+    let variants: Vec<Variant> = tasks
+        .iter()
+        .flat_map(|task| {
+            task.methods.iter().filter(|m| !m.refine).map(move |&plain| Variant {
+                task,
+                plain,
+                refined: task.methods.iter().find(|m| m.refine && m.planner == plain.planner).copied(),
+            })
+        })
+        .collect();
+    let bar = progress_bar(variants.len() as u64 * args.runs, 32);
+    let runs = Experiment::new(&variants, args.runs)
+        .before_each_variant(|v: &Variant| {
+            bar.set_message(format!("{}: {}", short(v.task.name), v.plain.planner.name()))
+        })
+        .run(|variant, seed| {
+            let planned = plan_and_refine(args, variant, seed);
+            bar.inc(1);
+            Ok(planned)
+        })?;
+    bar.finish_and_clear();
+    Ok(runs.into_iter().flat_map(rows_of).collect())
+}
+
+/// One run. Both the plan and the refinement load one context.
+fn plan_and_refine(args: &PaperArgs, variant: &Variant, seed: u64) -> Outcome<Planned> {
+    let spec = spec_for(args, variant.task, variant.plain.planner, seed);
+    let ctx = spec.context_spec().and_then(|c| Context::load(&c)).map_err(|e| e.to_string())?;
+    let plan = plan_in(&ctx, &spec).map_err(|e| e.to_string())?;
+    let refined = variant.refined.map(|_| refine_plan(&ctx, &spec, &plan).map_err(|e| e.to_string()));
+    Ok((plan, refined))
+}
+
+fn spec_for(args: &PaperArgs, task: &Task, planner: Planner, seed: u64) -> PlanSpec {
+    let scene_task = SceneTask {
+        start: task.start.clone(),
+        goal: task.goal,
+        maximize: task.sense == RmSense::Maximize,
+        ..SceneTask::paper(&args.robot, &args.scene)
+    };
+    let mut spec = scene_task.spec(planner, seed);
+    // Table I compares the source paper's methods: its RRT*-RM has no line seed (rrtstar-rm has none when
+    // maximising anyway).
+    if planner == Planner::RrtStarRm && task.sense == RmSense::Minimize {
+        spec.options.line_seed = false;
     }
-    let tasks = tasks()?;
-    let total: u64 =
-        tasks.iter().map(|t| t.methods.iter().filter(|m| !m.refine).count() as u64).sum::<u64>() * args.runs;
-    let bar = ProgressBar::new(total).with_style(
-        ProgressStyle::with_template("{msg:32} [{bar:40}] {pos}/{len} plans, {elapsed} (eta {eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    let t0 = std::time::Instant::now();
-    let mut rows: Vec<Row> = Vec::new();
-    for task in &tasks {
-        for method in task.methods.iter().filter(|m| !m.refine) {
-            bar.set_message(format!("{}: {}", short(task.name), method.planner.name()));
-            let refined_method = task.methods.iter().find(|m| m.refine && m.planner == method.planner);
-            let mut plain = Row::new(task.name, method);
-            let mut refined = refined_method.map(|m| Row::new(task.name, m));
-            for seed in 1..=args.runs {
-                let spec = spec_for(args, task, method.planner, seed);
-                let planned = spec.context_spec().and_then(|c| Context::load(&c)).and_then(|ctx| {
-                    let p = plan_in(&ctx, &spec)?;
-                    let refined_plan = refined.is_some().then(|| refine_plan(&ctx, &spec, &p));
-                    Ok((p, refined_plan))
-                });
-                match planned {
-                    Ok((p, refined_plan)) => {
-                        if let (Some(row), Some(refined_plan)) = (refined.as_mut(), refined_plan) {
-                            match refined_plan {
-                                Ok(r) => row.plans.push(r),
-                                Err(e) => row.failures.push(e.to_string()),
-                            }
-                        }
-                        plain.plans.push(p);
-                    }
-                    Err(e) => {
-                        plain.failures.push(e.to_string());
-                        if let Some(row) = refined.as_mut() {
-                            row.failures.push(format!("no plan to refine: {e}"));
-                        }
+    spec
+}
+
+/// The unrefined row of a variant and, if it has one, the refined row; a run without a plan fails in both.
+fn rows_of(runs: Runs<Variant, Planned>) -> Vec<Row> {
+    let variant = runs.variant;
+    let mut plain = Row::new(variant.task.name, &variant.plain);
+    let mut refined = variant.refined.map(|m| Row::new(variant.task.name, &m));
+    for record in runs.records {
+        match record.outcome {
+            Ok((p, refined_plan)) => {
+                if let (Some(row), Some(refined_plan)) = (refined.as_mut(), refined_plan) {
+                    match refined_plan {
+                        Ok(r) => row.plans.push(r),
+                        Err(e) => row.failures.push(e),
                     }
                 }
-                bar.inc(1);
+                plain.plans.push(p);
             }
-            rows.push(plain);
-            rows.extend(refined);
+            Err(e) => {
+                if let Some(row) = refined.as_mut() {
+                    row.failures.push(format!("no plan to refine: {e}"));
+                }
+                plain.failures.push(e);
+            }
         }
     }
-    bar.finish_and_clear();
-    let elapsed = t0.elapsed().as_secs_f64();
+    std::iter::once(plain).chain(refined).collect()
+}
 
+fn short(name: &str) -> &str {
+    name.split(" (").next().unwrap_or(name)
+}
+
+/// table.md (also printed), table.csv and summary.json.
+fn write_tables(args: &PaperArgs, rows: &[Row], elapsed: f64, outputs: &mut Outputs) -> Result<()> {
     let header = format!(
         "rmplan bench paper --runs {} ({} runs per method and task, {:.0} s in all); {}; RM along base x (kg), \
          48 waypoints",
@@ -205,20 +270,21 @@ pub fn run(args: &PaperArgs) -> Result<()> {
         elapsed,
         machine()
     );
-    let markdown = markdown_table(&header, &rows);
+    let markdown = markdown_table(&header, rows);
     print!("{markdown}");
     outputs.stage(&args.out.join("table.md"), markdown.as_bytes())?;
-    outputs.stage(&args.out.join("table.csv"), csv_table(&rows).as_bytes())?;
+    outputs.stage(&args.out.join("table.csv"), csv_table(rows).as_bytes())?;
     let summary = json!({
         "command": format!("rmplan bench paper --runs {}", args.runs),
         "machine": machine(),
         "elapsed_s": elapsed,
         "rows": rows.iter().map(|r| r.summary()).collect::<Vec<_>>(),
     });
-    let text = serde_json::to_string_pretty(&summary).map_err(|e| Error::Invalid(e.to_string()))? + "\n";
-    outputs.stage(&args.out.join("summary.json"), text.as_bytes())?;
+    stage_json(outputs, &args.out.join("summary.json"), &summary)
+}
 
-    let paper = tasks[0].name;
+/// The figures of the paper task's runs, in the style of the paper's Figs. 3–4.
+fn draw_figures(args: &PaperArgs, paper: &str, rows: &[Row], outputs: &mut Outputs) -> Result<()> {
     let find = |method: &str| rows.iter().find(|r| r.task == paper && r.method == method);
     let figures = [
         ("fig_rrt.png", "RRT* (baseline) and RRT*-RM, paper task", vec!["rrtstar", "rrtstar-rm"]),
@@ -241,41 +307,7 @@ pub fn run(args: &PaperArgs) -> Result<()> {
         }
         outputs.stage_with(&args.out.join(file), |tmp| plot_runs(tmp, title, &groups, PAPER_GOAL))?;
     }
-    outputs.commit()?;
-    println!("wrote {} ({})", args.out.display(), files.join(", "));
     Ok(())
-}
-
-fn short(name: &str) -> &str {
-    name.split(" (").next().unwrap_or(name)
-}
-
-fn spec_for(args: &PaperArgs, task: &Task, planner: Planner, seed: u64) -> PlanSpec {
-    let mut spec = PlanSpec::new(&args.robot, task.start.clone(), task.goal, Vector3::from(PAPER_DIRECTION));
-    spec.options.planner = Some(planner);
-    spec.options.maximize = task.sense == RmSense::Maximize;
-    spec.options.scene = Some(args.scene.clone());
-    spec.options.seed = planner.has_randomness().then_some(seed);
-    // Table I compares the source paper's methods: its RRT*-RM has no line seed (rrtstar-rm has none when
-    // maximising anyway).
-    if planner == Planner::RrtStarRm && task.sense == RmSense::Minimize {
-        spec.options.line_seed = false;
-    }
-    spec
-}
-
-/// The CPU and its core count, for the table's header.
-pub(super) fn machine() -> String {
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("model name"))
-                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into());
-    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
-    format!("{cpu}, {cores} cores")
 }
 
 impl Row {
@@ -316,15 +348,15 @@ impl Row {
 
 /// The statistics of one row's successful runs.
 struct Figures {
-    waypoint: super::bench::Stats,
-    cumulative: super::bench::Stats,
+    waypoint: Stats,
+    cumulative: Stats,
     /// Mean cumulative RM over the baseline row's, minus 1.
     change: Option<f64>,
     last_five: f64,
-    goal: super::bench::Stats,
+    goal: Stats,
     jerk: f64,
     duration: f64,
-    time: super::bench::Stats,
+    time: Stats,
     /// The largest speed or acceleration ratio of any run.
     limit: f64,
 }
@@ -443,4 +475,118 @@ fn csv_table(rows: &[Row]) -> String {
         );
     }
     out
+}
+
+// `rmplan bench --tasks paper`.
+
+/// What `rmplan bench --tasks paper` runs: rrtstar and rrtstar-rm on `task` for seeds 1..=`seeds`, then the
+/// objectives' cost over `objective_iterations` RRT* iterations.
+pub struct SeedTable {
+    pub task: SceneTask,
+    pub seeds: u64,
+    pub objective_iterations: u64,
+    pub json: Option<PathBuf>,
+    pub plot: Option<PathBuf>,
+}
+
+const SEED_TABLE_PLANNERS: [Planner; 2] = [Planner::RrtStar, Planner::RrtStarRm];
+
+/// Any failed plan ends this benchmark.
+pub fn run_seed_table(table: &SeedTable, mut outputs: Outputs) -> Result<()> {
+    let mut report = serde_json::Map::new();
+    let runs = compare_planners(table, &mut report)?;
+    let cumulative_mean =
+        |r: &Runs<Planner, Plan>| stats(&r.results().map(|p| p.cumulative_rm).collect::<Vec<_>>()).mean;
+    let reduction = 1.0 - cumulative_mean(&runs[1]) / cumulative_mean(&runs[0]);
+    if let Some(png) = &table.plot {
+        draw_seed_one(png, &runs, &mut outputs)?;
+    }
+    println!("rrtstar-rm reduces the mean cumulative RM by {:.1}% against rrtstar", 100.0 * reduction);
+    report.insert("cumulative_rm_reduction".into(), json!(reduction));
+    objective_cost(table, &mut report)?;
+    if let Some(path) = &table.json {
+        stage_json(&mut outputs, path, &serde_json::Value::Object(report))?;
+    }
+    outputs.commit()
+}
+
+/// The Table I measures of rrtstar and rrtstar-rm, one printed row and one report entry per planner.
+fn compare_planners(
+    table: &SeedTable,
+    report: &mut serde_json::Map<String, serde_json::Value>,
+) -> Result<Vec<Runs<'static, Planner, Plan>>> {
+    let time = table.task.time.unwrap_or_else(|| Planner::RrtStar.default_time());
+    println!("paper task, {} seeds, {} s each (RM along x, kg)", table.seeds, time);
+    println!("| planner | RM per waypoint mean ± std (min, max) | cumulative RM mean ± std (min, max) | max goal error | planning time mean (max) | first solution mean (max) | iterations mean |");
+    println!("|---|---|---|---|---|---|---|");
+    Experiment::new(&SEED_TABLE_PLANNERS, table.seeds)
+        .after_each_variant(|runs: &Runs<Planner, Plan>| report_planner(runs, report))
+        .run(|&planner, seed| plan(&table.task.spec(planner, seed)).map(Ok))
+}
+
+fn report_planner(runs: &Runs<Planner, Plan>, report: &mut serde_json::Map<String, serde_json::Value>) {
+    let planner = runs.variant;
+    let plans: Vec<&Plan> = runs.results().collect();
+    let pick = |f: &dyn Fn(&Plan) -> f64| plans.iter().map(|p| f(p)).collect::<Vec<f64>>();
+    let cumulative = pick(&|p| p.cumulative_rm);
+    let waypoint_rm: Vec<f64> = plans.iter().flat_map(|p| p.rm.iter().copied()).collect();
+    let goal = pick(&|p| p.goal_error_m);
+    let time = pick(&|p| p.planning_time_s);
+    let first = pick(&|p| p.first_solution_time_s.unwrap_or(f64::NAN));
+    let iterations = pick(&|p| p.iterations as f64);
+    let (c, w, t, f, it) = (stats(&cumulative), stats(&waypoint_rm), stats(&time), stats(&first), stats(&iterations));
+    let max_goal = goal.iter().copied().fold(0.0, f64::max);
+    println!(
+        "| {} | {:.3} ± {:.3} ({:.3}, {:.3}) | {:.2} ± {:.2} ({:.2}, {:.2}) | {:.2} mm | {:.3} s ({:.3}) | {:.3} s ({:.3}) | {:.0} |",
+        planner.name(), w.mean, w.std, w.min, w.max, c.mean, c.std, c.min, c.max, max_goal * 1000.0,
+        t.mean, t.max, f.mean, f.max, it.mean
+    );
+    report.insert(
+        planner.name().into(),
+        json!({"cumulative_rm": cumulative, "goal_error_m": goal, "planning_time_s": time,
+               "first_solution_time_s": first, "iterations": iterations,
+               "waypoint_rm_mean": w.mean, "waypoint_rm_std": w.std}),
+    );
+}
+
+/// Both planners' seed-1 plans in one figure, like the paper's Fig. 3.
+fn draw_seed_one(png: &Path, runs: &[Runs<Planner, Plan>], outputs: &mut Outputs) -> Result<()> {
+    let series: Vec<PlotSeries> = runs
+        .iter()
+        .filter_map(|r| r.results().next())
+        .map(|p| PlotSeries { label: p.planner, tip_positions: &p.tip_positions, rm: &p.rm })
+        .collect();
+    outputs.stage_with(png, |tmp| plot_plan(tmp, "paper task (seed 1): RM along base x", &series, Some(PAPER_GOAL)))
+}
+
+/// Per-iteration cost: the same RRT* (plain CLIK sampler) for a fixed number of iterations, seeds 1..=5.
+fn objective_cost(table: &SeedTable, report: &mut serde_json::Map<String, serde_json::Value>) -> Result<()> {
+    println!(
+        "\nper-iteration cost over {} RRT* iterations (rrtstar sampler, paper task, seeds 1..=5)",
+        table.objective_iterations
+    );
+    println!("| objective | µs per iteration mean (min, max) |");
+    println!("|---|---|");
+    let objectives = [
+        ("ReflectedMassObjective", ObjectiveKind::ReflectedMass),
+        ("PathLengthOptimizationObjective", ObjectiveKind::JointPathLength),
+    ];
+    // The iteration count sets the work; the time only caps it.
+    let capped = SceneTask { time: Some(60.0), ..table.task.clone() };
+    Experiment::new(&objectives, 5)
+        .after_each_variant(|runs: &Runs<(&str, ObjectiveKind), f64>| {
+            let (name, _) = runs.variant;
+            let per_iteration: Vec<f64> = runs.results().copied().collect();
+            let s = stats(&per_iteration);
+            println!("| {name} | {:.1} ({:.1}, {:.1}) |", s.mean, s.min, s.max);
+            report.insert(format!("us_per_iteration_{name}"), json!(per_iteration));
+        })
+        .run(|&(_, objective), seed| {
+            let mut spec = capped.spec(Planner::RrtStar, seed);
+            spec.options.objective = objective;
+            spec.options.iterations = Some(table.objective_iterations);
+            let p = plan(&spec)?;
+            Ok(Ok(1e6 * p.planning_time_s / p.iterations as f64))
+        })?;
+    Ok(())
 }
