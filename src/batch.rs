@@ -87,7 +87,7 @@ pub fn tip_pose_batch(model: &RobotModel, configurations: &[f64]) -> Result<Vec<
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::robot::ChainSpec;
+    use crate::urdf::ChainSpec;
 
     #[test]
     fn batch_equals_one_by_one() {

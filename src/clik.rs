@@ -379,7 +379,7 @@ impl ClikSampler {
 mod tests {
     use super::*;
     use crate::reflected_mass::reflected_mass;
-    use crate::robot::ChainSpec;
+    use crate::urdf::ChainSpec;
 
     fn ur5() -> Arc<RobotModel> {
         Arc::new(

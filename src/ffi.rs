@@ -16,8 +16,9 @@ use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, tip_pose};
 use crate::objective::{ObjectiveSettings, RmNormalization, RmObjective, RmSense};
 use crate::reflected_mass::{reflected_mass, unit_direction, RmOptions};
-use crate::robot::{BodyPoint, ChainSpec, RobotModel};
+use crate::robot::{BodyPoint, RobotModel};
 use crate::scene::{robot_shapes, RobotShape, SceneFile, SceneObject, Shape};
+use crate::urdf::ChainSpec;
 use crate::workspace::Workspace;
 
 #[cxx::bridge(namespace = "rmplan::ffi")]

@@ -30,6 +30,7 @@ pub mod robot;
 pub mod scene;
 pub mod spatial;
 pub mod trajectory;
+pub mod urdf;
 mod workspace;
 
 pub use error::{Error, Result};
@@ -37,5 +38,6 @@ pub use reflected_mass::{
     inverse_linear_inertia, reflected_mass, reflected_mass_gradient, unit_direction, worst_case, ReflectedMass,
     RmOptions, WorstCase, DEFAULT_RM_CAP_KG,
 };
-pub use robot::{BodyPoint, ChainSpec, Joint, JointKind, Payload, RobotModel};
+pub use robot::{BodyPoint, Joint, JointKind, Payload, RobotModel};
+pub use urdf::ChainSpec;
 pub use workspace::Workspace;

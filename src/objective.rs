@@ -387,7 +387,7 @@ impl RmObjective {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::robot::ChainSpec;
+    use crate::urdf::ChainSpec;
 
     fn objective(sense: RmSense, beta: f64) -> RmObjective {
         let model = Arc::new(

@@ -228,7 +228,7 @@ pub fn worst_case(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::robot::ChainSpec;
+    use crate::urdf::ChainSpec;
 
     fn ur5() -> RobotModel {
         RobotModel::from_urdf_file(concat!(env!("CARGO_MANIFEST_DIR"), "/robots/ur5.urdf"), &ChainSpec::default())

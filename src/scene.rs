@@ -249,7 +249,7 @@ pub fn robot_shapes(
         None if default.exists() => from_file(&default),
         None => match parsed {
             Some(robot) => urdf_collision_shapes(robot, model),
-            None => urdf_collision_shapes(&crate::robot::parse_urdf_file(urdf)?, model),
+            None => urdf_collision_shapes(&crate::urdf::parse_urdf_file(urdf)?, model),
         },
     }
 }
@@ -257,7 +257,7 @@ pub fn robot_shapes(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::robot::ChainSpec;
+    use crate::urdf::ChainSpec;
 
     #[test]
     fn shipped_ur5_files_parse() {
@@ -267,7 +267,7 @@ mod tests {
         assert_eq!(shapes.len(), 6, "the shipped collision file: one capsule per moving body");
         assert!(shapes.iter().all(|s| s.shape == Shape::Capsule));
         // The UR5 URDF itself only has meshes.
-        assert!(urdf_collision_shapes(&crate::robot::parse_urdf_file(&dir.join("ur5.urdf")).unwrap(), &model)
+        assert!(urdf_collision_shapes(&crate::urdf::parse_urdf_file(&dir.join("ur5.urdf")).unwrap(), &model)
             .unwrap()
             .is_empty());
         let scene = SceneFile::read(&dir.join("ur5_paper_scene.json")).unwrap();

@@ -41,7 +41,8 @@ use crate::collision::{CollisionChecker, ObstacleFilter};
 use crate::error::{Error, Result};
 use crate::iso9283::iso_cube_point;
 use crate::kinematics::{forward_kinematics, point_position, tip_pose};
-use crate::robot::{ChainSpec, JointKind, RobotModel};
+use crate::robot::{JointKind, RobotModel};
+use crate::urdf::ChainSpec;
 use crate::workspace::Workspace;
 
 pub const FORMAT: &str = "rmplan-trajectories-1";

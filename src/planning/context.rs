@@ -8,8 +8,9 @@ use std::sync::Arc;
 use crate::collision::{CollisionChecker, ShapeSource};
 use crate::error::Result;
 use crate::planning::post::timing::TimingLimits;
-use crate::robot::{parse_urdf_file, ChainSpec, Payload, RobotModel};
+use crate::robot::{Payload, RobotModel};
 use crate::scene::SceneFile;
+use crate::urdf::{parse_urdf_file, ChainSpec};
 
 /// Where a request's robot and scene come from.
 #[derive(Clone, Debug, Default)]

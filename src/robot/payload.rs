@@ -73,7 +73,7 @@ impl RobotModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::robot::ChainSpec;
+    use crate::urdf::ChainSpec;
 
     #[test]
     fn payload_adds_mass_at_the_tip_and_bad_values_are_refused() {

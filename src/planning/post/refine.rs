@@ -685,7 +685,7 @@ mod tests {
     use crate::metrics::limit_ratios;
     use crate::planning::context::timing_limits;
     use crate::planning::post::timing::smooth_and_time;
-    use crate::robot::ChainSpec;
+    use crate::urdf::ChainSpec;
 
     fn ur5() -> RobotModel {
         RobotModel::from_urdf_file(concat!(env!("CARGO_MANIFEST_DIR"), "/robots/ur5.urdf"), &ChainSpec::default())

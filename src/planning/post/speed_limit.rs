@@ -527,7 +527,7 @@ mod tests {
     use super::*;
     use crate::planning::context::timing_limits;
     use crate::planning::post::timing::smooth;
-    use crate::robot::ChainSpec;
+    use crate::urdf::ChainSpec;
 
     fn ur5() -> RobotModel {
         RobotModel::from_urdf_file(concat!(env!("CARGO_MANIFEST_DIR"), "/robots/ur5.urdf"), &ChainSpec::default())

@@ -1,13 +1,13 @@
-//! Building a [`RobotModel`] from a URDF (via `urdf-rs`): chain selection, fixed-joint merging and locking of
-//! side branches.
+//! The URDF parser (as Pinocchio's `parsers/urdf`): a [`RobotModel`] from a URDF via `urdf-rs` — chain selection,
+//! fixed-joint merging and locking of side branches, and the load-time check that the chain moves mass.
 
 use std::collections::HashMap;
 use std::path::Path;
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::model::{Joint, JointKind, LinkFrame, RobotModel};
 use crate::error::{Error, Result};
+use crate::robot::{Joint, JointKind, LinkFrame, RobotModel};
 use crate::spatial::{rotation_from_rpy, BodyInertia};
 
 /// Position limits beyond this (rad or m) are not a real joint's: they would make the planner's space useless.
