@@ -17,7 +17,7 @@ mod robot;
 /// found nothing `RuntimeError`, every other bad input `ValueError`.
 pub(crate) fn to_py_err(error: rmplan::Error) -> PyErr {
     use rmplan::Error;
-    let message = keyword_spelling(&error.to_string());
+    let message = rmplan::planning::options::keyword_spelling(&error.to_string());
     match &error {
         Error::UrdfRead { path, .. } | Error::Io { path, .. } if !path.exists() => {
             PyFileNotFoundError::new_err(message)
@@ -25,29 +25,6 @@ pub(crate) fn to_py_err(error: rmplan::Error) -> PyErr {
         Error::Invalid(text) if text.starts_with("no solution") => PyRuntimeError::new_err(message),
         _ => PyValueError::new_err(message),
     }
-}
-
-/// A core message with the command line's flags in keyword spelling: `--goal-tolerance` → `goal_tolerance`,
-/// `--no-line-seed` → `line_seed=False` (the core names options as the command line does).
-fn keyword_spelling(message: &str) -> String {
-    let mut out = String::with_capacity(message.len());
-    let mut rest = message;
-    while let Some(at) = rest.find("--") {
-        let (before, flag) = rest.split_at(at);
-        out.push_str(before);
-        let name_len = flag[2..]
-            .find(|c: char| !(c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-'))
-            .unwrap_or(flag.len() - 2);
-        let name = &flag[2..2 + name_len];
-        match name {
-            "" => out.push_str("--"),
-            "no-line-seed" => out.push_str("line_seed=False"),
-            _ => out.push_str(&name.replace('-', "_")),
-        }
-        rest = &flag[2 + name_len..];
-    }
-    out.push_str(rest);
-    out
 }
 
 /// `FileNotFoundError` unless `path` exists (checked before the core reads it, so the message names the path).
@@ -95,19 +72,6 @@ pub(crate) fn vector3(value: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; 3]
         return Err(PyValueError::new_err(format!("{what} must be finite")));
     }
     Ok([values[0], values[1], values[2]])
-}
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn flags_are_spelled_as_keywords() {
-        assert_eq!(super::keyword_spelling("--time is a setting of x"), "time is a setting of x");
-        assert_eq!(
-            super::keyword_spelling("use --no-line-seed or --rm-guidance."),
-            "use line_seed=False or rm_guidance."
-        );
-        assert_eq!(super::keyword_spelling("a -- b"), "a -- b");
-    }
 }
 
 #[pymodule]

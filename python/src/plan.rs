@@ -63,13 +63,16 @@ fn to_json(value: &Bound<'_, PyAny>, key: &str) -> PyResult<serde_json::Value> {
         };
     }
     if let Ok(f) = value.cast::<PyFloat>() {
-        return Ok(serde_json::Number::from_f64(f.value()).map_or(Value::Null, Value::Number)).and_then(|v| {
-            if v.is_null() {
-                Err(PyValueError::new_err(format!("{key} must be finite")))
-            } else {
-                Ok(v)
-            }
-        });
+        // JSON has no infinity: ±inf becomes the largest finite number, which every option reads as such (a time
+        // from `PlanConfig::UNLIMITED_TIME` on is no time limit, as `--time inf` on the command line).
+        let v = match f.value() {
+            v if v == f64::INFINITY => f64::MAX,
+            v if v == f64::NEG_INFINITY => f64::MIN,
+            v => v,
+        };
+        return serde_json::Number::from_f64(v)
+            .map(Value::Number)
+            .ok_or_else(|| PyValueError::new_err(format!("{key} must be a number, got nan")));
     }
     if let Ok(text) = value.cast::<PyString>() {
         return Ok(Value::String(text.to_str()?.to_string()));

@@ -197,3 +197,12 @@ def test_hybrid_plans_from_python(ur5):
     assert planned["hybrid"]["chosen"] in ("rrt", "seed")
     assert planned["cumulative_rm"] <= planned["hybrid"]["best_seed_cumulative_rm"] + 1e-9
     assert planned["goal_error_m"] <= 0.005
+
+
+def test_infinite_time_is_no_time_limit_and_nan_is_refused(ur5):
+    # As `--time inf` on the command line: the iteration budget alone ends planning.
+    plan = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], scene=PAPER_SCENE, time=float("inf"), iterations=300,
+                       runs=1, line_seed=False)
+    assert plan["iterations"] == 300
+    with pytest.raises(ValueError, match="beta must be a number, got nan"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], beta=float("nan"))

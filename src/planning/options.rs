@@ -755,9 +755,39 @@ impl PlanOptions {
     }
 }
 
+/// A core message with the command line's flags in keyword spelling: `--goal-tolerance` → `goal_tolerance`,
+/// `--no-line-seed` → `line_seed=False` (the core's messages name options as the command line does; Python says them as its keyword arguments).
+pub fn keyword_spelling(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    while let Some(at) = rest.find("--") {
+        let (before, flag) = rest.split_at(at);
+        out.push_str(before);
+        let name_len = flag[2..]
+            .find(|c: char| !(c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-'))
+            .unwrap_or(flag.len() - 2);
+        let name = &flag[2..2 + name_len];
+        match name {
+            "" => out.push_str("--"),
+            "no-line-seed" => out.push_str("line_seed=False"),
+            _ => out.push_str(&name.replace('-', "_")),
+        }
+        rest = &flag[2 + name_len..];
+    }
+    out.push_str(rest);
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn flags_are_spelled_as_keywords() {
+        assert_eq!(keyword_spelling("--time is a setting of x"), "time is a setting of x");
+        assert_eq!(keyword_spelling("use --no-line-seed or --rm-guidance."), "use line_seed=False or rm_guidance.");
+        assert_eq!(keyword_spelling("a -- b"), "a -- b");
+    }
 
     const IK_TOLERANCE: f64 = 1e-4;
 
