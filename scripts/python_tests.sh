@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The Python package's tests (python/tests/, pytest) in a virtual environment of their own (target/pyenv, made
 # here): maturin, pytest, numpy and PyPI ompl 2.0.1, then the package built from source with `pip install
-# ./python`. The package's Rust build shares the core's target directory; pyo3 and numpy turn on a few more
-# features of shared crates, so cargo compiles the core (and burn) once more there, but only once.
+# ./python`. The package is a member of the core's workspace and shares its target directory; the core names the
+# features pyo3 and numpy turn on, so this build compiles only the core crate (without its `cli` feature, as the
+# C++ archive of scripts/cpp_tests.sh), pyo3 and the package, and reuses every other compiled crate.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 root="$(pwd)"
