@@ -1,8 +1,9 @@
 //! rmplan: reflected-mass-aware motion planning for robot arms.
 //!
-//! Layers, each with one home: [`robot`] (the read-only chain model from a URDF) → [`kinematics`] and [`crba`]
+//! Layers, each with one home: [`robot`] (the read-only chain model) → [`kinematics`] and [`crba`]
 //! (forward kinematics, Jacobians, mass matrix, written into a reusable [`Workspace`]) → [`reflected_mass`](mod@reflected_mass)
-//! (RM, its closed-form gradient, worst-case direction) → [`batch`] and [`iso15066`] → [`objective`] and [`clik`]
+//! (RM, its closed-form gradient, worst-case direction) → [`urdf`] (the model from a URDF) → [`batch`] and
+//! [`iso15066`] → [`objective`] and [`clik`]
 //! (the RM cost and the CLIK solver/sampler) → [`scene`] (scene and collision files) → [`ffi`] (the cxx bridge to
 //! the C++ OMPL/FCL shim) → [`collision`] (the FCL world of a request) → [`diffusion`] (the model, which knows
 //! nothing of planning) → [`planning`] (the pipeline: context, planners, post-processing, evaluation).
