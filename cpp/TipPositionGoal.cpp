@@ -15,10 +15,6 @@ namespace rmplan
         {
             return state->as<ompl::base::RealVectorStateSpace::StateType>()->values;
         }
-
-        /// Half-width (rad or m per joint) of the perturbation that restarts CLIK near an earlier goal sample
-        /// (`clik::GoalMemory::RESTART_SPREAD`).
-        constexpr double kRestartSpread = 0.3;
     }  // namespace
 
     struct TipPositionGoal::Memory
@@ -85,8 +81,9 @@ namespace rmplan
                 case 1:
                 {
                     const auto index = rng_.uniformInt(0, static_cast<int>(memory.sample_count()) - 1);
+                    const double spread = ffi::goal_restart_spread();
                     for (std::size_t k = 0; k < n; ++k)
-                        offsets[k] = rng_.uniformReal(-kRestartSpread, kRestartSpread);
+                        offsets[k] = rng_.uniformReal(-spread, spread);
                     callRust([&] {
                         memory.perturbed(static_cast<std::size_t>(index), slice(offsets.data(), n),
                                          slice(bounds.low.data(), n), slice(bounds.high.data(), n),

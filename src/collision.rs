@@ -84,10 +84,6 @@ impl CollisionChecker {
         Self::from_objects(Arc::new(model.clone()), &shapes, &objects, &source, self_collision)
     }
 
-    pub fn model(&self) -> &Arc<RobotModel> {
-        &self.model
-    }
-
     /// The C++ world, for the RRT* session that plans in it.
     pub fn world(&self) -> &bridge::CollisionChecker {
         &self.inner

@@ -132,6 +132,8 @@ pub mod bridge {
         /// The memory of a tip-goal sampler (`clik::GoalMemory`).
         type GoalMemoryHandle;
         fn new_goal_memory() -> Box<GoalMemoryHandle>;
+        /// Half-width of the perturbation that restarts CLIK near an earlier goal sample (rad or m per joint).
+        fn goal_restart_spread() -> f64;
         /// Where attempt `attempt` of `attempts` restarts CLIK: 0 the nearest known configuration, 1 a perturbed
         /// earlier sample, 2 a random configuration.
         fn restart(self: &GoalMemoryHandle, attempt: u32, attempts: u32) -> u8;
@@ -266,6 +268,10 @@ fn clik_sample_descends(drawn: u64) -> bool {
 
 /// The goal sampler's memory as C++ sees it.
 pub struct GoalMemoryHandle(GoalMemory);
+
+fn goal_restart_spread() -> f64 {
+    GoalMemory::RESTART_SPREAD
+}
 
 fn new_goal_memory() -> Box<GoalMemoryHandle> {
     Box::new(GoalMemoryHandle(GoalMemory::default()))

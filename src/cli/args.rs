@@ -44,20 +44,11 @@ impl RobotArgs {
 pub struct Numbers(pub Vec<f64>);
 
 pub fn parse_numbers(text: &str) -> std::result::Result<Numbers, String> {
-    text.split(',')
-        .map(|part| {
-            let part = part.trim();
-            part.parse::<f64>().map_err(|_| format!("'{part}' is not a number (expected a comma-separated list)"))
-        })
-        .collect::<std::result::Result<Vec<_>, _>>()
-        .map(Numbers)
+    rmplan::planning::options::parse_numbers(text).map(Numbers)
 }
 
 /// A comma-separated 3-vector.
-pub fn parse_vector3(text: &str) -> std::result::Result<[f64; 3], String> {
-    let Numbers(v) = parse_numbers(text)?;
-    <[f64; 3]>::try_from(v.as_slice()).map_err(|_| format!("expected 3 comma-separated numbers, got {}", v.len()))
-}
+pub use rmplan::planning::options::parse_vector3;
 
 #[cfg(test)]
 mod tests {

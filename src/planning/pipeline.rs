@@ -12,9 +12,8 @@ use crate::planning::context::{Context, ContextSpec};
 use crate::planning::evaluate::{evaluate, set_trajectory, Origin, Plan};
 use crate::planning::options::{PlanConfig, PlanOptions};
 use crate::planning::planner::{self, Solution};
-use crate::planning::post::refine::{refine, RefineSettings};
-use crate::planning::post::speed_limit::{time_with_speed_limit, SpeedLimit, SpeedProfile};
-use crate::planning::post::timing::{smooth, TimedTrajectory};
+use crate::planning::post::speed_limit::{SpeedLimit, SpeedProfile};
+use crate::planning::post::timing::TimedTrajectory;
 use crate::planning::post::{self as post_stages, chain};
 use crate::planning::select::select;
 use crate::planning::start;
@@ -66,8 +65,8 @@ impl PlanSpec {
         })
     }
 
-    /// The options checked against the robot, and the task.
-    fn configure(&self, ctx: &Context) -> Result<(PlanConfig, Task)> {
+    /// The options checked against the robot and the task's inputs.
+    fn config(&self, ctx: &Context) -> Result<PlanConfig> {
         let config = self.options.resolve(ClikSettings::new(&ctx.model).tolerance)?;
         if !config.planner.runs_rrt() && !self.seed_paths.is_empty() {
             return Err(Error::Invalid(format!(
@@ -78,16 +77,20 @@ impl PlanSpec {
         if !self.goal_position.iter().all(|v| v.is_finite()) {
             return Err(Error::Invalid("goal position must be finite".into()));
         }
-        let task = Task {
-            start_candidates: start::candidates(&ctx.model, &self.start)?,
+        Ok(config)
+    }
+
+    /// The task under `config`, starting from one of `start_candidates`.
+    fn task(&self, config: &PlanConfig, start_candidates: Vec<Vec<f64>>) -> Task {
+        Task {
+            start_candidates,
             goal: self.goal_position,
             goal_tolerance: config.goal_tolerance,
             direction: self.direction,
             sense: config.sense,
             seed_paths: self.seed_paths.clone(),
             workspace: self.workspace,
-        };
-        Ok((config, task))
+        }
     }
 }
 
@@ -99,12 +102,14 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
 
 /// [`plan`] in a context loaded already (from `spec.context_spec()`).
 pub fn plan_in(ctx: &Context, spec: &PlanSpec) -> Result<Plan> {
-    let (config, task) = spec.configure(ctx)?;
+    let config = spec.config(ctx)?;
+    let task = spec.task(&config, start::candidates(&ctx.model, &spec.start)?);
     let t0 = Instant::now();
     let solution = planner::solve(ctx, &task, &config)?;
+    let several_routes = solution.routes.len() > 1;
     let mut plan = finish(ctx, &task, &config, solution)?;
-    if plan.line_seed.as_ref().is_some_and(|l| l.chosen.is_some()) || plan.hybrid.is_some() {
-        // With several routes, choosing among them is part of planning.
+    if several_routes {
+        // Choosing among the routes (each post-processed) is part of planning.
         plan.planning_time_s = t0.elapsed().as_secs_f64();
     }
     Ok(plan)
@@ -113,7 +118,7 @@ pub fn plan_in(ctx: &Context, spec: &PlanSpec) -> Result<Plan> {
 /// Post-process and evaluate every route, keep the best.
 fn finish(ctx: &Context, task: &Task, config: &PlanConfig, solution: Solution) -> Result<Plan> {
     let stages = chain(&config.post);
-    let Solution { routes, mut report, .. } = solution;
+    let Solution { routes, mut report } = solution;
     let outcomes: Vec<Result<Plan>> = routes
         .iter()
         .map(|route| {
@@ -134,12 +139,10 @@ fn finish(ctx: &Context, task: &Task, config: &PlanConfig, solution: Solution) -
     Ok(plan)
 }
 
-/// The path of `plan` (made from `spec` in `ctx`) timed again within the permissible speed of `limit`, as
-/// `--region` would time it: for benchmarks that compare regions and payloads on the same plans.
+/// The path of `plan` (made in `ctx`) timed again within the permissible speed of `limit`, as `--region` would
+/// time it: for benchmarks that compare regions and payloads on the same plans.
 pub fn speed_limited(ctx: &Context, plan: &Plan, limit: &SpeedLimit) -> Result<(TimedTrajectory, SpeedProfile)> {
-    let resolution = crate::collision::MOTION_RESOLUTION;
-    let (curve, shape) = smooth(&plan.positions, &ctx.lower, &ctx.upper, resolution, &mut |q: &[f64]| ctx.is_valid(q))?;
-    time_with_speed_limit(&ctx.model, &curve, shape, &ctx.timing, limit, plan.positions.len())
+    post_stages::speed_limited(ctx, &plan.positions, limit)
 }
 
 /// `plan` (made from `spec` in `ctx` without `--refine`) refined afterwards, as `--refine` would have: for
@@ -148,11 +151,11 @@ pub fn refine_plan(ctx: &Context, spec: &PlanSpec, plan: &Plan) -> Result<Plan> 
     if plan.refinement.is_some() {
         return Err(Error::Invalid("the plan is refined already".into()));
     }
-    let (_, task) = spec.configure(ctx)?;
+    // The refinement and the evaluation need the goal and the RM direction, not the start candidates.
+    let task = spec.task(&spec.config(ctx)?, Vec::new());
     let t0 = Instant::now();
-    let settings = RefineSettings::new(task.direction, task.sense, task.goal, task.goal_tolerance);
     let trajectory = TimedTrajectory { positions: plan.positions.clone(), times: plan.times.clone() };
-    let (refined, report) = refine(&ctx.model, &trajectory, &ctx.timing, &settings, &mut |q: &[f64]| ctx.is_valid(q))?;
+    let (refined, report) = post_stages::refined(ctx, &task, &trajectory)?;
     let mut out = plan.clone();
     set_trajectory(&mut out, ctx, &task, refined)?;
     out.refinement = Some(report);

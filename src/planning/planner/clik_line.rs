@@ -79,5 +79,5 @@ pub fn solve(ctx: &Context, task: &Task, waypoints: usize) -> Result<Solution> {
     let start = choose_start(ctx, &task.start_candidates, &task.goal, &|_| true)?.to_vec();
     let path = line(ctx, task, &start, waypoints)?;
     let report = PlannerReport { planning_time_s: t0.elapsed().as_secs_f64(), ..PlannerReport::default() };
-    Ok(Solution { start, routes: vec![Route { name: "line", paths: vec![path], path_cost: f64::NAN }], report })
+    Ok(Solution { routes: vec![Route { name: "line", paths: vec![path], path_cost: f64::NAN }], report })
 }

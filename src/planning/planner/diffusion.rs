@@ -350,12 +350,12 @@ pub fn batch(
 /// where that spline (or its polyline) collides, through all of them.
 pub fn solve(ctx: &Context, task: &Task, config: &DiffusionConfig, waypoints: usize) -> Result<Solution> {
     let t0 = std::time::Instant::now();
-    let (start, outcome) = batch(ctx, task, config, waypoints)?;
+    let (_, outcome) = batch(ctx, task, config, waypoints)?;
     let report = PlannerReport {
         planning_time_s: t0.elapsed().as_secs_f64(),
         diffusion: Some(outcome.report),
         ..PlannerReport::default()
     };
     let paths = vec![outcome.spline_nodes, outcome.path];
-    Ok(Solution { start, routes: vec![Route { name: "sample", paths, path_cost: f64::NAN }], report })
+    Ok(Solution { routes: vec![Route { name: "sample", paths, path_cost: f64::NAN }], report })
 }

@@ -87,5 +87,5 @@ pub fn solve(
         rrt_time_s,
     });
     report.diffusion = Some(outcome.report);
-    Ok(Solution { start, routes, report })
+    Ok(Solution { routes, report })
 }

@@ -64,8 +64,6 @@ impl PlannerReport {
 /// A planner's result.
 #[derive(Clone, Debug)]
 pub struct Solution {
-    /// The configuration every route starts from.
-    pub start: Vec<f64>,
     /// Best first where the planner knows (the choice among them is by cumulative RM, the first on a tie).
     pub routes: Vec<Route>,
     pub report: PlannerReport,

@@ -96,7 +96,7 @@ pub fn solve(ctx: &Context, task: &Task, rrt: &RrtConfig, line_seed: bool, waypo
     } else {
         report.line_seed = line_report;
     }
-    Ok(Solution { start, routes, report })
+    Ok(Solution { routes, report })
 }
 
 /// The request of one RRT* session from `start`, with `seed_paths` in the tree.

@@ -53,7 +53,6 @@ pub fn chain(post: &PostConfig) -> Vec<Stage> {
 impl Stage {
     /// Apply the stage: every stage but the first starts from a timed trajectory.
     pub fn apply(&self, ctx: &Context, task: &Task, route: Processed) -> Result<Processed> {
-        let mut is_valid = |q: &[f64]| ctx.is_valid(q);
         let mut route = route;
         match self {
             Stage::SmoothAndTime { waypoints } => {
@@ -64,29 +63,41 @@ impl Stage {
                     &ctx.timing,
                     *waypoints,
                     MOTION_RESOLUTION,
-                    &mut is_valid,
+                    &mut |q: &[f64]| ctx.is_valid(q),
                 )?;
                 (route.trajectory, route.shape) = (trajectory, shape);
             }
             Stage::Refine => {
-                let settings = RefineSettings::new(task.direction, task.sense, task.goal, task.goal_tolerance);
-                let (refined, report) =
-                    refine::refine(&ctx.model, &route.trajectory, &ctx.timing, &settings, &mut is_valid)?;
+                let (refined, report) = refined(ctx, task, &route.trajectory)?;
                 route.trajectory = refined;
                 route.refinement = Some(report);
             }
             Stage::SpeedLimit(limit) => {
-                let positions = &route.trajectory.positions;
-                let (curve, shape) =
-                    timing::smooth(positions, &ctx.lower, &ctx.upper, MOTION_RESOLUTION, &mut is_valid)?;
-                let (timed, profile) =
-                    time_with_speed_limit(&ctx.model, &curve, shape, &ctx.timing, limit, positions.len())?;
+                let (timed, profile) = speed_limited(ctx, &route.trajectory.positions, limit)?;
                 route.trajectory = timed;
                 route.iso15066 = Some(profile);
             }
         }
         Ok(route)
     }
+}
+
+/// `trajectory` refined for the task (the times fixed), checked in the context's world.
+pub fn refined(ctx: &Context, task: &Task, trajectory: &TimedTrajectory) -> Result<(TimedTrajectory, RefineReport)> {
+    let settings = RefineSettings::new(task.direction, task.sense, task.goal, task.goal_tolerance);
+    refine::refine(&ctx.model, trajectory, &ctx.timing, &settings, &mut |q: &[f64]| ctx.is_valid(q))
+}
+
+/// The path through all of `positions`, smoothed and timed again within the joint limits and the permissible speed
+/// of `limit`, resampled at as many waypoints.
+pub fn speed_limited(
+    ctx: &Context,
+    positions: &[Vec<f64>],
+    limit: &SpeedLimit,
+) -> Result<(TimedTrajectory, SpeedProfile)> {
+    let mut is_valid = |q: &[f64]| ctx.is_valid(q);
+    let (curve, shape) = timing::smooth(positions, &ctx.lower, &ctx.upper, MOTION_RESOLUTION, &mut is_valid)?;
+    time_with_speed_limit(&ctx.model, &curve, shape, &ctx.timing, limit, positions.len())
 }
 
 /// Run `stages` on a planner path.
