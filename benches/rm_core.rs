@@ -92,5 +92,43 @@ fn batch(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, single, batch);
+/// Time-optimal timing of the TOPP-RA fixture's curves (rmplan plans' paths and 48-waypoint trajectories), each
+/// resampled at 48 waypoints and checked every millisecond: one iteration times every curve once.
+fn timing(c: &mut Criterion) {
+    use rmplan::planning::post::time_optimal::time_optimal;
+    use rmplan::planning::post::timing::{smooth, Curve, Shape, TimingLimits};
+    let dir = env!("CARGO_MANIFEST_DIR");
+    let text = std::fs::read_to_string(format!("{dir}/tests/fixtures/toppra_timing.json")).unwrap();
+    let fixture: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let numbers =
+        |v: &serde_json::Value| -> Vec<f64> { v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect() };
+    let curves: Vec<(Curve, Shape, TimingLimits)> = fixture["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|case| {
+            let nodes: Vec<Vec<f64>> = case["nodes"].as_array().unwrap().iter().map(numbers).collect();
+            let n = nodes[0].len();
+            let limits = TimingLimits {
+                max_velocity: numbers(&case["max_velocity"]),
+                max_acceleration: numbers(&case["max_acceleration"]),
+            };
+            let (curve, shape) = smooth(&nodes, &vec![-10.0; n], &vec![10.0; n], 0.02, &mut |_| true).unwrap();
+            (curve, shape, limits)
+        })
+        .collect();
+    let mut group = c.benchmark_group("timing");
+    group.throughput(Throughput::Elements(curves.len() as u64));
+    group.bench_function("time_optimal_48_waypoints", |b| {
+        b.iter(|| {
+            for (curve, shape, limits) in &curves {
+                let n = limits.max_velocity.len();
+                black_box(time_optimal(curve, *shape, limits, 48, &vec![-10.0; n], &vec![10.0; n]).unwrap());
+            }
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, single, batch, timing);
 criterion_main!(benches);

@@ -33,32 +33,46 @@ fn check_plan(plan: &Value, tolerance: f64) {
 }
 
 #[test]
-fn refine_lowers_rm_and_jerk_and_keeps_the_limits() {
+fn refine_lowers_rm_at_the_timing_the_plan_runs_and_keeps_the_limits() {
     let dir = temp_dir("refine");
     let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
     for planner in ["rrtstar-rm", "clik-rm"] {
-        let (plain_out, refined_out) = (dir.join("plain.json"), dir.join("refined.json"));
-        let (plain_out, refined_out) = (plain_out.to_str().unwrap(), refined_out.to_str().unwrap());
-        let budget: &[&str] = if planner == "clik-rm" {
-            &["--planner", planner]
-        } else {
-            &["--planner", planner, "--iterations", "600", "--time", "30"]
-        };
-        let plain = plan(&paper_task(&ur5, &scene, plain_out, budget));
-        let mut with_refine = budget.to_vec();
-        with_refine.push("--refine");
-        let refined = plan(&paper_task(&ur5, &scene, refined_out, &with_refine));
-        let report = &refined["refinement"];
-        assert!(plain["refinement"].is_null());
-        // The same plan before refinement (deterministic), then lower RM and jerk.
-        assert_eq!(f(report, "cumulative_rm_before"), f(&plain, "cumulative_rm"), "{planner}");
-        assert_eq!(f(report, "summed_squared_jerk_before"), f(&plain, "summed_squared_jerk"));
-        assert_eq!(f(report, "cumulative_rm_after"), f(&refined, "cumulative_rm"));
-        assert!(f(&refined, "cumulative_rm") < f(&plain, "cumulative_rm"), "{planner}: {report}");
-        assert!(f(&refined, "summed_squared_jerk") < f(&plain, "summed_squared_jerk"), "{planner}: {report}");
-        assert_eq!(refined["positions"][0], plain["positions"][0]);
-        assert_eq!(refined["times"], plain["times"]);
-        check_plan(&refined, 0.005);
+        for timing in ["time-optimal", "trapezoid"] {
+            let (plain_out, refined_out) = (dir.join("plain.json"), dir.join("refined.json"));
+            let (plain_out, refined_out) = (plain_out.to_str().unwrap(), refined_out.to_str().unwrap());
+            let mut budget: Vec<&str> = vec!["--planner", planner, "--timing", timing];
+            if planner != "clik-rm" {
+                budget.extend_from_slice(&["--iterations", "600", "--time", "30"]);
+            }
+            let plain = plan(&paper_task(&ur5, &scene, plain_out, &budget));
+            let mut with_refine = budget.clone();
+            with_refine.push("--refine");
+            let refined = plan(&paper_task(&ur5, &scene, refined_out, &with_refine));
+            let report = &refined["refinement"];
+            assert!(plain["refinement"].is_null());
+            // The same plan before refinement (deterministic), then lower RM.
+            assert_eq!(f(report, "cumulative_rm_before"), f(&plain, "cumulative_rm"), "{planner}");
+            assert_eq!(f(report, "summed_squared_jerk_before"), f(&plain, "summed_squared_jerk"));
+            assert_eq!(f(report, "cumulative_rm_after"), f(&refined, "cumulative_rm"));
+            assert!(f(&refined, "cumulative_rm") < f(&plain, "cumulative_rm"), "{planner} {timing}: {report}");
+            assert_eq!(refined["positions"][0], plain["positions"][0]);
+            check_plan(&refined, 0.005);
+            if timing == "trapezoid" {
+                // At a fixed timing the waypoints move at their times, and jerk falls with RM.
+                assert_eq!(refined["times"], plain["times"]);
+                assert!(f(&refined, "summed_squared_jerk") < f(&plain, "summed_squared_jerk"), "{planner}: {report}");
+            } else {
+                // Re-timed time-optimally inside the loop: the RM reported is the RM at the timing the plan runs,
+                // checked on the continuous motion, and not bought with much cycle time.
+                let timing = &refined["timing"];
+                assert_eq!(timing["method"], "time-optimal");
+                assert!(
+                    f(timing, "max_velocity_ratio") <= 1.0 + 1e-9 && f(timing, "max_acceleration_ratio") <= 1.0 + 1e-9
+                );
+                assert_eq!(f(timing, "duration_s"), f(&refined, "duration_s"));
+                assert!(f(&refined, "duration_s") <= 1.25 * f(&plain, "duration_s") + 1e-9);
+            }
+        }
     }
     // Maximising raises it.
     let out = dir.join("max.json");

@@ -205,6 +205,44 @@ fn maximize_raises_rm_and_cube_points_work() {
 }
 
 #[test]
+fn plans_are_timed_time_optimally_within_the_limits_the_user_sets() {
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let out = out_file("timing.json");
+    let o = out.to_str().unwrap();
+    let timed = |extra: &[&str]| {
+        // rrtstar: one route, so the path does not depend on the timing (the line seed is chosen by its RM).
+        let mut args = common::paper_plan(&ur5, &scene, o, "400", &["--planner", "rrtstar", "--seed", "2"]);
+        args.extend_from_slice(extra);
+        run_plan(&args, &out)
+    };
+    let fast = timed(&[]);
+    let timing = &fast["timing"];
+    assert_eq!(timing["method"], "time-optimal");
+    // Checked every millisecond on the continuous motion, and the waypoints' differences within the limits too.
+    let duration = fast["duration_s"].as_f64().unwrap();
+    assert!(timing["checked_samples"].as_u64().unwrap() as f64 >= duration / 1e-3);
+    for key in ["max_velocity_ratio", "max_acceleration_ratio"] {
+        assert!(timing[key].as_f64().unwrap() <= 1.0 + 1e-9, "{key}: {timing}");
+        assert!(fast[key].as_f64().unwrap() <= 1.0 + 1e-9, "{key}");
+    }
+    assert!(timing["at_limit_share"].as_f64().unwrap() > 0.5, "{timing}");
+    assert_eq!(timing["time_optimal_duration_s"].as_f64().unwrap(), duration);
+    let path_average = fast["path_average_rm"].as_f64().unwrap();
+    assert!(path_average > 0.0 && path_average <= fast["max_rm"].as_f64().unwrap());
+    // The same path by the trapezoid: slower, and it says what the time-optimal timing would take.
+    let slow = timed(&["--timing", "trapezoid"]);
+    assert_eq!(slow["path_nodes"], fast["path_nodes"]);
+    assert_eq!(slow["timing"]["method"], "trapezoid");
+    assert!(slow["duration_s"].as_f64().unwrap() > duration);
+    assert!((slow["timing"]["time_optimal_duration_s"].as_f64().unwrap() - duration).abs() < 1e-9);
+    // Half the speed and a quarter of the acceleration: the same path takes longer, still within those limits.
+    let scaled = timed(&["--velocity-scaling", "0.5", "--acceleration-scaling", "0.25", "--max-acceleration", "2"]);
+    assert_eq!(scaled["path_nodes"], fast["path_nodes"]);
+    assert!(scaled["duration_s"].as_f64().unwrap() > 1.5 * duration);
+    assert!(scaled["timing"]["max_acceleration_ratio"].as_f64().unwrap() <= 1.0 + 1e-9);
+}
+
+#[test]
 fn plan_errors_are_one_line() {
     let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
     let out = out_file("err.json");
@@ -244,6 +282,11 @@ fn plan_errors_are_one_line() {
     check(with(PAPER_START, "0.55,0,0.234", &["--beta", "1.5"]), "beta must be in [0, 1], got 1.5");
     check(with(PAPER_START, "0.55,0,0.234", &["--time", "-1"]), "planning time must be a positive number");
     check(with(PAPER_START, "nan,0,0", &[]), "goal position must be finite");
+    check(with(PAPER_START, "0.55,0,0.234", &["--timing", "fast"]), "unknown timing 'fast'");
+    check(with(PAPER_START, "0.55,0,0.234", &["--max-acceleration", "1,2"]), "one value or one per joint (6), got 2");
+    check(with(PAPER_START, "0.55,0,0.234", &["--max-acceleration", "0"]), "--max-acceleration must be positive");
+    check(with(PAPER_START, "0.55,0,0.234", &["--velocity-scaling", "2"]), "--velocity-scaling must be in (0, 1]");
+    check(with(PAPER_START, "0.55,0,0.234", &["--acceleration-scaling", "-1"]), "--acceleration-scaling must be in");
     let mut missing_scene = with(PAPER_START, "0.55,0,0.234", &[]);
     missing_scene[10] = "/nonexistent.json".into();
     check(missing_scene, "/nonexistent.json");

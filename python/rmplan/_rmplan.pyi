@@ -104,12 +104,18 @@ def plan(
     payload_inertia: Sequence[float] | None = None,
     region: str | None = None,
     contact_direction: str | None = None,
+    timing: str | None = None,
+    max_acceleration: float | Sequence[float] | None = None,
+    velocity_scaling: float | None = None,
+    acceleration_scaling: float | None = None,
 ) -> dict[str, Any]:
     """Plan like ``rmplan plan`` (the keyword arguments are its flags) and return its JSON as a dict, number
     arrays as numpy arrays. ``time``: RRT*'s budget (default 0.9 s; 0.3 s for ``hybrid``). ``refine``: the RM-aware
     refinement; ``payload`` (kg, with ``payload_com`` and ``payload_inertia`` in the tip link's frame) on the tip;
     ``region`` (an ISO/TS 15066 body region) times the path to its permissible contact speed along
-    ``contact_direction`` (``"motion"`` or ``"x,y,z"``). ``start``: a configuration, or a tip position as a string (``"C3"``, ``"x,y,z"``).
+    ``contact_direction`` (``"motion"`` or ``"x,y,z"``). ``timing``: ``"time-optimal"`` (default) or
+    ``"trapezoid"``, within ``max_acceleration`` (rad/s², one value or one per joint) and the URDF's speed limits,
+    each scaled by ``velocity_scaling`` / ``acceleration_scaling`` in (0, 1]. ``start``: a configuration, or a tip position as a string (``"C3"``, ``"x,y,z"``).
     Runs with the GIL released; Ctrl-C raises ``KeyboardInterrupt``. ``RuntimeError`` when no solution was
     found, ``ValueError``/``FileNotFoundError`` for bad input."""
 

@@ -17,7 +17,7 @@ from conftest import PAPER_GOAL, PAPER_SCENE, PAPER_START, ROOT, UR5, cli, numbe
 
 # The iteration budget binds (not the clock), so the command line and Python plan the same path.
 BUDGET = dict(iterations=120, time=60.0, seed=3)
-TIMING_KEYS = {"planning_time_s", "first_solution_time_s"}
+TIMING_KEYS = {"planning_time_s", "first_solution_time_s", "time_s"}  # wall times
 
 
 def cli_plan(tmp_path, *extra):
@@ -189,6 +189,32 @@ def test_refine_payload_and_region_match_the_command_line(ur5, tmp_path):
         rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", payload_com=[0, 0, 1])
     with pytest.raises(ValueError, match="unknown body region"):
         rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", region="elbow")
+
+
+def test_timing_and_joint_limits_map_onto_the_command_line(ur5, tmp_path):
+    # The same keywords as the flags: one acceleration or one per joint, MoveIt's scaling factors, the method.
+    out = tmp_path / "slow.json"
+    cli("plan", "--robot", str(UR5), f"--start={numbers(PAPER_START)}", f"--goal-position={numbers(PAPER_GOAL)}",
+        "--direction=1,0,0", "--scene", str(PAPER_SCENE), "--planner=clik-rm", "--max-acceleration=1,1,1,2,2,2",
+        "--velocity-scaling=0.5", "--out", str(out))
+    theirs = json.loads(out.read_text())
+    ours = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", scene=str(PAPER_SCENE),
+                       max_acceleration=[1, 1, 1, 2, 2, 2], velocity_scaling=0.5)
+    np.testing.assert_array_equal(ours["positions"], np.array(theirs["positions"]))
+    assert ours["timing"]["method"] == "time-optimal"
+    assert ours["timing"]["max_velocity_ratio"] <= 1.0 and ours["timing"]["max_acceleration_ratio"] <= 1.0
+    fast = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", scene=str(PAPER_SCENE))
+    assert ours["duration_s"] > fast["duration_s"]
+    one = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", scene=str(PAPER_SCENE),
+                      max_acceleration=2.0, timing="trapezoid")
+    assert one["timing"]["method"] == "trapezoid"
+    assert one["duration_s"] >= one["timing"]["time_optimal_duration_s"]
+    with pytest.raises(ValueError, match=r"scaling must be in \(0, 1\]"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", velocity_scaling=1.5)
+    with pytest.raises(ValueError, match="one value or one per joint"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", max_acceleration=[1, 2])
+    with pytest.raises(ValueError, match="unknown timing"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", timing="fast")
 
 
 def test_hybrid_plans_from_python(ur5):

@@ -7,6 +7,7 @@ use std::sync::Arc;
 
 use crate::collision::{CollisionChecker, ShapeSource};
 use crate::error::Result;
+use crate::planning::options::{default_timing_limits, TimingOptions};
 use crate::planning::post::timing::TimingLimits;
 use crate::robot::{Payload, RobotModel};
 use crate::scene::SceneFile;
@@ -27,6 +28,8 @@ pub struct ContextSpec {
     /// Also check the robot against itself (pairs at least two joints apart that are apart in the neutral
     /// configuration).
     pub self_collision: bool,
+    /// The joint speed and acceleration limits the timing keeps.
+    pub limits: TimingOptions,
 }
 
 /// The loaded request: read-only for every stage.
@@ -68,7 +71,8 @@ impl Context {
         let world = CollisionChecker::from_objects(Arc::clone(&model), &shapes, &objects, &source, reference)?;
         let lower = model.joints().iter().map(|j| j.lower).collect();
         let upper = model.joints().iter().map(|j| j.upper).collect();
-        Ok(Context { timing: timing_limits(&model), model, urdf: spec.urdf.clone(), world, lower, upper })
+        let timing = spec.limits.limits(&model)?;
+        Ok(Context { timing, model, urdf: spec.urdf.clone(), world, lower, upper })
     }
 
     /// Within the joint limits and collision-free: the validity check of every Rust-side stage.
@@ -77,10 +81,8 @@ impl Context {
     }
 }
 
-/// Joint speed limits from the URDF (1 rad/s where it gives none) and accelerations of twice that per second.
+/// The default joint limits of `model`: the URDF's speed limits (1 rad/s where it gives none), accelerations of
+/// twice that per second.
 pub fn timing_limits(model: &RobotModel) -> TimingLimits {
-    let max_velocity: Vec<f64> =
-        model.joints().iter().map(|j| if j.max_velocity > 0.0 { j.max_velocity } else { 1.0 }).collect();
-    let max_acceleration = max_velocity.iter().map(|v| 2.0 * v).collect();
-    TimingLimits { max_velocity, max_acceleration }
+    default_timing_limits(model)
 }

@@ -16,6 +16,7 @@ use crate::planning::planner::rrtstar::LineSeedReport;
 use crate::planning::planner::{PlannerReport, Route};
 use crate::planning::post::refine::RefineReport;
 use crate::planning::post::speed_limit::SpeedProfile;
+use crate::planning::post::time_optimal::TimingReport;
 use crate::planning::post::timing::{Shape, TimedTrajectory};
 use crate::planning::post::Processed;
 use crate::planning::task::Task;
@@ -31,6 +32,9 @@ pub struct Plan {
     /// RM (kg) at each waypoint along the planning direction.
     pub rm: Vec<f64>,
     pub cumulative_rm: f64,
+    /// RM averaged over the path's arc length in joint space (kg): the path's RM whatever its timing, where the
+    /// cumulative RM (48 waypoints uniform in time) also weighs where the motion is slow.
+    pub path_average_rm: f64,
     pub mean_rm: f64,
     pub max_rm: f64,
     pub goal_error_m: f64,
@@ -72,9 +76,26 @@ pub struct Plan {
     /// rrtstar-rm: whether the clik-rm path seeded RRT*, and which route the plan is.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub line_seed: Option<LineSeedReport>,
+    /// How the trajectory was timed, with its joint limits checked every millisecond on the continuous motion
+    /// (absent after a fixed-time refinement, where only the waypoints' differences above are checked).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub timing: Option<TimingReport>,
     /// `--region`: the permissible and the actual tip speed per waypoint, and the durations with and without it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub iso15066: Option<SpeedProfile>,
+}
+
+impl Plan {
+    /// The time-optimal duration of the plan's path within its joint limits (s); NaN where it was not measured.
+    pub fn time_optimal_duration_s(&self) -> f64 {
+        self.timing.as_ref().map_or(f64::NAN, |t| t.time_optimal_duration_s)
+    }
+
+    /// The share of the duration at which some joint is at its speed or acceleration limit; NaN where it was not
+    /// measured.
+    pub fn at_limit_share(&self) -> f64 {
+        self.timing.as_ref().map_or(f64::NAN, |t| t.at_limit_share)
+    }
 }
 
 /// Who made the plan, for its record.
@@ -94,6 +115,7 @@ pub fn evaluate(ctx: &Context, task: &Task, origin: &Origin, processed: Processe
         times: Vec::new(),
         rm: Vec::new(),
         cumulative_rm: 0.0,
+        path_average_rm: 0.0,
         mean_rm: 0.0,
         max_rm: 0.0,
         goal_error_m: 0.0,
@@ -123,6 +145,7 @@ pub fn evaluate(ctx: &Context, task: &Task, origin: &Origin, processed: Processe
         hybrid: report.hybrid.clone(),
         line_seed: report.line_seed.clone(),
         iso15066: processed.iso15066,
+        timing: processed.timing,
     };
     set_trajectory(&mut plan, ctx, task, processed.trajectory)?;
     Ok(plan)
@@ -143,6 +166,7 @@ pub fn set_trajectory(plan: &mut Plan, ctx: &Context, task: &Task, trajectory: T
         tip_positions.push([p.x, p.y, p.z]);
     }
     let cumulative_rm: f64 = rm.iter().sum();
+    plan.path_average_rm = path_average_rm(model, &mut ws, &trajectory.positions, &task.direction)?;
     let last = tip_positions.last().copied().unwrap_or([f64::NAN; 3]);
     plan.goal_error_m = (Vector3::from(last) - task.goal).norm();
     plan.last_five_mean_rm = rm[rm.len().saturating_sub(5)..].iter().sum::<f64>() / rm.len().min(5) as f64;
@@ -158,4 +182,44 @@ pub fn set_trajectory(plan: &mut Plan, ctx: &Context, task: &Task, trajectory: T
     plan.positions = trajectory.positions;
     plan.times = trajectory.times;
     Ok(())
+}
+
+/// Samples along the waypoints' polyline for [`path_average_rm`].
+const PATH_AVERAGE_SAMPLES: usize = 200;
+
+/// RM along `direction` averaged over the arc length of the polyline through `positions` (joint space), by the
+/// trapezoidal rule on samples uniform in arc length; RM at the start where the path has no length.
+pub fn path_average_rm(
+    model: &crate::robot::RobotModel,
+    ws: &mut Workspace,
+    positions: &[Vec<f64>],
+    direction: &Vector3<f64>,
+) -> Result<f64> {
+    let tip = model.tip_point();
+    let options = RmOptions::default();
+    let lengths: Vec<f64> = positions
+        .windows(2)
+        .map(|w| w[0].iter().zip(&w[1]).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt())
+        .collect();
+    let total: f64 = lengths.iter().sum();
+    if !(total > 0.0) {
+        return Ok(reflected_mass(model, ws, &positions[0], direction, &tip, &options)?.value);
+    }
+    let mut q = vec![0.0; positions[0].len()];
+    let (mut segment, mut start) = (0, 0.0);
+    let mut sum = 0.0;
+    for k in 0..=PATH_AVERAGE_SAMPLES {
+        let s = total * k as f64 / PATH_AVERAGE_SAMPLES as f64;
+        while segment + 1 < lengths.len() && start + lengths[segment] < s {
+            start += lengths[segment];
+            segment += 1;
+        }
+        let w = if lengths[segment] > 0.0 { ((s - start) / lengths[segment]).clamp(0.0, 1.0) } else { 0.0 };
+        for (j, v) in q.iter_mut().enumerate() {
+            *v = positions[segment][j] + w * (positions[segment + 1][j] - positions[segment][j]);
+        }
+        let weight = if k == 0 || k == PATH_AVERAGE_SAMPLES { 0.5 } else { 1.0 };
+        sum += weight * reflected_mass(model, ws, &q, direction, &tip, &options)?.value;
+    }
+    Ok(sum / PATH_AVERAGE_SAMPLES as f64)
 }

@@ -12,7 +12,8 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use crate::error::{Error, Result};
 use crate::objective::{ObjectiveSettings, RmNormalization, RmSense};
 use crate::planning::post::speed_limit::{body_region, ContactDirection, SpeedLimit};
-use crate::robot::Payload;
+use crate::planning::post::timing::TimingLimits;
+use crate::robot::{Payload, RobotModel};
 
 /// Which planner.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -272,6 +273,157 @@ impl PayloadOptions {
     }
 }
 
+/// How the trajectory is timed along its path.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TimingMethod {
+    /// The fastest rest-to-rest timing within the joint speed and acceleration limits (TOPP-RA's reachability
+    /// analysis), checked every millisecond.
+    #[default]
+    TimeOptimal,
+    /// One cruise speed and one acceleration for the whole path, set by its worst piece (rmplan before 0.2): for
+    /// comparison.
+    Trapezoid,
+}
+
+impl TimingMethod {
+    pub fn name(self) -> &'static str {
+        match self {
+            TimingMethod::TimeOptimal => "time-optimal",
+            TimingMethod::Trapezoid => "trapezoid",
+        }
+    }
+
+    pub fn parse(text: &str) -> Result<TimingMethod> {
+        match text {
+            "time-optimal" => Ok(TimingMethod::TimeOptimal),
+            "trapezoid" => Ok(TimingMethod::Trapezoid),
+            other => Err(Error::Invalid(format!("unknown timing '{other}' (choose time-optimal or trapezoid)"))),
+        }
+    }
+}
+
+impl Serialize for TimingMethod {
+    fn serialize<S: Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for TimingMethod {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        TimingMethod::parse(&String::deserialize(deserializer)?).map_err(serde::de::Error::custom)
+    }
+}
+
+#[cfg(feature = "cli")]
+fn parse_timing(text: &str) -> std::result::Result<TimingMethod, String> {
+    TimingMethod::parse(text).map_err(|e| e.to_string())
+}
+
+/// One value for every joint, or one per joint: `A` or `A1,...,An` on the command line, a number or a list from
+/// Python.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(transparent)]
+pub struct JointValues(pub Vec<f64>);
+
+impl<'de> Deserialize<'de> for JointValues {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Given {
+            One(f64),
+            PerJoint(Vec<f64>),
+        }
+        match Given::deserialize(deserializer) {
+            Ok(Given::One(v)) => Ok(JointValues(vec![v])),
+            Ok(Given::PerJoint(v)) => Ok(JointValues(v)),
+            Err(_) => Err(serde::de::Error::custom("expected a number or a list of numbers, one per joint")),
+        }
+    }
+}
+
+#[cfg(feature = "cli")]
+fn parse_joint_values(text: &str) -> std::result::Result<JointValues, String> {
+    parse_numbers(text).map(JointValues)
+}
+
+/// The timing and the joint limits it keeps, as a robot programmer sets them (MoveIt's scaling factors).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
+pub struct TimingOptions {
+    /// time-optimal (the fastest rest-to-rest timing within the joint speed and acceleration limits) or
+    /// trapezoid (one cruise speed and acceleration for the whole path, for comparison) [default: time-optimal].
+    #[cfg_attr(feature = "cli", arg(long, value_name = "TIMING", value_parser = parse_timing))]
+    #[serde(default)]
+    pub timing: Option<TimingMethod>,
+    /// Joint acceleration limits (rad/s², m/s²): one value for every joint or one per joint (URDF joints carry
+    /// no acceleration limit) [default: twice each joint's speed limit, per second].
+    #[cfg_attr(feature = "cli", arg(long, value_name = "A|A1,...,An", value_parser = parse_joint_values,
+        allow_hyphen_values = true))]
+    #[serde(default)]
+    pub max_acceleration: Option<JointValues>,
+    /// Scale the URDF's joint speed limits by F in (0, 1] (MoveIt's velocity scaling factor) [default: 1].
+    #[cfg_attr(feature = "cli", arg(long, value_name = "F", allow_hyphen_values = true))]
+    #[serde(default)]
+    pub velocity_scaling: Option<f64>,
+    /// Scale the joint acceleration limits by F in (0, 1] (MoveIt's acceleration scaling factor) [default: 1].
+    #[cfg_attr(feature = "cli", arg(long, value_name = "F", allow_hyphen_values = true))]
+    #[serde(default)]
+    pub acceleration_scaling: Option<f64>,
+}
+
+impl TimingOptions {
+    pub fn method(&self) -> TimingMethod {
+        self.timing.unwrap_or_default()
+    }
+
+    /// The joint limits for `model`: the URDF's speed limits (1 rad/s where it gives none), the accelerations
+    /// given (or twice the speed limit per second), each scaled.
+    pub fn limits(&self, model: &RobotModel) -> Result<TimingLimits> {
+        let scale = |factor: Option<f64>, flag: &str| -> Result<f64> {
+            match factor {
+                None => Ok(1.0),
+                Some(f) if f > 0.0 && f <= 1.0 => Ok(f),
+                Some(f) => Err(Error::Invalid(format!("{flag} must be in (0, 1], got {f}"))),
+            }
+        };
+        let velocity_scaling = scale(self.velocity_scaling, "--velocity-scaling")?;
+        let acceleration_scaling = scale(self.acceleration_scaling, "--acceleration-scaling")?;
+        let defaults = default_timing_limits(model);
+        let n = model.dof();
+        let acceleration = match self.max_acceleration.as_ref().map(|v| v.0.as_slice()) {
+            None => defaults.max_acceleration,
+            Some(given) => {
+                let values = match given {
+                    [one] => vec![*one; n],
+                    many if many.len() == n => many.to_vec(),
+                    many => {
+                        return Err(Error::Invalid(format!(
+                            "--max-acceleration takes one value or one per joint ({n}), got {}",
+                            many.len()
+                        )))
+                    }
+                };
+                if let Some(bad) = values.iter().find(|a| !(a.is_finite() && **a > 0.0)) {
+                    return Err(Error::Invalid(format!("--max-acceleration must be positive and finite, got {bad}")));
+                }
+                values
+            }
+        };
+        Ok(TimingLimits {
+            max_velocity: defaults.max_velocity.iter().map(|v| v * velocity_scaling).collect(),
+            max_acceleration: acceleration.iter().map(|a| a * acceleration_scaling).collect(),
+        })
+    }
+}
+
+/// Joint speed limits from the URDF (1 rad/s where it gives none) and accelerations of twice that per second.
+pub fn default_timing_limits(model: &RobotModel) -> TimingLimits {
+    let max_velocity: Vec<f64> =
+        model.joints().iter().map(|j| if j.max_velocity > 0.0 { j.max_velocity } else { 1.0 }).collect();
+    let max_acceleration = max_velocity.iter().map(|v| 2.0 * v).collect();
+    TimingLimits { max_velocity, max_acceleration }
+}
+
 /// Every setting of `rmplan plan` that is not the task itself (robot, start, goal, direction) or an output file.
 // Unknown keys are refused by `from_keywords` (serde's deny_unknown_fields does not work with the flattened payload).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -390,6 +542,9 @@ pub struct PlanOptions {
     #[cfg_attr(feature = "cli", command(flatten))]
     #[serde(flatten)]
     pub payload: PayloadOptions,
+    #[cfg_attr(feature = "cli", command(flatten))]
+    #[serde(flatten)]
+    pub limits: TimingOptions,
     /// What RRT* optimises: bench's objective comparison plans with OMPL's path length objective.
     #[cfg_attr(feature = "cli", arg(skip))]
     #[serde(skip)]
@@ -502,6 +657,7 @@ pub enum PlannerConfig {
 #[derive(Clone, Debug, PartialEq)]
 pub struct PostConfig {
     pub waypoints: usize,
+    pub timing: TimingMethod,
     pub refine: bool,
     pub speed_limit: Option<SpeedLimit>,
 }
@@ -666,7 +822,12 @@ impl PlanOptions {
             planner,
             stage,
             // hybrid refines always: its RRT* polishes seeds, the refinement does the rest.
-            post: PostConfig { waypoints, refine: self.refine || planner == Planner::Hybrid, speed_limit },
+            post: PostConfig {
+                waypoints,
+                timing: self.limits.method(),
+                refine: self.refine || planner == Planner::Hybrid,
+                speed_limit,
+            },
             goal_tolerance,
             sense,
             seed,
@@ -799,10 +960,69 @@ mod tests {
     }
 
     #[test]
+    fn joint_limits_are_scaled_given_and_checked() {
+        let model = RobotModel::from_urdf_file(
+            concat!(env!("CARGO_MANIFEST_DIR"), "/robots/ur5.urdf"),
+            &crate::urdf::ChainSpec::default(),
+        )
+        .unwrap();
+        let defaults = default_timing_limits(&model);
+        assert_eq!(TimingOptions::default().limits(&model).unwrap(), defaults);
+        assert_eq!(TimingOptions::default().method(), TimingMethod::TimeOptimal);
+        let scaled =
+            TimingOptions { velocity_scaling: Some(0.5), acceleration_scaling: Some(0.25), ..Default::default() };
+        let limits = scaled.limits(&model).unwrap();
+        for j in 0..6 {
+            assert_eq!(limits.max_velocity[j], 0.5 * defaults.max_velocity[j]);
+            assert_eq!(limits.max_acceleration[j], 0.25 * defaults.max_acceleration[j]);
+        }
+        let one = TimingOptions { max_acceleration: Some(JointValues(vec![3.0])), ..Default::default() };
+        assert_eq!(one.limits(&model).unwrap().max_acceleration, vec![3.0; 6]);
+        let each = TimingOptions {
+            max_acceleration: Some(JointValues(vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0])),
+            ..Default::default()
+        };
+        assert_eq!(each.limits(&model).unwrap().max_acceleration, vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
+        let refused = |options: TimingOptions, needle: &str| {
+            let e = options.limits(&model).unwrap_err().to_string();
+            assert!(e.contains(needle) && !e.contains('\n'), "'{e}' does not contain '{needle}'");
+        };
+        refused(
+            TimingOptions { max_acceleration: Some(JointValues(vec![1.0, 2.0])), ..Default::default() },
+            "one per joint (6)",
+        );
+        refused(
+            TimingOptions { max_acceleration: Some(JointValues(vec![-1.0])), ..Default::default() },
+            "positive and finite",
+        );
+        refused(
+            TimingOptions { max_acceleration: Some(JointValues(vec![f64::NAN])), ..Default::default() },
+            "positive",
+        );
+        refused(TimingOptions { velocity_scaling: Some(0.0), ..Default::default() }, "--velocity-scaling must be in");
+        refused(TimingOptions { acceleration_scaling: Some(1.5), ..Default::default() }, "(0, 1]");
+        refused(TimingOptions { velocity_scaling: Some(f64::NAN), ..Default::default() }, "(0, 1]");
+        // Python's keywords: a number or a list for the accelerations, a name for the method.
+        let map = |text: &str| serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(text).unwrap();
+        let given = PlanOptions::from_keywords(map(r#"{"max_acceleration": 2.5, "timing": "trapezoid"}"#)).unwrap();
+        assert_eq!(given.limits.max_acceleration, Some(JointValues(vec![2.5])));
+        assert_eq!(given.limits.method(), TimingMethod::Trapezoid);
+        let listed = PlanOptions::from_keywords(map(r#"{"max_acceleration": [1, 2, 3, 4, 5, 6]}"#)).unwrap();
+        assert_eq!(listed.limits.max_acceleration.unwrap().0.len(), 6);
+        let bad = PlanOptions::from_keywords(map(r#"{"timing": "fast"}"#)).unwrap_err().to_string();
+        assert!(bad.contains("unknown timing 'fast'"), "{bad}");
+        let config = PlanOptions { limits: given.limits, ..PlanOptions::new() }.resolve(IK_TOLERANCE).unwrap();
+        assert_eq!(config.post.timing, TimingMethod::Trapezoid);
+    }
+
+    #[test]
     fn defaults_resolve_to_rrtstar_rm_with_the_line_seed() {
         let config = PlanOptions::new().resolve(IK_TOLERANCE).unwrap();
         assert_eq!(config.planner, Planner::RrtStarRm);
-        assert_eq!(config.post, PostConfig { waypoints: 48, refine: false, speed_limit: None });
+        assert_eq!(
+            config.post,
+            PostConfig { waypoints: 48, timing: TimingMethod::TimeOptimal, refine: false, speed_limit: None }
+        );
         let PlannerConfig::Rrt { rrt, line_seed } = config.stage else { panic!("not RRT*: {:?}", config.stage) };
         assert!(line_seed);
         assert_eq!((rrt.beta, rrt.time_limit, rrt.runs, rrt.range), (0.2, 0.9, 2, 0.5));

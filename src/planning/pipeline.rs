@@ -10,7 +10,7 @@ use crate::clik::ClikSettings;
 use crate::error::{Error, Result};
 use crate::planning::context::{Context, ContextSpec};
 use crate::planning::evaluate::{evaluate, set_trajectory, Origin, Plan};
-use crate::planning::options::{PlanConfig, PlanOptions};
+use crate::planning::options::{PlanConfig, PlanOptions, TimingMethod};
 use crate::planning::planner::{self, Solution};
 use crate::planning::post::speed_limit::{SpeedLimit, SpeedProfile};
 use crate::planning::post::timing::TimedTrajectory;
@@ -62,6 +62,7 @@ impl PlanSpec {
             scene: self.options.scene.clone(),
             collision: self.options.collision.clone(),
             self_collision: self.options.self_collision,
+            limits: self.options.limits.clone(),
         })
     }
 
@@ -142,7 +143,8 @@ fn finish(ctx: &Context, task: &Task, config: &PlanConfig, solution: Solution) -
 /// The path of `plan` (made in `ctx`) timed again within the permissible speed of `limit`, as `--region` would
 /// time it: for benchmarks that compare regions and payloads on the same plans.
 pub fn speed_limited(ctx: &Context, plan: &Plan, limit: &SpeedLimit) -> Result<(TimedTrajectory, SpeedProfile)> {
-    post_stages::speed_limited(ctx, &plan.positions, limit)
+    let (trajectory, profile, _) = post_stages::speed_limited(ctx, &plan.positions, limit)?;
+    Ok((trajectory, profile))
 }
 
 /// `plan` (made from `spec` in `ctx` without `--refine`) refined afterwards, as `--refine` would have: for
@@ -152,13 +154,28 @@ pub fn refine_plan(ctx: &Context, spec: &PlanSpec, plan: &Plan) -> Result<Plan> 
         return Err(Error::Invalid("the plan is refined already".into()));
     }
     // The refinement and the evaluation need the goal and the RM direction, not the start candidates.
-    let task = spec.task(&spec.config(ctx)?, Vec::new());
+    let config = spec.config(ctx)?;
+    let task = spec.task(&config, Vec::new());
     let t0 = Instant::now();
     let trajectory = TimedTrajectory { positions: plan.positions.clone(), times: plan.times.clone() };
-    let (refined, report) = post_stages::refined(ctx, &task, &trajectory)?;
     let mut out = plan.clone();
+    let refined = match config.post.timing {
+        TimingMethod::Trapezoid => {
+            let (refined, report) = post_stages::refined(ctx, &task, &trajectory)?;
+            out.refinement = Some(report);
+            out.timing = None;
+            refined
+        }
+        TimingMethod::TimeOptimal => {
+            let (refined, said, report) = post_stages::refined_retimed(ctx, &task, &trajectory)?;
+            out.refinement = Some(report);
+            if said.is_some() {
+                out.timing = said;
+            }
+            refined
+        }
+    };
     set_trajectory(&mut out, ctx, &task, refined)?;
-    out.refinement = Some(report);
     out.planning_time_s += t0.elapsed().as_secs_f64();
     Ok(out)
 }

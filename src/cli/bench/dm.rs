@@ -20,9 +20,9 @@ pub fn run(task: &SceneTask, seeds: u64, json: Option<&Path>, mut outputs: Outpu
     println!(
         "| planner | cumulative RM mean ± std (min, max) | RM per waypoint mean | RM last 5 waypoints mean | RM other \
          waypoints mean | goal error max (before correction, mean) | summed squared jerk mean (max) | collision-free \
-         samples | batch / planning time mean (max) |"
+         samples | batch / planning time mean (max) | duration mean (s) | time-optimal duration mean (s) |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     let mut report = serde_json::Map::new();
     let runs = Experiment::new(&PLANNERS, seeds)
         .after_each_variant(|runs: &Runs<Planner, Plan>| report_planner(runs, &mut report))
@@ -58,10 +58,12 @@ fn report_planner(runs: &Runs<Planner, Plan>, report: &mut serde_json::Map<Strin
     let time = pick(&|p| p.diffusion.as_ref().map_or(p.planning_time_s, |d| d.batch_time_s));
     let sample_rm = pick(&|p| p.diffusion.as_ref().map_or(f64::NAN, |d| d.sample_cumulative_rm));
     let free = pick(&|p| p.diffusion.as_ref().map_or(1.0, |d| 1.0 - d.rejected_collision as f64 / d.batch as f64));
+    let duration = pick(&|p| p.duration_s);
+    let optimal = pick(&|p| p.time_optimal_duration_s());
     let (c, j, t) = (stats(&cumulative), stats(&jerk), stats(&time));
     let max_goal = goal.iter().copied().fold(0.0, f64::max);
     println!(
-        "| {} | {:.2} ± {:.2} ({:.2}, {:.2}) | {:.3} | {:.3} | {:.3} | {:.2} mm ({:.1} mm) | {:.1} ({:.1}) | {:.1}% | {:.3} s ({:.3}) |",
+        "| {} | {:.2} ± {:.2} ({:.2}, {:.2}) | {:.3} | {:.3} | {:.3} | {:.2} mm ({:.1} mm) | {:.1} ({:.1}) | {:.1}% | {:.3} s ({:.3}) | {:.2} | {:.2} |",
         planner.name(),
         c.mean,
         c.std,
@@ -76,7 +78,9 @@ fn report_planner(runs: &Runs<Planner, Plan>, report: &mut serde_json::Map<Strin
         j.max,
         100.0 * stats(&free).mean,
         t.mean,
-        t.max
+        t.max,
+        stats(&duration).mean,
+        stats(&optimal).mean
     );
     if !sample_rm[0].is_nan() {
         println!(
@@ -90,6 +94,7 @@ fn report_planner(runs: &Runs<Planner, Plan>, report: &mut serde_json::Map<Strin
         planner.name().into(),
         json!({"cumulative_rm": cumulative, "last_five_mean_rm": last5, "goal_error_m": goal,
                "goal_error_before_correction_m": before, "summed_squared_jerk": jerk,
-               "time_s": time, "collision_free_fraction": free, "sample_cumulative_rm": sample_rm}),
+               "time_s": time, "collision_free_fraction": free, "sample_cumulative_rm": sample_rm,
+               "duration_s": duration, "time_optimal_duration_s": optimal}),
     );
 }

@@ -335,6 +335,9 @@ impl Row {
             "runs": self.plans.len() + self.failures.len(),
             "failures": self.failures,
             "cumulative_rm": self.values(|p| p.cumulative_rm),
+            "path_average_rm": self.values(|p| p.path_average_rm),
+            "time_optimal_duration_s": self.values(|p| p.time_optimal_duration_s()),
+            "at_limit_share": self.values(|p| p.at_limit_share()),
             "last_five_mean_rm": self.values(|p| p.last_five_mean_rm),
             "goal_error_m": self.values(|p| p.goal_error_m),
             "summed_squared_jerk": self.values(|p| p.summed_squared_jerk),
@@ -353,9 +356,12 @@ struct Figures {
     /// Mean cumulative RM over the baseline row's, minus 1.
     change: Option<f64>,
     last_five: f64,
+    path_average: f64,
     goal: Stats,
     jerk: f64,
     duration: f64,
+    optimal_duration: f64,
+    at_limit: f64,
     time: Stats,
     /// The largest speed or acceleration ratio of any run.
     limit: f64,
@@ -379,9 +385,12 @@ impl Row {
             cumulative,
             change,
             last_five: self.mean(|p| p.last_five_mean_rm),
+            path_average: self.mean(|p| p.path_average_rm),
             goal: stats(&self.values(|p| p.goal_error_m)),
             jerk: self.mean(|p| p.summed_squared_jerk),
             duration: self.mean(|p| p.duration_s),
+            optimal_duration: self.mean(|p| p.time_optimal_duration_s()),
+            at_limit: self.mean(|p| p.at_limit_share()),
             time: stats(&self.values(|p| p.planning_time_s)),
             limit: self.values(|p| p.max_velocity_ratio.max(p.max_acceleration_ratio)).into_iter().fold(0.0, f64::max),
         })
@@ -392,7 +401,7 @@ impl Row {
 fn cells(row: &Row, rows: &[Row]) -> Vec<String> {
     let failed = format!("{}/{}", row.failures.len(), row.failures.len() + row.plans.len());
     let Some(f) = row.figures(rows) else {
-        let mut out = vec!["—".to_string(); 9];
+        let mut out = vec!["—".to_string(); COLUMNS.len() - 3];
         out.push(failed);
         return out;
     };
@@ -402,25 +411,31 @@ fn cells(row: &Row, rows: &[Row]) -> Vec<String> {
         format!("{:.2} ± {:.2} ({:.2}–{:.2})", c.mean, c.std, c.min, c.max),
         f.change.map_or("—".to_string(), |v| format!("{:+.1}%", 100.0 * v)),
         format!("{:.3}", f.last_five),
+        format!("{:.4}", f.path_average),
         format!("{:.2} / {:.2}", f.goal.mean * 1e3, f.goal.max * 1e3),
         format!("{:.0}", f.jerk),
         format!("{:.2}", f.duration),
+        format!("{:.2}", f.optimal_duration),
+        format!("{:.0}%", 100.0 * f.at_limit),
         format!("{:.2} ({:.2})", f.time.mean, f.time.max),
         format!("{:.3}", f.limit),
         failed,
     ]
 }
 
-const COLUMNS: [&str; 12] = [
+const COLUMNS: [&str; 15] = [
     "task",
     "method",
     "RM per waypoint mean ± std (min–max)",
     "cumulative RM mean ± std (min–max)",
     "vs baseline",
     "RM last 5 mean",
+    "path-average RM mean",
     "goal error mean / max (mm)",
     "summed squared jerk mean",
     "duration mean (s)",
+    "time-optimal duration mean (s)",
+    "time at a joint limit",
     "planning time mean (max) (s)",
     "max speed or acceleration / limit",
     "failed runs",
@@ -432,7 +447,10 @@ fn markdown_table(header: &str, rows: &[Row]) -> String {
         out += &format!("| {} | {} | {} |\n", row.task, row.method, cells(row, rows).join(" | "));
     }
     out += "\n\"vs baseline\": the change of the mean cumulative RM against the unrefined plan (rows + refine), \
-            rrtstar (rrtstar-rm, clik-rm, hybrid) or dm (dm-rm). Planning time includes the refinement.\n";
+            rrtstar (rrtstar-rm, clik-rm, hybrid) or dm (dm-rm). Planning time includes the refinement. RM is \
+            measured at the plan's timing (time-optimal unless the plan says otherwise); the path-average RM is RM \
+            averaged over the path's joint-space arc length, whatever the timing. \"time at a joint limit\": the \
+            share of the duration at which some joint is at 99% or more of its speed or acceleration limit.\n";
     out
 }
 
@@ -440,18 +458,19 @@ fn csv_table(rows: &[Row]) -> String {
     let mut out = String::from(
         "task,method,runs,failed,waypoint_rm_mean,waypoint_rm_std,waypoint_rm_min,waypoint_rm_max,\
          cumulative_rm_mean,cumulative_rm_std,cumulative_rm_min,cumulative_rm_max,change_vs_baseline,\
-         last_five_mean_rm,goal_error_mean_m,goal_error_max_m,summed_squared_jerk_mean,duration_mean_s,\
-         planning_time_mean_s,planning_time_max_s,max_limit_ratio\n",
+         last_five_mean_rm,path_average_rm_mean,goal_error_mean_m,goal_error_max_m,summed_squared_jerk_mean,\
+         duration_mean_s,time_optimal_duration_mean_s,at_limit_share_mean,planning_time_mean_s,planning_time_max_s,\
+         max_limit_ratio\n",
     );
     for row in rows {
         let runs = row.plans.len() + row.failures.len();
         let Some(f) = row.figures(rows) else {
-            out += &format!("{},{},{runs},{}{}\n", row.task, row.method, row.failures.len(), ",".repeat(17));
+            out += &format!("{},{},{runs},{}{}\n", row.task, row.method, row.failures.len(), ",".repeat(20));
             continue;
         };
         let (w, c) = (&f.waypoint, &f.cumulative);
         out += &format!(
-            "{},{},{runs},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{:.6},{:.6e},{:.6e},{:.3},{:.4},{:.4},{:.4},{:.6}\n",
+            "{},{},{runs},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{:.6},{:.6},{:.6e},{:.6e},{:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{:.6}\n",
             row.task,
             row.method,
             row.failures.len(),
@@ -465,10 +484,13 @@ fn csv_table(rows: &[Row]) -> String {
             c.max,
             f.change.map_or(String::new(), |v| format!("{v:.6}")),
             f.last_five,
+            f.path_average,
             f.goal.mean,
             f.goal.max,
             f.jerk,
             f.duration,
+            f.optimal_duration,
+            f.at_limit,
             f.time.mean,
             f.time.max,
             f.limit

@@ -102,6 +102,8 @@ struct Trial<'a> {
 struct Solved {
     cumulative_rm: f64,
     max_rm: f64,
+    duration_s: f64,
+    time_optimal_duration_s: f64,
 }
 
 /// Plan every task with every variant for seeds 1..=`seeds`; print a table and return the JSON report.
@@ -131,14 +133,22 @@ fn print_header(tasks: usize, settings: &RunSettings) {
         budget += ", rrtstar-rm without its line seed";
     }
     println!("{tasks} tasks, seeds 1..={seeds}, {budget} per run; cumulative RM over 48 waypoints (kg)");
-    println!("| task | variant | solved | cumulative RM mean ± std (min, max) | std/mean | max RM mean |");
-    println!("|---|---|---|---|---|---|");
+    println!(
+        "| task | variant | solved | cumulative RM mean ± std (min, max) | std/mean | max RM mean | duration mean (s) \
+         | time-optimal duration mean (s) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
 }
 
 fn run_once(trial: &Trial, seed: u64, settings: &RunSettings) -> Outcome<Solved> {
     task_spec(trial.task, trial.variant, seed, settings)
         .and_then(|spec| plan(&spec))
-        .map(|p| Solved { cumulative_rm: p.cumulative_rm, max_rm: p.max_rm })
+        .map(|p| Solved {
+            cumulative_rm: p.cumulative_rm,
+            max_rm: p.max_rm,
+            duration_s: p.duration_s,
+            time_optimal_duration_s: p.time_optimal_duration_s(),
+        })
         .map_err(|e| e.to_string())
 }
 
@@ -200,29 +210,36 @@ impl Tally {
         let seeds = self.seeds;
         let cumulative: Vec<f64> = runs.results().map(|s| s.cumulative_rm).collect();
         let peaks: Vec<f64> = runs.results().map(|s| s.max_rm).collect();
+        let durations: Vec<f64> = runs.results().map(|s| s.duration_s).collect();
+        let optimal: Vec<f64> = runs.results().map(|s| s.time_optimal_duration_s).collect();
         let errors: Vec<String> = runs.failures().map(|(seed, e)| format!("seed {seed}: {e}")).collect();
         self.runs[v] += runs.records.len() as u64;
         self.solved[v] += cumulative.len() as u64;
         let line = if cumulative.is_empty() {
             self.means.push(f64::NAN);
-            format!("| {} | {} | 0/{seeds} | – | – | – |", task.name, variant.label)
+            format!("| {} | {} | 0/{seeds} | – | – | – | – | – |", task.name, variant.label)
         } else {
             let Stats { mean, std, min, max } = stats(&cumulative);
             let spread = std / mean;
             self.worst_spread[v] = self.worst_spread[v].max(spread);
             self.means.push(mean);
             format!(
-                "| {} | {} | {}/{seeds} | {mean:.2} ± {std:.2} ({min:.2}, {max:.2}) | {:.1}% | {:.3} |",
+                "| {} | {} | {}/{seeds} | {mean:.2} ± {std:.2} ({min:.2}, {max:.2}) | {:.1}% | {:.3} | {:.2} | {:.2} |",
                 task.name,
                 variant.label,
                 cumulative.len(),
                 100.0 * spread,
-                stats(&peaks).mean
+                stats(&peaks).mean,
+                stats(&durations).mean,
+                stats(&optimal).mean
             )
         };
         println!("{line}");
-        self.task_report
-            .insert(variant.label.into(), json!({"cumulative_rm": cumulative, "max_rm": peaks, "errors": errors}));
+        self.task_report.insert(
+            variant.label.into(),
+            json!({"cumulative_rm": cumulative, "max_rm": peaks, "duration_s": durations,
+                                           "time_optimal_duration_s": optimal, "errors": errors}),
+        );
         if v + 1 == self.runs.len() {
             self.close_task(&task.name);
         }

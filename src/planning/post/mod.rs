@@ -3,26 +3,29 @@
 
 pub mod refine;
 pub mod speed_limit;
+pub mod time_optimal;
 pub mod timing;
 
 use crate::collision::MOTION_RESOLUTION;
 use crate::error::{Error, Result};
 use crate::planning::context::Context;
-use crate::planning::options::PostConfig;
+use crate::planning::options::{PostConfig, TimingMethod};
 use crate::planning::task::Task;
 
 use self::refine::{RefineReport, RefineSettings};
 use self::speed_limit::{time_with_speed_limit, SpeedLimit, SpeedProfile};
+use self::time_optimal::TimingReport;
 use self::timing::{Shape, TimedTrajectory};
 
 /// One post-processing stage.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Stage {
-    /// The natural cubic spline through the planner's path (the polyline where it fails a check), timed and
-    /// resampled at the output's waypoints.
-    SmoothAndTime { waypoints: usize },
-    /// The RM-aware refinement of the timed trajectory (`refine`).
-    Refine,
+    /// The natural cubic spline through the planner's path (the polyline where it fails a check), timed (by
+    /// default time-optimally) and resampled at the output's waypoints.
+    SmoothAndTime { waypoints: usize, timing: TimingMethod },
+    /// The RM-aware refinement of the timed trajectory (`refine`); at time-optimal timing the refined path is
+    /// re-timed inside its loop, so that the RM it reports is the RM at that timing.
+    Refine { timing: TimingMethod },
     /// The final path through all its waypoints, timed again within the ISO/TS 15066 permissible speed.
     SpeedLimit(SpeedLimit),
 }
@@ -36,13 +39,15 @@ pub struct Processed {
     pub shape: Shape,
     pub refinement: Option<RefineReport>,
     pub iso15066: Option<SpeedProfile>,
+    /// How the trajectory was timed last, and its limits checked on the continuous motion.
+    pub timing: Option<TimingReport>,
 }
 
 /// The stages of a request, in order.
 pub fn chain(post: &PostConfig) -> Vec<Stage> {
-    let mut stages = vec![Stage::SmoothAndTime { waypoints: post.waypoints }];
+    let mut stages = vec![Stage::SmoothAndTime { waypoints: post.waypoints, timing: post.timing }];
     if post.refine {
-        stages.push(Stage::Refine);
+        stages.push(Stage::Refine { timing: post.timing });
     }
     if let Some(limit) = &post.speed_limit {
         stages.push(Stage::SpeedLimit(*limit));
@@ -55,31 +60,81 @@ impl Stage {
     pub fn apply(&self, ctx: &Context, task: &Task, route: Processed) -> Result<Processed> {
         let mut route = route;
         match self {
-            Stage::SmoothAndTime { waypoints } => {
-                let (trajectory, shape) = timing::smooth_and_time(
-                    &route.path_nodes,
-                    &ctx.lower,
-                    &ctx.upper,
-                    &ctx.timing,
-                    *waypoints,
-                    MOTION_RESOLUTION,
-                    &mut |q: &[f64]| ctx.is_valid(q),
-                )?;
-                (route.trajectory, route.shape) = (trajectory, shape);
+            Stage::SmoothAndTime { waypoints, timing } => {
+                let mut is_valid = |q: &[f64]| ctx.is_valid(q);
+                let (curve, shape) =
+                    timing::smooth(&route.path_nodes, &ctx.lower, &ctx.upper, MOTION_RESOLUTION, &mut is_valid)?;
+                let (trajectory, report) = time_curve(ctx, &curve, shape, *timing, *waypoints)?;
+                (route.trajectory, route.shape, route.timing) = (trajectory, shape, Some(report));
             }
-            Stage::Refine => {
+            Stage::Refine { timing: TimingMethod::Trapezoid } => {
                 let (refined, report) = refined(ctx, task, &route.trajectory)?;
                 route.trajectory = refined;
                 route.refinement = Some(report);
+                // The times are kept: the check of the timing is that of the new waypoints' differences.
+                route.timing = None;
+            }
+            Stage::Refine { timing: TimingMethod::TimeOptimal } => {
+                let (refined, said, report) = refined_retimed(ctx, task, &route.trajectory)?;
+                route.trajectory = refined;
+                route.refinement = Some(report);
+                if let Some(timing) = said {
+                    route.timing = Some(timing);
+                }
             }
             Stage::SpeedLimit(limit) => {
-                let (timed, profile) = speed_limited(ctx, &route.trajectory.positions, limit)?;
+                let (timed, profile, report) = speed_limited(ctx, &route.trajectory.positions, limit)?;
                 route.trajectory = timed;
                 route.iso15066 = Some(profile);
+                route.timing = Some(report);
             }
         }
         Ok(route)
     }
+}
+
+/// `curve` timed by `method` and resampled at `waypoints` instants uniform in time.
+fn time_curve(
+    ctx: &Context,
+    curve: &timing::Curve,
+    shape: Shape,
+    method: TimingMethod,
+    waypoints: usize,
+) -> Result<(TimedTrajectory, TimingReport)> {
+    match method {
+        TimingMethod::TimeOptimal => {
+            time_optimal::time_optimal(curve, shape, &ctx.timing, waypoints, &ctx.lower, &ctx.upper)
+        }
+        TimingMethod::Trapezoid => Ok(timing::trapezoid(curve, shape, &ctx.timing, waypoints, &ctx.lower, &ctx.upper)),
+    }
+}
+
+/// `trajectory` (timed time-optimally) refined for the task, the refined path re-timed time-optimally inside
+/// the loop (`refine::refine_retimed`); the re-timing's report where a round was kept.
+pub fn refined_retimed(
+    ctx: &Context,
+    task: &Task,
+    trajectory: &TimedTrajectory,
+) -> Result<(TimedTrajectory, Option<TimingReport>, RefineReport)> {
+    let settings = RefineSettings::new(task.direction, task.sense, task.goal, task.goal_tolerance);
+    let waypoints = trajectory.positions.len();
+    let mut retime = |positions: &[Vec<f64>]| -> Result<(TimedTrajectory, TimingReport)> {
+        let mut is_valid = |q: &[f64]| ctx.is_valid(q);
+        let (curve, shape) = timing::smooth(positions, &ctx.lower, &ctx.upper, MOTION_RESOLUTION, &mut is_valid)?;
+        if shape != Shape::CubicSpline {
+            // Stopping at every waypoint is no refinement.
+            return Err(Error::Invalid("the refined waypoints' spline failed a check".into()));
+        }
+        time_curve(ctx, &curve, shape, TimingMethod::TimeOptimal, waypoints)
+    };
+    refine::refine_retimed(
+        &ctx.model,
+        trajectory,
+        &ctx.timing,
+        &settings,
+        &mut |q: &[f64]| ctx.is_valid(q),
+        &mut retime,
+    )
 }
 
 /// `trajectory` refined for the task (the times fixed), checked in the context's world.
@@ -94,7 +149,7 @@ pub fn speed_limited(
     ctx: &Context,
     positions: &[Vec<f64>],
     limit: &SpeedLimit,
-) -> Result<(TimedTrajectory, SpeedProfile)> {
+) -> Result<(TimedTrajectory, SpeedProfile, TimingReport)> {
     let mut is_valid = |q: &[f64]| ctx.is_valid(q);
     let (curve, shape) = timing::smooth(positions, &ctx.lower, &ctx.upper, MOTION_RESOLUTION, &mut is_valid)?;
     time_with_speed_limit(&ctx.model, &curve, shape, &ctx.timing, limit, positions.len())
@@ -103,7 +158,14 @@ pub fn speed_limited(
 /// Run `stages` on a planner path.
 pub fn run(ctx: &Context, task: &Task, stages: &[Stage], path_nodes: Vec<Vec<f64>>) -> Result<Processed> {
     let empty = TimedTrajectory { positions: Vec::new(), times: Vec::new() };
-    let mut route = Processed { path_nodes, trajectory: empty, shape: Shape::Linear, refinement: None, iso15066: None };
+    let mut route = Processed {
+        path_nodes,
+        trajectory: empty,
+        shape: Shape::Linear,
+        refinement: None,
+        iso15066: None,
+        timing: None,
+    };
     for stage in stages {
         route = stage.apply(ctx, task, route)?;
     }
@@ -130,10 +192,15 @@ mod tests {
 
     #[test]
     fn the_chain_smooths_and_times_first_then_refines_then_limits_the_speed() {
-        let plain = PostConfig { waypoints: 48, refine: false, speed_limit: None };
-        assert_eq!(chain(&plain), [Stage::SmoothAndTime { waypoints: 48 }]);
+        let timing = TimingMethod::TimeOptimal;
+        let plain = PostConfig { waypoints: 48, timing, refine: false, speed_limit: None };
+        assert_eq!(chain(&plain), [Stage::SmoothAndTime { waypoints: 48, timing }]);
         let limit = SpeedLimit { region: BODY_REGIONS[0], contact: ContactDirection::Motion };
-        let all = PostConfig { waypoints: 20, refine: true, speed_limit: Some(limit) };
-        assert_eq!(chain(&all), [Stage::SmoothAndTime { waypoints: 20 }, Stage::Refine, Stage::SpeedLimit(limit)]);
+        let all = PostConfig { waypoints: 20, timing: TimingMethod::Trapezoid, refine: true, speed_limit: Some(limit) };
+        let timing = TimingMethod::Trapezoid;
+        assert_eq!(
+            chain(&all),
+            [Stage::SmoothAndTime { waypoints: 20, timing }, Stage::Refine { timing }, Stage::SpeedLimit(limit)]
+        );
     }
 }

@@ -55,6 +55,13 @@ pub struct RefineSettings {
     pub max_iterations: usize,
     /// The largest joint-space distance between two validity checks along a motion.
     pub check_resolution: f64,
+    /// Keep the joint speeds and accelerations between waypoints within the limits at the fixed times, and let
+    /// waypoints slide along the path (a fixed timing: the trapezoid). Off, steps only change the path's shape
+    /// (they are normal to it) and the limits are left to the re-timing that follows ([`refine_retimed`]).
+    pub fixed_timing: bool,
+    /// The time step the smoothness term is measured at (s); `None`: the trajectory's own. Re-timed rounds
+    /// keep the first round's, so that the term measures the path's shape the same way in every round.
+    pub smoothness_dt: Option<f64>,
 }
 
 impl RefineSettings {
@@ -74,6 +81,8 @@ impl RefineSettings {
             smoothness_weight: Self::DEFAULT_SMOOTHNESS_WEIGHT,
             max_iterations: Self::DEFAULT_MAX_ITERATIONS,
             check_resolution: crate::collision::MOTION_RESOLUTION,
+            fixed_timing: true,
+            smoothness_dt: None,
         }
     }
 }
@@ -155,6 +164,124 @@ pub fn refine(
         time_s: t0.elapsed().as_secs_f64(),
     };
     Ok((refined, report))
+}
+
+/// Rounds of [`refine_retimed`] at most, and the fewest descent iterations a round is tried with.
+const RETIME_ROUNDS: usize = 12;
+const MIN_ROUND_ITERATIONS: usize = 2;
+/// Descent iterations of a round before the path is re-timed.
+const ROUND_ITERATIONS: usize = 20;
+/// A refined path may take this much longer (relative) than the input at time-optimal timing: RM is not to be
+/// bought with cycle time.
+const RETIMED_SLOWDOWN: f64 = 0.25;
+/// At time-optimal timing the jerk term starts at no more than this share of the RM term.
+const RETIMED_JERK_SHARE: f64 = 0.005;
+
+/// Refinement of a time-optimally timed trajectory, so that what it gains survives the timing: rounds of the
+/// descent on the path's shape (steps normal to the path, the timing limits left out), each followed by
+/// `retime` (the refined waypoints smoothed, checked and timed time-optimally again); a round is kept only when
+/// the re-timed trajectory scores better — `F` lower and the cumulative RM not worse, both measured at the new
+/// timing. A rejected round is tried again with a quarter of the iterations. Returns the best re-timed
+/// trajectory, what `retime` said of it (`None`: the input was kept), and the report (RM at the new timing).
+pub fn refine_retimed<T: Clone>(
+    model: &RobotModel,
+    trajectory: &TimedTrajectory,
+    limits: &TimingLimits,
+    settings: &RefineSettings,
+    is_valid: &mut dyn FnMut(&[f64]) -> bool,
+    retime: &mut dyn FnMut(&[Vec<f64>]) -> Result<(TimedTrajectory, T)>,
+) -> Result<(TimedTrajectory, Option<T>, RefineReport)> {
+    let t0 = std::time::Instant::now();
+    let mut shape_only = settings.clone();
+    shape_only.fixed_timing = false;
+    let count = trajectory.times.len();
+    let duration = trajectory.times[count - 1];
+    shape_only.smoothness_dt = Some(duration / (count - 1) as f64);
+    // Time-optimal motions are short and their accelerations bang-bang: their jerk is hundreds of times that of
+    // the slow trapezoid the weight was set for, and would crowd RM out of the objective. Cap its share.
+    let jerk = Refiner::new(model, trajectory, limits, settings)?.jerk(&trajectory.positions);
+    if jerk > 0.0 {
+        let rm_term = {
+            let mut probe = Refiner::new(model, trajectory, limits, settings)?;
+            let score = probe.evaluate_start()?;
+            score.total - settings.smoothness_weight * jerk
+        };
+        shape_only.smoothness_weight = settings.smoothness_weight.min(RETIMED_JERK_SHARE * rm_term / jerk);
+    }
+    let shape_only = shape_only;
+    let mut scorer = Refiner::new(model, trajectory, limits, &shape_only)?;
+    let score_of = |scorer: &mut Refiner, t: &TimedTrajectory| -> Result<Score> {
+        scorer.positions = t.positions.clone();
+        scorer.dt = t.times[t.times.len() - 1] / (t.times.len() - 1) as f64;
+        scorer.evaluate_start()
+    };
+    let before = score_of(&mut scorer, trajectory)?;
+    let fits = |score: &Score, timed: &TimedTrajectory, than: &Score| {
+        let slower = timed.times[timed.times.len() - 1] > duration * (1.0 + RETIMED_SLOWDOWN);
+        score.total < than.total && scorer_sign(settings) * score.rm <= scorer_sign(settings) * than.rm && !slower
+    };
+    // The descent continues from the input's waypoints re-timed: a spline through 48 samples of the planner's
+    // curve is not quite that curve, and comparing every round with the input itself would charge that
+    // difference to each round. The output is the best round that beats the input, or the input.
+    let mut working = match retime(&trajectory.positions) {
+        Ok((timed, said)) => {
+            let score = score_of(&mut scorer, &timed)?;
+            (timed, Some(said), score)
+        }
+        Err(_) => (trajectory.clone(), None, before),
+    };
+    let mut best = (trajectory.clone(), None, before);
+    let (mut iterations, mut accepted) = (0, 0);
+    let mut budget = ROUND_ITERATIONS.min(settings.max_iterations);
+    for _ in 0..RETIME_ROUNDS {
+        if budget < MIN_ROUND_ITERATIONS {
+            break;
+        }
+        let round = RefineSettings { max_iterations: budget, ..shape_only.clone() };
+        let (shaped, report) = refine(model, &working.0, limits, &round, is_valid)?;
+        iterations += report.iterations;
+        if report.accepted_steps == 0 {
+            break;
+        }
+        let kept = match retime(&shaped.positions) {
+            Ok((timed, said)) => {
+                let score = score_of(&mut scorer, &timed)?;
+                fits(&score, &timed, &working.2).then_some((timed, Some(said), score))
+            }
+            Err(_) => None, // the smoothed path failed a check
+        };
+        match kept {
+            Some(round) => {
+                accepted += report.accepted_steps;
+                if fits(&round.2, &round.0, &best.2) {
+                    best = round.clone();
+                }
+                working = round;
+            }
+            None => budget /= 4,
+        }
+    }
+    let (refined, said, after) = best;
+    let report = RefineReport {
+        iterations,
+        accepted_steps: accepted,
+        cumulative_rm_before: before.rm,
+        cumulative_rm_after: after.rm,
+        summed_squared_jerk_before: summed_squared_jerk(&trajectory.times, &trajectory.positions),
+        summed_squared_jerk_after: summed_squared_jerk(&refined.times, &refined.positions),
+        goal_error_before_m: scorer.goal_error(trajectory.positions.last().unwrap()),
+        goal_error_after_m: scorer.goal_error(refined.positions.last().unwrap()),
+        time_s: t0.elapsed().as_secs_f64(),
+    };
+    Ok((refined, said, report))
+}
+
+fn scorer_sign(settings: &RefineSettings) -> f64 {
+    if settings.sense == RmSense::Maximize {
+        -1.0
+    } else {
+        1.0
+    }
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -267,9 +394,13 @@ impl<'a> Refiner<'a> {
         (point_position(&self.ws, &self.model.tip_point()) - self.settings.goal).norm()
     }
 
+    fn jerk_dt(&self) -> f64 {
+        self.settings.smoothness_dt.unwrap_or(self.dt)
+    }
+
     /// Summed squared jerk at the uniform times (interior third differences, as `summed_squared_jerk`).
     fn jerk(&self, q: &[Vec<f64>]) -> f64 {
-        let scale = self.dt.powi(5);
+        let scale = self.jerk_dt().powi(5);
         q.windows(4)
             .map(|w| (0..w[0].len()).map(|j| (w[3][j] - 3.0 * w[2][j] + 3.0 * w[1][j] - w[0][j]).powi(2)).sum::<f64>())
             .sum::<f64>()
@@ -325,7 +456,7 @@ impl<'a> Refiner<'a> {
                 }
             }
         }
-        let weight = 2.0 * self.settings.smoothness_weight / self.dt.powi(5);
+        let weight = 2.0 * self.settings.smoothness_weight / self.jerk_dt().powi(5);
         const STENCIL: [f64; 4] = [-1.0, 3.0, -3.0, 1.0];
         for i in 0..count.saturating_sub(3) {
             for j in 0..self.model.dof() {
@@ -339,6 +470,24 @@ impl<'a> Refiner<'a> {
             }
         }
         Ok(())
+    }
+
+    /// Remove from the rows of the interior waypoints the part along the path (the chord through their
+    /// neighbours): only the path's shape may change, since a step along the path only re-times it, and the
+    /// re-timing that follows would undo that.
+    fn project_off_tangents(&self, rows: &mut [Vec<f64>]) {
+        let count = self.positions.len();
+        for k in 1..count - 1 {
+            let (next, prev) = (&self.positions[k + 1], &self.positions[k - 1]);
+            let norm2: f64 = next.iter().zip(prev).map(|(a, b)| (a - b) * (a - b)).sum();
+            if norm2 > 0.0 {
+                let along: f64 =
+                    rows[k].iter().zip(next.iter().zip(prev)).map(|(d, (a, b))| d * (a - b)).sum::<f64>() / norm2;
+                for (d, (a, b)) in rows[k].iter_mut().zip(next.iter().zip(prev)) {
+                    *d -= along * (a - b);
+                }
+            }
+        }
     }
 
     /// Remove from `step` the part that moves the tip of `q` (the last waypoint): `step − J⁺ J step`.
@@ -396,7 +545,7 @@ impl<'a> Refiner<'a> {
                 offenders.extend((0..n).map(|j| k * n + j));
             }
         }
-        for k in 0..count - 1 {
+        for k in 0..if self.settings.fixed_timing { count - 1 } else { 0 } {
             for j in 0..n {
                 let v = (q[k + 1][j] - q[k][j]) / dt;
                 let a_limit = self.limits.max_acceleration[j];
@@ -471,6 +620,17 @@ impl<'a> Refiner<'a> {
     ) -> Vec<Vec<f64>> {
         let count = gradient.len();
         let n = self.model.dof();
+        // Shape only: the direction is −P M⁻¹ P g (P the projection off the path's tangents), a descent
+        // direction whatever the metric M.
+        let projected;
+        let gradient = if self.settings.fixed_timing {
+            gradient
+        } else {
+            let mut g = gradient.to_vec();
+            self.project_off_tangents(&mut g);
+            projected = g;
+            &projected[..]
+        };
         let mut out = vec![vec![0.0; n]; count];
         for j in 0..n {
             let free: Vec<usize> = (1..count).filter(|&k| !held[k * n + j]).collect();
@@ -501,6 +661,9 @@ impl<'a> Refiner<'a> {
                     out[k][j] = -gradient[k][j];
                 }
             }
+        }
+        if !self.settings.fixed_timing {
+            self.project_off_tangents(&mut out);
         }
         let last = self.positions[count - 1].clone();
         self.project_to_nullspace(&last, &mut out[count - 1]);

@@ -3,13 +3,8 @@
 //! speed `v_max = F_max / sqrt(μ k)` of a body region, where `μ` depends on the RM in that direction at that
 //! instant (`crate::iso15066`). A low-RM path may therefore run faster beside a person.
 //!
-//! The path parameter `s` (the curve's chord length) is timed on a grid of pieces (every spline segment cut into
-//! pieces of about `L / GRID`) with a constant `s̈` per piece and `x = ṡ²` at the grid points, by the
-//! forward–backward passes of time-optimal path parameterisation (Bobrow; the discrete form of TOPP-RA's
-//! controllable sets):
-//! - joint speed and acceleration: with `P` and `C` the exact maxima of `|θ'|` and `|θ''|` on a piece, a piece keeps
-//!   `|θ' ṡ| ≤ v_max` and `|θ'' ṡ² + θ' s̈| ≤ a_max` everywhere on it when `P² x ≤ v_max²`, and
-//!   `C max(x₀, x₁) + P |s̈| ≤ a_max`; both are linear in `x`, so each pass has a closed form;
+//! It is the time-optimal timing of [`super::time_optimal`] (its grid, its passes, its exact joint limits) with
+//! one more cap on `x = ṡ²` at the grid points:
 //! - the permissible contact speed: `c(s) ṡ ≤ v_ISO(s)` with `c = |u · J θ'|` (or `|J θ'|` along the direction of
 //!   motion), imposed at the grid points with a 2% margin and then **verified** on a resampling every
 //!   millisecond (and at the output waypoints); where a sample exceeds it, the caps of its piece are lowered and
@@ -23,6 +18,9 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::iso15066::{max_transient_speed, BodyRegion, BODY_REGIONS};
 use crate::kinematics::{forward_kinematics, point_jacobian};
+use crate::planning::post::time_optimal::{
+    check, fit, resample, speed_caps, uniform_times, Grid, TimeLaw, TimingReport, CHECK_STEP, GRID,
+};
 use crate::planning::post::timing::{Curve, Shape, TimedTrajectory, TimingLimits};
 use crate::reflected_mass::{reflected_mass, unit_direction, RmOptions};
 use crate::robot::RobotModel;
@@ -111,14 +109,10 @@ pub struct SpeedProfile {
     pub time_s: f64,
 }
 
-/// Pieces of the grid in `s` (about; each segment gets at least one).
-const GRID: usize = 400;
 /// The speed limit is imposed at the grid points with this margin, then verified between them.
 const MARGIN: f64 = 0.98;
 /// How often the caps may be lowered after a failed verification.
 const MAX_PASSES: usize = 30;
-/// The verification's time step (s).
-const CHECK_STEP: f64 = 1e-3;
 
 /// Evaluates the contact speed coefficient `c(s)` and the permissible speed at configurations.
 struct ContactEvaluator<'a> {
@@ -169,15 +163,6 @@ impl<'a> ContactEvaluator<'a> {
     }
 }
 
-/// One piece of the grid: segment, offsets into it, length, and the derivative bounds.
-struct Piece {
-    segment: usize,
-    t0: f64,
-    t1: f64,
-    slope: Vec<f64>,
-    curvature: Vec<f64>,
-}
-
 /// Time `curve` (the output of `postprocess::smooth`) within `limits` and the permissible speed of `limit`, and
 /// resample it at `waypoints` instants uniform in time.
 pub fn time_with_speed_limit(
@@ -187,34 +172,40 @@ pub fn time_with_speed_limit(
     limits: &TimingLimits,
     limit: &SpeedLimit,
     waypoints: usize,
-) -> Result<(TimedTrajectory, SpeedProfile)> {
+) -> Result<(TimedTrajectory, SpeedProfile, TimingReport)> {
     let started = std::time::Instant::now();
     let n = model.dof();
     if waypoints < 2 || limits.max_velocity.len() != n || limits.max_acceleration.len() != n {
         return Err(Error::Invalid("speed-limited timing needs 2 waypoints or more and limits for every joint".into()));
     }
-    let pieces = grid_pieces(curve, n);
-    let points = pieces.len() + 1;
-    let cap = joint_caps(curve, shape, &pieces, limits);
+    let grid = Grid::new(curve, n, GRID);
+    let points = grid.pieces() + 1;
+    let cap = speed_caps(curve, shape, &grid, limits);
     let mut contact = ContactEvaluator::new(model, limit);
-    let mut iso_cap = contact_caps(curve, &pieces, &mut contact)?;
-    let unlimited = TimeLaw::new(&pieces, &passes_over(&pieces, &cap, limits))?.duration;
+    let mut iso_cap = contact_caps(curve, &grid, &mut contact)?;
+    let unlimited = {
+        let mut caps = cap.clone();
+        TimeLaw::new(&grid, &fit(curve, &grid, &mut caps, limits)?.0)?.duration
+    };
     let mut passes = 0;
     loop {
         passes += 1;
-        let caps: Vec<f64> = cap.iter().zip(&iso_cap).map(|(a, b)| a.min(*b)).collect();
-        let x = passes_over(&pieces, &caps, limits);
-        let law = TimeLaw::new(&pieces, &x)?;
-        let (worst, samples) = worst_contact_ratio(curve, &pieces, &law, &mut contact, waypoints)?;
+        let mut caps: Vec<f64> = cap.iter().zip(&iso_cap).map(|(a, b)| a.min(*b)).collect();
+        let (x, _) = fit(curve, &grid, &mut caps, limits)?;
+        let law = TimeLaw::new(&grid, &x)?;
+        let (worst, samples) = worst_contact_ratio(curve, &grid, &law, &mut contact, waypoints)?;
         if worst.0 <= 1.0 {
-            let (trajectory, profile) = law.resample(curve, &pieces, &mut contact, waypoints, limit)?;
-            let mut profile = profile;
+            let (trajectory, mut profile) = resample_with_speeds(curve, &grid, &law, &mut contact, waypoints, limit)?;
             profile.worst_ratio = worst.0;
             profile.duration_without_limit_s = unlimited;
             profile.time_s = started.elapsed().as_secs_f64();
             profile.checked_samples = samples;
             profile.passes = passes;
-            return Ok((trajectory, profile));
+            let mut report = check(curve, limits, law.duration, waypoints, &mut |t| law.at(&grid, t));
+            report.method = "time-optimal within the permissible speed";
+            report.time_s = profile.time_s;
+            report.time_optimal_duration_s = unlimited;
+            return Ok((trajectory, profile, report));
         }
         if passes >= MAX_PASSES {
             return Err(Error::Invalid(format!(
@@ -225,76 +216,20 @@ pub fn time_with_speed_limit(
         // Lower the caps around the offending piece by the excess (x scales with the square of the speed).
         let factor = (MARGIN / worst.0).powi(2);
         for g in worst.1.saturating_sub(1)..=(worst.1 + 2).min(points - 1) {
-            let current = iso_cap[g].min(cap[g]).min(x[g].max(1e-300));
+            let current = iso_cap[g].min(caps[g]).min(x[g].max(1e-300));
             iso_cap[g] = current * factor;
         }
     }
 }
 
-/// The grid: every segment of `curve` cut into pieces of about 1/[`GRID`] of its length, each with bounds of the
-/// joints' slope and curvature.
-fn grid_pieces(curve: &Curve, n: usize) -> Vec<Piece> {
-    let step = curve.length() / GRID as f64;
-    let mut pieces = Vec::new();
-    for i in 0..curve.segments() {
-        let h = curve.segment_length(i);
-        // At least two pieces: a piece between two rests (start, end, polyline corners) could not be traversed.
-        let count = ((h / step).ceil() as usize).max(2);
-        for k in 0..count {
-            let (t0, t1) =
-                (h * k as f64 / count as f64, if k + 1 == count { h } else { h * (k + 1) as f64 / count as f64 });
-            let (mut slope, mut curvature) = (vec![0.0; n], vec![0.0; n]);
-            curve.derivative_bounds(i, t0, t1, &mut slope, &mut curvature);
-            pieces.push(Piece { segment: i, t0, t1, slope, curvature });
-        }
-    }
-    pieces
-}
-
-/// Caps on x = ṡ² at the grid points: joint speeds and curvature (from both neighbouring pieces), rest at the
-/// ends and at polyline corners.
-fn joint_caps(curve: &Curve, shape: Shape, pieces: &[Piece], limits: &TimingLimits) -> Vec<f64> {
-    let points = pieces.len() + 1;
-    let mut cap = vec![f64::INFINITY; points];
-    for (g, piece) in pieces.iter().enumerate() {
-        for j in 0..piece.slope.len() {
-            let (p, c) = (piece.slope[j], piece.curvature[j]);
-            let mut bound = f64::INFINITY;
-            if p > 0.0 {
-                bound = bound.min((limits.max_velocity[j] / p).powi(2));
-            }
-            if c > 0.0 {
-                bound = bound.min(limits.max_acceleration[j] / c);
-            }
-            cap[g] = cap[g].min(bound);
-            cap[g + 1] = cap[g + 1].min(bound);
-        }
-    }
-    cap[0] = 0.0;
-    cap[points - 1] = 0.0;
-    if shape == Shape::Linear {
-        for (g, piece) in pieces.iter().enumerate().skip(1) {
-            if piece.t0 == 0.0 && curve.is_corner(piece.segment) {
-                cap[g] = 0.0;
-            }
-        }
-    }
-    cap
-}
-
 /// Caps on x = ṡ² at the grid points from the permissible contact speed (with a margin).
-fn contact_caps(curve: &Curve, pieces: &[Piece], contact: &mut ContactEvaluator) -> Result<Vec<f64>> {
-    let points = pieces.len() + 1;
-    let mut iso_cap = vec![f64::INFINITY; points];
-    for g in 0..points {
-        let (segment, t) = if g < pieces.len() {
-            (pieces[g].segment, pieces[g].t0)
-        } else {
-            (pieces[g - 1].segment, pieces[g - 1].t1)
-        };
+fn contact_caps(curve: &Curve, grid: &Grid, contact: &mut ContactEvaluator) -> Result<Vec<f64>> {
+    let mut iso_cap = vec![f64::INFINITY; grid.pieces() + 1];
+    for (g, cap) in iso_cap.iter_mut().enumerate() {
+        let (segment, t) = grid.point(g);
         let (c, _, v) = contact.at(curve, segment, t)?;
         if c > 1e-12 {
-            iso_cap[g] = (MARGIN * v / c).powi(2);
+            *cap = (MARGIN * v / c).powi(2);
         }
     }
     Ok(iso_cap)
@@ -304,7 +239,7 @@ fn contact_caps(curve: &Curve, pieces: &[Piece], contact: &mut ContactEvaluator)
 /// and at the waypoints, with its piece; and the number of checks.
 fn worst_contact_ratio(
     curve: &Curve,
-    pieces: &[Piece],
+    grid: &Grid,
     law: &TimeLaw,
     contact: &mut ContactEvaluator,
     waypoints: usize,
@@ -312,152 +247,60 @@ fn worst_contact_ratio(
     let mut worst = (0.0_f64, 0usize);
     let mut samples = 0usize;
     let checks = (law.duration / CHECK_STEP).ceil() as usize;
-    let waypoint_times = (0..waypoints).map(|k| law.duration * k as f64 / (waypoints - 1) as f64);
-    for t in (0..=checks).map(|k| (k as f64 * CHECK_STEP).min(law.duration)).chain(waypoint_times) {
-        let (g, tau) = law.locate(t);
-        let (_, s_dot) = law.state(g, tau);
-        let piece = &pieces[g];
-        let offset = (piece.t0 + law.distance(g, tau)).min(piece.t1);
-        let (c, _, v) = contact.at(curve, piece.segment, offset)?;
+    let dense = (0..=checks).map(|k| (k as f64 * CHECK_STEP).min(law.duration));
+    for t in dense.chain(uniform_times(law.duration, waypoints)) {
+        let (segment, offset, s_dot, _) = law.at(grid, t);
+        let (c, _, v) = contact.at(curve, segment, offset)?;
         samples += 1;
         let ratio = c * s_dot / v;
         if ratio > worst.0 {
-            worst = (ratio, g);
+            worst = (ratio, law.locate(t).0);
         }
     }
     Ok((worst, samples))
 }
 
-/// The forward–backward passes: the largest `x` at every grid point that the caps and the pieces' acceleration
-/// limits allow, rest to rest.
-fn passes_over(pieces: &[Piece], cap: &[f64], limits: &TimingLimits) -> Vec<f64> {
-    let points = cap.len();
-    // From x_from at one end of a piece, the largest x at its other end: (x_from + 2Δ A/P) / (1 + 2Δ C/P) over the
-    // joints (accelerating forwards or, read backwards, decelerating).
-    let reach = |piece: &Piece, from: f64| -> f64 {
-        let delta = piece.t1 - piece.t0;
-        let mut best = f64::INFINITY;
-        for j in 0..piece.slope.len() {
-            let (p, c, a) = (piece.slope[j], piece.curvature[j], limits.max_acceleration[j]);
-            if p > 0.0 {
-                best = best.min((from + 2.0 * delta * a / p) / (1.0 + 2.0 * delta * c / p));
-            }
-        }
-        best
+/// The trajectory at `waypoints` instants uniform in time, with the permissible and the actual contact speed at
+/// each.
+fn resample_with_speeds(
+    curve: &Curve,
+    grid: &Grid,
+    law: &TimeLaw,
+    contact: &mut ContactEvaluator,
+    waypoints: usize,
+    limit: &SpeedLimit,
+) -> Result<(TimedTrajectory, SpeedProfile)> {
+    let joints = contact.model.joints();
+    let lower: Vec<f64> = joints.iter().map(|j| j.lower).collect();
+    let upper: Vec<f64> = joints.iter().map(|j| j.upper).collect();
+    let trajectory = resample(curve, law.duration, waypoints, &lower, &upper, &mut |t| {
+        let (segment, offset, _, _) = law.at(grid, t);
+        (segment, offset)
+    });
+    let (mut contact_rm, mut v_max, mut tip_speed, mut ratio) = (vec![], vec![], vec![], vec![]);
+    for &t in &trajectory.times {
+        let (segment, offset, s_dot, _) = law.at(grid, t);
+        let (c, rm, v) = contact.at(curve, segment, offset)?;
+        contact_rm.push(rm);
+        v_max.push(v);
+        tip_speed.push(c * s_dot);
+        ratio.push(c * s_dot / v);
+    }
+    let profile = SpeedProfile {
+        region: limit.region.name,
+        contact_direction: limit.contact.describe(),
+        contact_rm,
+        v_max,
+        tip_speed,
+        ratio,
+        worst_ratio: 0.0,
+        duration_s: law.duration,
+        duration_without_limit_s: f64::NAN,
+        checked_samples: 0,
+        passes: 0,
+        time_s: 0.0,
     };
-    let mut backward = vec![0.0; points];
-    backward[points - 1] = cap[points - 1];
-    for g in (0..points - 1).rev() {
-        backward[g] = cap[g].min(reach(&pieces[g], backward[g + 1])).max(0.0);
-    }
-    let mut x = vec![0.0; points];
-    x[0] = backward[0];
-    for g in 0..points - 1 {
-        x[g + 1] = backward[g + 1].min(reach(&pieces[g], x[g])).max(0.0);
-    }
-    x
-}
-
-/// `s(t)` from the grid: constant `s̈` per piece.
-struct TimeLaw {
-    /// Time at each grid point.
-    times: Vec<f64>,
-    x: Vec<f64>,
-    lengths: Vec<f64>,
-    duration: f64,
-}
-
-impl TimeLaw {
-    fn new(pieces: &[Piece], x: &[f64]) -> Result<TimeLaw> {
-        let mut times = vec![0.0; x.len()];
-        let lengths: Vec<f64> = pieces.iter().map(|p| p.t1 - p.t0).collect();
-        for g in 0..pieces.len() {
-            let speeds = x[g].sqrt() + x[g + 1].sqrt();
-            if !(speeds > 0.0) {
-                return Err(Error::Invalid(
-                    "the limits stop the motion: a piece of the path cannot be traversed".into(),
-                ));
-            }
-            times[g + 1] = times[g] + 2.0 * lengths[g] / speeds;
-        }
-        let duration = *times.last().unwrap();
-        if !duration.is_finite() {
-            return Err(Error::Invalid("the speed-limited timing has no finite duration".into()));
-        }
-        Ok(TimeLaw { times, x: x.to_vec(), lengths, duration })
-    }
-
-    /// The piece holding time `t`, and the time into it.
-    fn locate(&self, t: f64) -> (usize, f64) {
-        let g = self.times.partition_point(|&k| k <= t).clamp(1, self.times.len() - 1) - 1;
-        (g, (t - self.times[g]).max(0.0))
-    }
-
-    fn acceleration(&self, g: usize) -> f64 {
-        (self.x[g + 1] - self.x[g]) / (2.0 * self.lengths[g])
-    }
-
-    /// (s̈, ṡ) at `tau` into piece `g`.
-    fn state(&self, g: usize, tau: f64) -> (f64, f64) {
-        let a = self.acceleration(g);
-        (a, (self.x[g].sqrt() + a * tau).max(0.0))
-    }
-
-    /// Distance along `s` travelled `tau` into piece `g`.
-    fn distance(&self, g: usize, tau: f64) -> f64 {
-        (self.x[g].sqrt() * tau + 0.5 * self.acceleration(g) * tau * tau).clamp(0.0, self.lengths[g])
-    }
-
-    fn resample(
-        &self,
-        curve: &Curve,
-        pieces: &[Piece],
-        contact: &mut ContactEvaluator,
-        waypoints: usize,
-        limit: &SpeedLimit,
-    ) -> Result<(TimedTrajectory, SpeedProfile)> {
-        let n = contact.model.dof();
-        let (mut positions, mut times) = (Vec::with_capacity(waypoints), Vec::with_capacity(waypoints));
-        let (mut contact_rm, mut v_max, mut tip_speed, mut ratio) = (vec![], vec![], vec![], vec![]);
-        for k in 0..waypoints {
-            let t = if k + 1 == waypoints { self.duration } else { self.duration * k as f64 / (waypoints - 1) as f64 };
-            let (g, tau) = self.locate(t);
-            let (_, s_dot) = self.state(g, tau);
-            let piece = &pieces[g];
-            let offset = (piece.t0 + self.distance(g, tau)).min(piece.t1);
-            let (c, rm, v) = contact.at(curve, piece.segment, offset)?;
-            let mut q = vec![0.0; n];
-            let (first, last) = curve.ends();
-            if k == 0 {
-                q.copy_from_slice(first);
-            } else if k + 1 == waypoints {
-                q.copy_from_slice(last);
-            } else {
-                q.copy_from_slice(&contact.q);
-            }
-            positions.push(q);
-            times.push(t);
-            contact_rm.push(rm);
-            v_max.push(v);
-            tip_speed.push(c * s_dot);
-            ratio.push(c * s_dot / v);
-        }
-        let profile = SpeedProfile {
-            region: limit.region.name,
-            contact_direction: limit.contact.describe(),
-            contact_rm,
-            v_max,
-            tip_speed,
-            ratio,
-            worst_ratio: 0.0,
-            duration_s: self.duration,
-            duration_without_limit_s: f64::NAN,
-            checked_samples: 0,
-            passes: 0,
-            time_s: 0.0,
-        };
-        Ok((TimedTrajectory { positions, times }, profile))
-    }
+    Ok((trajectory, profile))
 }
 
 /// One waypoint of a trajectory against the permissible speed.
@@ -558,13 +401,13 @@ mod tests {
             ("face", ContactDirection::Motion),
         ] {
             let limit = SpeedLimit { region: body_region(region).unwrap(), contact };
-            let (coarse, profile) = time_with_speed_limit(&model, &curve, shape, &limits, &limit, 48).unwrap();
+            let (coarse, profile, _) = time_with_speed_limit(&model, &curve, shape, &limits, &limit, 48).unwrap();
             assert!(profile.worst_ratio <= 1.0, "{region}: {}", profile.worst_ratio);
             assert!(profile.ratio.iter().all(|r| *r <= 1.0));
             assert!(profile.checked_samples as f64 >= profile.duration_s / CHECK_STEP);
             // A dense resampling (about 1 ms apart) of the same time law: joint limits by finite differences.
             let dense = ((profile.duration_s / 1e-3).ceil() as usize + 1).max(48);
-            let (fine, fine_profile) = time_with_speed_limit(&model, &curve, shape, &limits, &limit, dense).unwrap();
+            let (fine, fine_profile, _) = time_with_speed_limit(&model, &curve, shape, &limits, &limit, dense).unwrap();
             assert!((fine_profile.duration_s - profile.duration_s).abs() < 1e-12);
             assert!(fine_profile.ratio.iter().all(|r| *r <= 1.0), "{region}");
             let (v, a) = crate::metrics::limit_ratios(
@@ -604,7 +447,10 @@ mod tests {
         let (curve, shape) = paper_curve(&model);
         let limits = timing_limits(&model);
         let limit = SpeedLimit { region: body_region("face").unwrap(), contact: ContactDirection::Motion };
-        let (traj, profile) = time_with_speed_limit(&model, &curve, shape, &limits, &limit, 400).unwrap();
+        let (traj, profile, report) = time_with_speed_limit(&model, &curve, shape, &limits, &limit, 400).unwrap();
+        // The joint limits hold on the continuous motion too, checked every millisecond.
+        assert!(report.max_velocity_ratio <= 1.0 + 1e-9 && report.max_acceleration_ratio <= 1.0 + 1e-9);
+        assert_eq!(report.duration_s, profile.duration_s);
         let checked = check_trajectory(&model, &traj.positions, &traj.times, &limit).unwrap();
         // With many waypoints the differences approach the exact speeds of the timing.
         for (c, exact) in checked.iter().zip(&profile.tip_speed).skip(1).take(398) {
@@ -642,7 +488,7 @@ mod tests {
         let (curve, shape) = smooth(&path, &lower, &upper, 0.02, &mut |q: &[f64]| on_polyline(q)).unwrap();
         assert_eq!(shape, Shape::Linear);
         let limit = SpeedLimit { region: body_region("hands").unwrap(), contact: ContactDirection::Motion };
-        let (traj, profile) =
+        let (traj, profile, _) =
             time_with_speed_limit(&model, &curve, shape, &timing_limits(&model), &limit, 200).unwrap();
         assert!(profile.worst_ratio <= 1.0);
         assert_eq!(traj.positions[199], c);

@@ -25,6 +25,7 @@
 //! time. It is therefore timed segment by segment, each rest to rest with its own trapezoid (straight segments have
 //! no curvature): slower, but within the limits everywhere. The spline, when it passes, has no corners.
 
+use crate::planning::post::time_optimal::{check, time_law, TimingReport};
 use crate::Error;
 
 /// Per-joint speed and acceleration limits (rad/s, rad/s², or m/s, m/s² for prismatic joints); all `> 0`.
@@ -75,13 +76,38 @@ pub fn smooth_and_time(
 ) -> Result<(TimedTrajectory, Shape), Error> {
     check_inputs(path, lower, upper, limits, waypoints, check_resolution)?;
     let (curve, shape) = smooth(path, lower, upper, check_resolution, is_valid)?;
+    let (trajectory, _) = trapezoid(&curve, shape, limits, waypoints, lower, upper);
+    Ok((trajectory, shape))
+}
+
+/// Time `curve` (from [`smooth`]) with the trapezoid (one per run between polyline corners), resample it at
+/// `waypoints` instants uniform in time, and check it on the continuous trajectory as the time-optimal timing is.
+pub fn trapezoid(
+    curve: &Curve,
+    shape: Shape,
+    limits: &TimingLimits,
+    waypoints: usize,
+    lower: &[f64],
+    upper: &[f64],
+) -> (TimedTrajectory, TimingReport) {
+    let started = std::time::Instant::now();
     let timing = match shape {
         Shape::CubicSpline => {
-            Timing::single(Profile::new(curve.length(), path_limits(&curve, 0..curve.segments(), limits)))
+            Timing::single(Profile::new(curve.length(), path_limits(curve, 0..curve.segments(), limits)))
         }
-        Shape::Linear => Timing::rest_at_corners(&curve, limits),
+        Shape::Linear => Timing::rest_at_corners(curve, limits),
     };
-    Ok((resample(&curve, &timing, waypoints, lower, upper), shape))
+    let trajectory = resample(curve, &timing, waypoints, lower, upper);
+    let mut report = check(curve, limits, timing.duration, waypoints, &mut |t| {
+        let (s, s_dot, s_ddot) = timing.state(t);
+        let (segment, offset) = curve.locate(s);
+        (segment, offset, s_dot, s_ddot)
+    });
+    report.method = "trapezoid";
+    report.time_s = started.elapsed().as_secs_f64();
+    // What the same path takes at the fastest timing, for comparison (NaN where that timing fails).
+    report.time_optimal_duration_s = time_law(curve, shape, limits).map_or(f64::NAN, |(_, law)| law.duration);
+    (trajectory, report)
 }
 
 /// Steps 1–2 alone: the natural cubic spline through the nodes of `path` (duplicates dropped), or the polyline
@@ -335,6 +361,21 @@ impl Curve {
         (i, s - self.knots[i])
     }
 
+    /// `θ'(s)` and `θ''(s)` at `t` into segment `i`.
+    pub fn derivatives(&self, i: usize, t: f64, slope: &mut [f64], curvature: &mut [f64]) {
+        for j in 0..slope.len() {
+            let c = self.cubic(i, j);
+            slope[j] = c.slope(t);
+            curvature[j] = c.curvature(t);
+        }
+    }
+
+    /// Joint `j`'s cubic on segment `i` as `[y0, b, c, d]`: `θ_j = y0 + b t + c t² + d t³`, `t = s − s_i`.
+    pub fn coefficients(&self, i: usize, j: usize) -> [f64; 4] {
+        let c = self.cubic(i, j);
+        [c.y0, c.b, c.c, c.d]
+    }
+
     /// The first and last nodes.
     pub fn ends(&self) -> (&[f64], &[f64]) {
         (&self.nodes[0], self.nodes.last().unwrap())
@@ -349,7 +390,7 @@ impl Curve {
 
     /// The configuration at `t ∈ [0, h_i]` into segment `i`, written into `out`. The segment's ends return the
     /// nodes exactly, so the curve interpolates them without rounding.
-    fn eval_in_segment(&self, i: usize, t: f64, out: &mut [f64]) {
+    pub fn eval_in_segment(&self, i: usize, t: f64, out: &mut [f64]) {
         if t <= 0.0 {
             out.copy_from_slice(&self.nodes[i]);
         } else if t >= self.segment_length(i) {
@@ -549,10 +590,16 @@ impl Timing {
     }
 
     fn s_at(&self, t: f64) -> f64 {
+        self.state(t).0
+    }
+
+    /// (s, ṡ, s̈) at time `t`.
+    fn state(&self, t: f64) -> (f64, f64, f64) {
         // The piece whose start time is the last one ≤ t.
         let k = self.pieces.partition_point(|p| p.1 <= t).max(1) - 1;
         let (s0, t0, profile) = &self.pieces[k];
-        s0 + profile.s_at(t - t0)
+        let (speed, accel) = profile.speed_at(t - t0);
+        (s0 + profile.s_at(t - t0), speed, accel)
     }
 }
 
@@ -578,6 +625,17 @@ impl Profile {
         };
         let t_accel = peak_speed / accel;
         Profile { length, accel, peak_speed, t_accel, duration: 2.0 * t_accel + t_cruise }
+    }
+
+    /// (ṡ, s̈) at `t`.
+    fn speed_at(&self, t: f64) -> (f64, f64) {
+        if t < self.t_accel {
+            (self.accel * t, self.accel)
+        } else if t < self.duration - self.t_accel {
+            (self.peak_speed, 0.0)
+        } else {
+            (self.accel * (self.duration - t).max(0.0), -self.accel)
+        }
     }
 
     fn s_at(&self, t: f64) -> f64 {
