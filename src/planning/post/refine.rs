@@ -180,8 +180,10 @@ const RETIMED_JERK_SHARE: f64 = 0.005;
 /// Refinement of a time-optimally timed trajectory, so that what it gains survives the timing: rounds of the
 /// descent on the path's shape (steps normal to the path, the timing limits left out), each followed by
 /// `retime` (the refined waypoints smoothed, checked and timed time-optimally again); a round is kept only when
-/// the re-timed trajectory scores better — `F` lower and the cumulative RM not worse, both measured at the new
-/// timing. A rejected round is tried again with a quarter of the iterations. Returns the best re-timed
+/// the re-timed trajectory's cumulative RM (the paper's metric, measured at the new timing) is better and it takes
+/// at most [`RETIMED_SLOWDOWN`] longer than the input. The jerk term only steers the descent: the bang-bang
+/// accelerations of a time-optimal timing give any re-timed trajectory a jerk of their own. A rejected round is
+/// tried again with a quarter of the iterations. Returns the best re-timed
 /// trajectory, what `retime` said of it (`None`: the input was kept), and the report (RM at the new timing).
 pub fn refine_retimed<T: Clone>(
     model: &RobotModel,
@@ -218,7 +220,7 @@ pub fn refine_retimed<T: Clone>(
     let before = score_of(&mut scorer, trajectory)?;
     let fits = |score: &Score, timed: &TimedTrajectory, than: &Score| {
         let slower = timed.times[timed.times.len() - 1] > duration * (1.0 + RETIMED_SLOWDOWN);
-        score.total < than.total && scorer_sign(settings) * score.rm <= scorer_sign(settings) * than.rm && !slower
+        scorer_sign(settings) * score.rm < scorer_sign(settings) * than.rm && !slower
     };
     // The descent continues from the input's waypoints re-timed: a spline through 48 samples of the planner's
     // curve is not quite that curve, and comparing every round with the input itself would charge that
@@ -908,6 +910,53 @@ mod tests {
         // Deterministic.
         let (again, _) = refine(&model, &traj, &timing_limits(&model), &settings, &mut |_| true).unwrap();
         assert_eq!(again, refined);
+    }
+
+    /// The same trajectory timed time-optimally, as the default pipeline gives it, and its re-timing.
+    fn timed_optimally(model: &RobotModel, positions: &[Vec<f64>]) -> Result<(TimedTrajectory, f64)> {
+        let lower: Vec<f64> = model.joints().iter().map(|j| j.lower).collect();
+        let upper: Vec<f64> = model.joints().iter().map(|j| j.upper).collect();
+        let (curve, shape) = crate::planning::post::timing::smooth(positions, &lower, &upper, 0.02, &mut |_| true)?;
+        let limits = timing_limits(model);
+        let (traj, report) =
+            crate::planning::post::time_optimal::time_optimal(&curve, shape, &limits, 48, &lower, &upper)?;
+        assert!(report.max_velocity_ratio <= 1.0 + 1e-9 && report.max_acceleration_ratio <= 1.0 + 1e-9);
+        Ok((traj, report.duration_s))
+    }
+
+    #[test]
+    fn re_timed_refinement_reports_the_rm_at_the_new_timing() {
+        let model = ur5();
+        let middle: Vec<f64> = START.iter().zip(&END).map(|(a, b)| 0.5 * (a + b) + 0.2).collect();
+        let (traj, duration) = timed_optimally(&model, &[START.to_vec(), middle, END.to_vec()]).unwrap();
+        let settings = RefineSettings::new(Vector3::x(), RmSense::Minimize, tip(&model, &END), 0.005);
+        let mut retimed = 0;
+        let mut retime = |q: &[Vec<f64>]| {
+            retimed += 1;
+            timed_optimally(&model, q)
+        };
+        let (refined, said, report) =
+            refine_retimed(&model, &traj, &timing_limits(&model), &settings, &mut |_| true, &mut retime).unwrap();
+        assert!(retimed >= 2);
+        // Lower RM, measured at the timing the output has: the output is a re-timing, not the input's times.
+        let new_duration = said.expect("a round was kept");
+        assert_eq!(refined.times.last().copied(), Some(new_duration));
+        assert!(new_duration <= duration * (1.0 + RETIMED_SLOWDOWN));
+        assert_eq!(report.cumulative_rm_before, cumulative_rm(&model, &traj.positions, &Vector3::x()));
+        assert_eq!(report.cumulative_rm_after, cumulative_rm(&model, &refined.positions, &Vector3::x()));
+        assert!(report.cumulative_rm_after < report.cumulative_rm_before, "{report:?}");
+        assert_eq!(refined.positions[0], traj.positions[0]);
+        let error = (tip(&model, refined.positions.last().unwrap()) - settings.goal).norm();
+        assert!(error <= settings.goal_tolerance);
+        // When no re-timed round is better, the input comes back as it was.
+        let mut worse = |q: &[Vec<f64>]| -> Result<(TimedTrajectory, f64)> {
+            let (t, d) = timed_optimally(&model, q)?;
+            Ok((TimedTrajectory { times: t.times.iter().map(|x| 2.0 * x).collect(), ..t }, d))
+        };
+        let (kept, said, _) =
+            refine_retimed(&model, &traj, &timing_limits(&model), &settings, &mut |_| true, &mut worse).unwrap();
+        assert!(said.is_none(), "a round twice as slow was kept");
+        assert_eq!(kept, traj);
     }
 
     #[test]
