@@ -8,6 +8,36 @@ use std::path::{Path, PathBuf};
 use common::{assert_error, repo, rmplan};
 use serde_json::Value;
 
+#[test]
+fn a_closed_output_pipe_ends_the_command_quietly() {
+    use std::process::{Command, Stdio};
+    // As `rmplan bench --help | head -1` when head has gone: the read end is closed before rmplan writes (it is
+    // still starting up), so its first print meets a closed pipe.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rmplan"))
+        .args(["bench", "--help"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked") && stderr.is_empty(), "{stderr}");
+}
+
+#[test]
+fn a_full_disk_behind_the_output_is_a_one_line_error() {
+    let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_rmplan"))
+        .args(["bench", "--help"])
+        .stdout(full)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.trim(), "error: cannot write the output: No space left on device (os error 28)");
+}
+
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("rmplan-hardening-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

@@ -166,6 +166,29 @@ pub fn refine(
     Ok((refined, report))
 }
 
+/// The settings of [`refine_retimed`]'s rounds: steps normal to the path, no timing limits, the smoothness term at
+/// the input's time step and its weight capped.
+fn shape_only_settings(
+    model: &RobotModel,
+    trajectory: &TimedTrajectory,
+    limits: &TimingLimits,
+    settings: &RefineSettings,
+) -> Result<RefineSettings> {
+    let mut shape_only = settings.clone();
+    shape_only.fixed_timing = false;
+    let count = trajectory.times.len();
+    shape_only.smoothness_dt = Some(trajectory.times[count - 1] / (count - 1) as f64);
+    // Time-optimal motions are short and their accelerations bang-bang: their jerk is hundreds of times that of
+    // the slow trapezoid the weight was set for, and would crowd RM out of the objective. Cap its share.
+    let mut probe = Refiner::new(model, trajectory, limits, settings)?;
+    let jerk = probe.jerk(&trajectory.positions);
+    if jerk > 0.0 {
+        let rm_term = probe.evaluate_start()?.total - settings.smoothness_weight * jerk;
+        shape_only.smoothness_weight = settings.smoothness_weight.min(RETIMED_JERK_SHARE * rm_term / jerk);
+    }
+    Ok(shape_only)
+}
+
 /// Rounds of [`refine_retimed`] at most, and the fewest descent iterations a round is tried with.
 const RETIME_ROUNDS: usize = 12;
 const MIN_ROUND_ITERATIONS: usize = 2;
@@ -194,23 +217,8 @@ pub fn refine_retimed<T: Clone>(
     retime: &mut dyn FnMut(&[Vec<f64>]) -> Result<(TimedTrajectory, T)>,
 ) -> Result<(TimedTrajectory, Option<T>, RefineReport)> {
     let t0 = std::time::Instant::now();
-    let mut shape_only = settings.clone();
-    shape_only.fixed_timing = false;
-    let count = trajectory.times.len();
-    let duration = trajectory.times[count - 1];
-    shape_only.smoothness_dt = Some(duration / (count - 1) as f64);
-    // Time-optimal motions are short and their accelerations bang-bang: their jerk is hundreds of times that of
-    // the slow trapezoid the weight was set for, and would crowd RM out of the objective. Cap its share.
-    let jerk = Refiner::new(model, trajectory, limits, settings)?.jerk(&trajectory.positions);
-    if jerk > 0.0 {
-        let rm_term = {
-            let mut probe = Refiner::new(model, trajectory, limits, settings)?;
-            let score = probe.evaluate_start()?;
-            score.total - settings.smoothness_weight * jerk
-        };
-        shape_only.smoothness_weight = settings.smoothness_weight.min(RETIMED_JERK_SHARE * rm_term / jerk);
-    }
-    let shape_only = shape_only;
+    let duration = trajectory.times[trajectory.times.len() - 1];
+    let shape_only = shape_only_settings(model, trajectory, limits, settings)?;
     let mut scorer = Refiner::new(model, trajectory, limits, &shape_only)?;
     let score_of = |scorer: &mut Refiner, t: &TimedTrajectory| -> Result<Score> {
         scorer.positions = t.positions.clone();

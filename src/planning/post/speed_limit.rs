@@ -19,7 +19,7 @@ use crate::error::{Error, Result};
 use crate::iso15066::{max_transient_speed, BodyRegion, BODY_REGIONS};
 use crate::kinematics::{forward_kinematics, point_jacobian};
 use crate::planning::post::time_optimal::{
-    check, fit, resample, speed_caps, uniform_times, Grid, TimeLaw, TimingReport, CHECK_STEP, GRID,
+    check, fit, resample, speed_caps, uniform_times, Grid, TimeLaw, TimingReport, CHECK_STEP,
 };
 use crate::planning::post::timing::{Curve, Shape, TimedTrajectory, TimingLimits};
 use crate::reflected_mass::{reflected_mass, unit_direction, RmOptions};
@@ -109,6 +109,9 @@ pub struct SpeedProfile {
     pub time_s: f64,
 }
 
+/// Pieces of the grid: coarser than the joint-limit timing's, since each grid point costs an RM evaluation (the
+/// contact speed is verified every millisecond anyway).
+const SPEED_LIMIT_GRID: usize = 500;
 /// The speed limit is imposed at the grid points with this margin, then verified between them.
 const MARGIN: f64 = 0.98;
 /// How often the caps may be lowered after a failed verification.
@@ -178,7 +181,7 @@ pub fn time_with_speed_limit(
     if waypoints < 2 || limits.max_velocity.len() != n || limits.max_acceleration.len() != n {
         return Err(Error::Invalid("speed-limited timing needs 2 waypoints or more and limits for every joint".into()));
     }
-    let grid = Grid::new(curve, n, GRID);
+    let grid = Grid::new(curve, n, SPEED_LIMIT_GRID);
     let points = grid.pieces() + 1;
     let cap = speed_caps(curve, shape, &grid, limits);
     let mut contact = ContactEvaluator::new(model, limit);

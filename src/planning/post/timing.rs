@@ -1,7 +1,8 @@
-//! Smoothing and timing of a planned joint path.
+//! Smoothing of a planned joint path, and the trapezoid timing (`--timing trapezoid`; the default timing is
+//! [`super::time_optimal`]'s, on the same curve).
 //!
 //! The planner (OMPL RRT*) returns a piecewise-linear joint-space path whose corners a robot cannot follow at
-//! speed. [`smooth_and_time`] turns it into a timed trajectory of `N` waypoints:
+//! speed. [`smooth`] turns it into a curve, and [`smooth_and_time`] into a timed trajectory of `N` waypoints:
 //!
 //! 1. **Smoothing.** Consecutive duplicate nodes are dropped and a *natural cubic spline* (C2, zero second
 //!    derivative at both ends) is fitted through all nodes, one spline per joint, all sharing the parameter `s`,
