@@ -511,4 +511,58 @@ mod tests {
         assert!(ContactDirection::parse("1,nan,0").is_err());
         assert!(ContactDirection::parse("up").is_err());
     }
+
+    /// Every UR5 curve of the TOPP-RA fixture (plans of every planner on several tasks), timed within the
+    /// permissible speed of two regions with a 3 kg payload: it always settles, and keeps every limit.
+    #[test]
+    fn plan_curves_always_settle_within_every_limit() {
+        let mut model = ur5();
+        model.attach_payload(&crate::robot::Payload::new(3.0, Vector3::zeros(), [0.0; 6]).unwrap());
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/toppra_timing.json");
+        let fixture: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let numbers =
+            |v: &serde_json::Value| -> Vec<f64> { v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect() };
+        let limits = timing_limits(&model);
+        let (lower, upper): (Vec<f64>, Vec<f64>) = model.joints().iter().map(|j| (j.lower, j.upper)).unzip();
+        let mut timed = 0;
+        for case in fixture["cases"].as_array().unwrap() {
+            let name = case["name"].as_str().unwrap();
+            if name.starts_with("panda") {
+                continue;
+            }
+            let nodes: Vec<Vec<f64>> = case["nodes"].as_array().unwrap().iter().map(numbers).collect();
+            let (curve, shape) = smooth(&nodes, &lower, &upper, 0.02, &mut |_| true).unwrap();
+            for region in ["face", "lower legs"] {
+                let limit = SpeedLimit { region: body_region(region).unwrap(), contact: ContactDirection::Motion };
+                let (_, profile, report) = time_with_speed_limit(&model, &curve, shape, &limits, &limit, 48)
+                    .unwrap_or_else(|e| panic!("{name}, {region}: {e}"));
+                assert!(profile.worst_ratio <= 1.0, "{name}, {region}");
+                assert!(report.max_velocity_ratio <= 1.0 + 1e-9 && report.max_acceleration_ratio <= 1.0 + 1e-9);
+                timed += 1;
+            }
+        }
+        assert!(timed >= 100, "{timed}");
+    }
+
+    /// A plan's path on which lowering the caps of a piece whose interior exceeded an acceleration limit kept
+    /// moving the excess to its neighbours (the timing "did not settle"): now such pieces get bounds that hold
+    /// everywhere on them.
+    #[test]
+    fn a_path_that_did_not_settle_does() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/speed_limit_unsettled.json");
+        let fixture: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let positions: Vec<Vec<f64>> = serde_json::from_value(fixture["positions"].clone()).unwrap();
+        let region = body_region(fixture["region"].as_str().unwrap()).unwrap();
+        for payload in [1.0, 3.0] {
+            let mut model = ur5();
+            model.attach_payload(&crate::robot::Payload::new(payload, Vector3::zeros(), [0.0; 6]).unwrap());
+            let (lower, upper): (Vec<f64>, Vec<f64>) = model.joints().iter().map(|j| (j.lower, j.upper)).unzip();
+            let (curve, shape) = smooth(&positions, &lower, &upper, 0.02, &mut |_| true).unwrap();
+            let limit = SpeedLimit { region, contact: ContactDirection::Motion };
+            let (_, profile, report) =
+                time_with_speed_limit(&model, &curve, shape, &timing_limits(&model), &limit, 48).unwrap();
+            assert!(profile.worst_ratio <= 1.0);
+            assert!(report.max_velocity_ratio <= 1.0 + 1e-9 && report.max_acceleration_ratio <= 1.0 + 1e-9);
+        }
+    }
 }

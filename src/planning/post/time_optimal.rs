@@ -34,6 +34,8 @@ pub const AT_LIMIT: f64 = 0.99;
 const TOLERANCE: f64 = 1e-9;
 /// The passes use this much less than the acceleration limits (relative).
 const ACCELERATION_MARGIN: f64 = 1e-4;
+/// After this many rounds in which a piece's interior exceeded a limit, the piece gets the cautious bounds.
+const CAUTIOUS_AFTER: usize = 3;
 /// Rounds of lowering caps where a piece's interior exceeds an acceleration limit.
 const MAX_ROUNDS: usize = 30;
 
@@ -49,6 +51,7 @@ pub struct Grid {
     slope1: Vec<f64>,
     curvature1: Vec<f64>,
     max_slope: Vec<f64>,
+    max_curvature: Vec<f64>,
 }
 
 impl Grid {
@@ -66,6 +69,7 @@ impl Grid {
             slope1: Vec::new(),
             curvature1: Vec::new(),
             max_slope: Vec::new(),
+            max_curvature: Vec::new(),
         };
         let (mut slope, mut curvature) = (vec![0.0; n], vec![0.0; n]);
         for i in 0..curve.segments() {
@@ -85,6 +89,7 @@ impl Grid {
                 grid.curvature1.extend_from_slice(&curvature);
                 curve.derivative_bounds(i, t0, t1, &mut slope, &mut curvature);
                 grid.max_slope.extend_from_slice(&slope);
+                grid.max_curvature.extend_from_slice(&curvature);
             }
         }
         grid
@@ -146,10 +151,11 @@ pub fn speed_caps(curve: &Curve, shape: Shape, grid: &Grid, limits: &TimingLimit
 /// `x1 = x0 + 2Δu`, `|θ'₁ u + θ''₁ x1| = |(θ'₁ + 2Δ θ''₁) u + θ''₁ x0| ≤ A`. Made once per timing: they depend
 /// on the curve and the limits, not on the caps.
 pub struct PieceConstraints {
-    /// Lines of piece `g`: `lower[g * stride..][..count[g]]`, the same for `upper`.
+    /// Lines of piece `g`: `lower[g * stride..][..lower_count[g]]`, the same for `upper`.
     lower: Vec<(f64, f64)>,
     upper: Vec<(f64, f64)>,
-    count: Vec<usize>,
+    lower_count: Vec<usize>,
+    upper_count: Vec<usize>,
     stride: usize,
     /// A bound on `x0` alone, from a constraint with no `u` term.
     start_cap: Vec<f64>,
@@ -158,40 +164,66 @@ pub struct PieceConstraints {
 impl PieceConstraints {
     pub fn new(grid: &Grid, limits: &TimingLimits) -> PieceConstraints {
         let (n, pieces) = (grid.n, grid.pieces());
-        let stride = 2 * n;
+        let stride = 4 * n;
         let mut out = PieceConstraints {
             lower: vec![(0.0, 0.0); pieces * stride],
             upper: vec![(0.0, 0.0); pieces * stride],
-            count: vec![0; pieces],
+            lower_count: vec![0; pieces],
+            upper_count: vec![0; pieces],
             stride,
             start_cap: vec![f64::INFINITY; pieces],
         };
         for g in 0..pieces {
             let delta = grid.length(g);
-            let mut used = 0;
             for j in 0..n {
                 let a = limits.max_acceleration[j];
                 let k = g * n + j;
                 let (c0, c1) = (grid.curvature0[k], grid.curvature1[k]);
                 for (alpha, beta) in [(grid.slope0[k], c0), (grid.slope1[k] + 2.0 * delta * c1, c1)] {
-                    if alpha.abs() > 1e-12 {
-                        let (p, w) = (-beta / alpha, a / alpha.abs());
-                        out.lower[g * stride + used] = (p, -w);
-                        out.upper[g * stride + used] = (p, w);
-                        used += 1;
-                    } else if beta != 0.0 {
-                        out.start_cap[g] = out.start_cap[g].min(a / beta.abs());
-                    }
+                    out.push_one_sided(g, alpha, beta, a);
+                    out.push_one_sided(g, -alpha, -beta, a);
                 }
             }
-            out.count[g] = used;
         }
         out
     }
 
+    /// `α u + β x0 ≤ A` for piece `g`: an upper (`α > 0`) or lower (`α < 0`) bound on `u`, or a cap on `x0`.
+    fn push_one_sided(&mut self, g: usize, alpha: f64, beta: f64, a: f64) {
+        if alpha.abs() > 1e-12 {
+            let line = (-beta / alpha, a / alpha);
+            if alpha > 0.0 {
+                self.upper[g * self.stride + self.upper_count[g]] = line;
+                self.upper_count[g] += 1;
+            } else {
+                self.lower[g * self.stride + self.lower_count[g]] = line;
+                self.lower_count[g] += 1;
+            }
+        } else if beta > 0.0 {
+            self.start_cap[g] = self.start_cap[g].min(a / beta);
+        }
+    }
+
+    /// Replace piece `g`'s constraints by bounds that hold everywhere on it, not only at its ends:
+    /// `C max(x0, x1) + P |u| ≤ A` with `P`, `C` the largest `|θ'|`, `|θ''|` on the piece (exact but cautious),
+    /// for a piece whose interior exceeded a limit.
+    fn make_cautious(&mut self, grid: &Grid, g: usize, limits: &TimingLimits) {
+        let (n, delta) = (grid.n, grid.length(g));
+        self.lower_count[g] = 0;
+        self.upper_count[g] = 0;
+        self.start_cap[g] = f64::INFINITY;
+        for j in 0..n {
+            let (p, c, a) = (grid.max_slope[g * n + j], grid.max_curvature[g * n + j], limits.max_acceleration[j]);
+            for sign in [1.0, -1.0] {
+                self.push_one_sided(g, sign * p, c, a); // at x0
+                self.push_one_sided(g, sign * p + 2.0 * delta * c, c, a); // at x1 = x0 + 2Δu
+            }
+        }
+    }
+
     fn lines(&self, g: usize) -> (&[(f64, f64)], &[(f64, f64)]) {
-        let range = g * self.stride..g * self.stride + self.count[g];
-        (&self.lower[range.clone()], &self.upper[range])
+        let start = g * self.stride;
+        (&self.lower[start..start + self.lower_count[g]], &self.upper[start..start + self.upper_count[g]])
     }
 
     /// The largest `x0 ≤ cap` of piece `g` (length `delta`) from which some `u` within its bounds reaches
@@ -307,7 +339,8 @@ pub fn fit(curve: &Curve, grid: &Grid, cap: &mut [f64], limits: &TimingLimits) -
         max_velocity: limits.max_velocity.clone(),
         max_acceleration: limits.max_acceleration.iter().map(|a| a * (1.0 - ACCELERATION_MARGIN)).collect(),
     };
-    let constraints = PieceConstraints::new(grid, &inner);
+    let mut constraints = PieceConstraints::new(grid, &inner);
+    let mut violations = vec![0usize; grid.pieces()];
     for round in 1..=MAX_ROUNDS {
         let x = passes(grid, &constraints, cap);
         let mut clean = true;
@@ -315,11 +348,17 @@ pub fn fit(curve: &Curve, grid: &Grid, cap: &mut [f64], limits: &TimingLimits) -
             let ratio = piece_acceleration_ratio(curve, grid, &x, g, limits);
             if ratio > 1.0 + TOLERANCE {
                 clean = false;
-                // The accelerations are linear in (x_g, x_{g+1}) jointly: scaling both scales them. Lowering a
-                // point steepens its other piece, so later rounds lower by more.
-                let factor = (1.0 - 1e-4 * round as f64) / ratio;
-                cap[g] = cap[g].min(x[g] * factor);
-                cap[g + 1] = cap[g + 1].min(x[g + 1] * factor);
+                violations[g] += 1;
+                if violations[g] == CAUTIOUS_AFTER {
+                    // Lowering its caps has not settled the piece (a neighbour steepens in turn): bound it
+                    // everywhere instead.
+                    constraints.make_cautious(grid, g, &inner);
+                } else {
+                    // The accelerations are linear in (x_g, x_{g+1}) jointly: scaling both scales them.
+                    let factor = (1.0 - 1e-4 * round as f64) / ratio;
+                    cap[g] = cap[g].min(x[g] * factor);
+                    cap[g + 1] = cap[g + 1].min(x[g + 1] * factor);
+                }
             }
         }
         if clean {
