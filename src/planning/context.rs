@@ -7,7 +7,9 @@ use std::sync::Arc;
 
 use crate::collision::{CollisionChecker, ShapeSource};
 use crate::error::Result;
-use crate::planning::options::{default_timing_limits, TimingOptions};
+/// The default joint limits of a model (the URDF's speed limits, accelerations of twice those per second).
+pub use crate::planning::options::default_timing_limits as timing_limits;
+use crate::planning::options::TimingOptions;
 use crate::planning::post::timing::TimingLimits;
 use crate::robot::{Payload, RobotModel};
 use crate::scene::SceneFile;
@@ -79,10 +81,4 @@ impl Context {
     pub fn is_valid(&self, q: &[f64]) -> bool {
         self.world.is_valid(q)
     }
-}
-
-/// The default joint limits of `model`: the URDF's speed limits (1 rad/s where it gives none), accelerations of
-/// twice that per second.
-pub fn timing_limits(model: &RobotModel) -> TimingLimits {
-    default_timing_limits(model)
 }

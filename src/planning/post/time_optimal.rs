@@ -501,7 +501,7 @@ pub fn check(
     let steps = (duration / CHECK_STEP).ceil() as usize;
     let (mut velocity_ratio, mut acceleration_ratio, mut at_limit, mut samples) = (0.0_f64, 0.0_f64, 0usize, 0usize);
     let dense = (0..=steps).map(|k| (k as f64 * CHECK_STEP).min(duration));
-    for (k, t) in dense.map(|t| (0, t)).chain(uniform_times(duration, waypoints).map(|t| (1, t))) {
+    for (is_dense, t) in dense.map(|t| (true, t)).chain(uniform_times(duration, waypoints).map(|t| (false, t))) {
         let (segment, offset, s_dot, s_ddot) = state(t);
         curve.derivatives(segment, offset, &mut slope, &mut curvature);
         let mut tightest = 0.0_f64;
@@ -513,7 +513,8 @@ pub fn check(
             tightest = tightest.max(v).max(a);
         }
         samples += 1;
-        if k == 0 && tightest >= AT_LIMIT {
+        // The share at a limit is of the duration: the evenly spaced samples only.
+        if is_dense && tightest >= AT_LIMIT {
             at_limit += 1;
         }
     }
