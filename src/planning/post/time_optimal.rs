@@ -13,7 +13,9 @@
 //!   lower and upper bounds on `u`); the forward pass then takes the largest `u` at every step.
 //! - Between the ends of a piece the acceleration `θ' u + θ'' x` is a quadratic in `s`: its exact maximum is
 //!   computed, and where it exceeds a limit the `x` caps at that piece are lowered by the excess and the passes
-//!   repeated, so the result keeps the limits everywhere, not only at the grid points.
+//!   repeated; a piece that still exceeds after three rounds (lowering one point steepens its neighbour) gets
+//!   bounds that hold everywhere on it (`C max(x0, x1) + P |u| ≤ A`), so the result always settles and keeps the
+//!   limits everywhere, not only at the grid points.
 //!
 //! [`check`] then samples the trajectory every millisecond and at the output waypoints (analytic joint speeds and
 //! accelerations, not differences) and reports the largest ratios to the limits and the share of the motion at a
