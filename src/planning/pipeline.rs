@@ -10,7 +10,7 @@ use crate::clik::ClikSettings;
 use crate::error::{Error, Result};
 use crate::planning::context::{Context, ContextSpec};
 use crate::planning::evaluate::{evaluate, set_trajectory, Origin, Plan};
-use crate::planning::options::{PlanConfig, PlanOptions, TimingMethod};
+use crate::planning::options::{PlanConfig, PlanOptions};
 use crate::planning::planner::{self, Solution};
 use crate::planning::post::speed_limit::{SpeedLimit, SpeedProfile};
 use crate::planning::post::timing::TimedTrajectory;
@@ -159,22 +159,9 @@ pub fn refine_plan(ctx: &Context, spec: &PlanSpec, plan: &Plan) -> Result<Plan> 
     let t0 = Instant::now();
     let trajectory = TimedTrajectory { positions: plan.positions.clone(), times: plan.times.clone() };
     let mut out = plan.clone();
-    let refined = match config.post.timing {
-        TimingMethod::Trapezoid => {
-            let (refined, report) = post_stages::refined(ctx, &task, &trajectory)?;
-            out.refinement = Some(report);
-            out.timing = None;
-            refined
-        }
-        TimingMethod::TimeOptimal => {
-            let (refined, said, report) = post_stages::refined_retimed(ctx, &task, &trajectory)?;
-            out.refinement = Some(report);
-            if said.is_some() {
-                out.timing = said;
-            }
-            refined
-        }
-    };
+    let (refined, report, checked) =
+        post_stages::refined_by(ctx, &task, &trajectory, out.timing.take(), config.post.timing)?;
+    (out.refinement, out.timing) = (Some(report), checked);
     set_trajectory(&mut out, ctx, &task, refined)?;
     out.planning_time_s += t0.elapsed().as_secs_f64();
     Ok(out)

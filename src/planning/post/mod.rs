@@ -61,26 +61,14 @@ impl Stage {
         let mut route = route;
         match self {
             Stage::SmoothAndTime { waypoints, timing } => {
-                let mut is_valid = |q: &[f64]| ctx.is_valid(q);
-                let (curve, shape) =
-                    timing::smooth(&route.path_nodes, &ctx.lower, &ctx.upper, MOTION_RESOLUTION, &mut is_valid)?;
+                let (curve, shape) = smoothed(ctx, &route.path_nodes)?;
                 let (trajectory, report) = time_curve(ctx, &curve, shape, *timing, *waypoints)?;
                 (route.trajectory, route.shape, route.timing) = (trajectory, shape, Some(report));
             }
-            Stage::Refine { timing: TimingMethod::Trapezoid } => {
-                let (refined, report) = refined(ctx, task, &route.trajectory)?;
-                route.trajectory = refined;
-                route.refinement = Some(report);
-                // The times are kept: the check of the timing is that of the new waypoints' differences.
-                route.timing = None;
-            }
-            Stage::Refine { timing: TimingMethod::TimeOptimal } => {
-                let (refined, said, report) = refined_retimed(ctx, task, &route.trajectory)?;
-                route.trajectory = refined;
-                route.refinement = Some(report);
-                if let Some(timing) = said {
-                    route.timing = Some(timing);
-                }
+            Stage::Refine { timing } => {
+                let (refined, report, checked) =
+                    refined_by(ctx, task, &route.trajectory, route.timing.take(), *timing)?;
+                (route.trajectory, route.refinement, route.timing) = (refined, Some(report), checked);
             }
             Stage::SpeedLimit(limit) => {
                 let (timed, profile, report) = speed_limited(ctx, &route.trajectory.positions, limit)?;
@@ -90,6 +78,35 @@ impl Stage {
             }
         }
         Ok(route)
+    }
+}
+
+/// The natural cubic spline through `positions` (the polyline where it fails a check), checked in the context's
+/// world every [`MOTION_RESOLUTION`].
+fn smoothed(ctx: &Context, positions: &[Vec<f64>]) -> Result<(timing::Curve, Shape)> {
+    timing::smooth(positions, &ctx.lower, &ctx.upper, MOTION_RESOLUTION, &mut |q: &[f64]| ctx.is_valid(q))
+}
+
+/// `trajectory` (timed by `method`, with the report `checked` of that timing) refined as `--refine` does at that
+/// timing: the refined trajectory, the refinement's report, and the report of its timing — the re-timing's at
+/// time-optimal timing (or `checked` where no round was kept); none at the trapezoid's fixed times, where only
+/// the new waypoints' differences are checked.
+pub fn refined_by(
+    ctx: &Context,
+    task: &Task,
+    trajectory: &TimedTrajectory,
+    checked: Option<TimingReport>,
+    method: TimingMethod,
+) -> Result<(TimedTrajectory, RefineReport, Option<TimingReport>)> {
+    match method {
+        TimingMethod::Trapezoid => {
+            let (refined, report) = refined(ctx, task, trajectory)?;
+            Ok((refined, report, None))
+        }
+        TimingMethod::TimeOptimal => {
+            let (refined, said, report) = refined_retimed(ctx, task, trajectory)?;
+            Ok((refined, report, said.or(checked)))
+        }
     }
 }
 
@@ -111,7 +128,7 @@ fn time_curve(
 
 /// `trajectory` (timed time-optimally) refined for the task, the refined path re-timed time-optimally inside
 /// the loop (`refine::refine_retimed`); the re-timing's report where a round was kept.
-pub fn refined_retimed(
+fn refined_retimed(
     ctx: &Context,
     task: &Task,
     trajectory: &TimedTrajectory,
@@ -119,8 +136,7 @@ pub fn refined_retimed(
     let settings = RefineSettings::new(task.direction, task.sense, task.goal, task.goal_tolerance);
     let waypoints = trajectory.positions.len();
     let mut retime = |positions: &[Vec<f64>]| -> Result<(TimedTrajectory, TimingReport)> {
-        let mut is_valid = |q: &[f64]| ctx.is_valid(q);
-        let (curve, shape) = timing::smooth(positions, &ctx.lower, &ctx.upper, MOTION_RESOLUTION, &mut is_valid)?;
+        let (curve, shape) = smoothed(ctx, positions)?;
         if shape != Shape::CubicSpline {
             // Stopping at every waypoint is no refinement.
             return Err(Error::Invalid("the refined waypoints' spline failed a check".into()));
@@ -138,7 +154,7 @@ pub fn refined_retimed(
 }
 
 /// `trajectory` refined for the task (the times fixed), checked in the context's world.
-pub fn refined(ctx: &Context, task: &Task, trajectory: &TimedTrajectory) -> Result<(TimedTrajectory, RefineReport)> {
+fn refined(ctx: &Context, task: &Task, trajectory: &TimedTrajectory) -> Result<(TimedTrajectory, RefineReport)> {
     let settings = RefineSettings::new(task.direction, task.sense, task.goal, task.goal_tolerance);
     refine::refine(&ctx.model, trajectory, &ctx.timing, &settings, &mut |q: &[f64]| ctx.is_valid(q))
 }
@@ -150,8 +166,7 @@ pub fn speed_limited(
     positions: &[Vec<f64>],
     limit: &SpeedLimit,
 ) -> Result<(TimedTrajectory, SpeedProfile, TimingReport)> {
-    let mut is_valid = |q: &[f64]| ctx.is_valid(q);
-    let (curve, shape) = timing::smooth(positions, &ctx.lower, &ctx.upper, MOTION_RESOLUTION, &mut is_valid)?;
+    let (curve, shape) = smoothed(ctx, positions)?;
     time_with_speed_limit(&ctx.model, &curve, shape, &ctx.timing, limit, positions.len())
 }
 
