@@ -52,14 +52,14 @@ namespace rmplan
     inline ffi::ObjectiveConfig toBridge(const ObjectiveOptions &o)
     {
         return ffi::ObjectiveConfig{o.direction, o.beta,    o.maximize, o.jointWeight, o.autoNormalization,
-                                    o.rmOffset,  o.rmScale, o.link,     o.point};
+                                    o.rmOffset,  o.rmScale, o.link,     o.point,       o.rmResolution};
     }
 
     inline ObjectiveOptions fromBridge(const ffi::ObjectiveConfig &c)
     {
         return ObjectiveOptions{c.direction,          c.beta,      c.maximize, c.joint_weight,
                                 c.auto_normalization, c.rm_offset, c.rm_scale, std::string(c.link),
-                                c.point};
+                                c.point,              c.rm_resolution};
     }
 
     inline ffi::ClikConfig toBridge(const ClikOptions &o)

@@ -55,6 +55,40 @@ namespace rmplan
                 s << "(" << p[0] << ", " << p[1] << ", " << p[2] << ")";
                 return s.str();
             }
+            /// Goal samples (of TipPositionGoal's 10 CLIK restarts each) tried before a goal is given up, and the
+            /// random configurations CLIK then starts from to tell "out of reach" from "only colliding solutions".
+            constexpr unsigned kGoalProbes = 40;
+            constexpr unsigned kReachStarts = 100;
+
+            /// A goal is refused before the planning time is spent only after a thorough search: "unreachable"
+            /// when CLIK reaches the position from none of many configurations across the joint limits; else "no
+            /// collision-free IK solution found" (reachable, but every solution found collides or leaves the limits).
+            template <typename Session>
+            void checkGoal(Session &s, const std::array<double, 3> &position, std::uint32_t seed)
+            {
+                ob::ScopedState<> probe(s.space);
+                for (unsigned i = 0; i < kGoalProbes; ++i)
+                    if (s.goal->trySampleGoal(probe.get()))
+                        return;
+                ompl::RNG rng(seed);
+                const std::size_t n = s.space->getDimension();
+                std::vector<double> from(n), q(n);
+                unsigned converged = 0;
+                for (unsigned i = 0; i < kReachStarts; ++i)
+                {
+                    uniformJoints(s.space->getBounds(), rng, from.data());
+                    converged += s.solver->solve(position, from.data(), q.data(), false) ? 1 : 0;
+                }
+                if (converged == 0)
+                    throw std::runtime_error("goal position " + describe(position) +
+                                             " is unreachable: out of the arm's reach (CLIK converged from none of " +
+                                             std::to_string(kReachStarts) + " configurations across the joint limits)");
+                throw std::runtime_error("no collision-free IK solution for goal position " + describe(position) +
+                                         " found in " + std::to_string(kGoalProbes * 10) +
+                                         " attempts (the arm reaches it, but every solution found collides or "
+                                         "leaves the joint limits)");
+            }
+
             /// The start Rust chose (`planning::start`), checked once more in OMPL's terms (wrapped continuous joints).
             void setStart(const JointStateSpace &space, const ob::SpaceInformation &si, const PlanRequest &request,
                           ob::ScopedState<> &start)
@@ -118,12 +152,7 @@ namespace rmplan
 
             s.goal = std::make_shared<TipPositionGoal>(s.si, s.solver, request.goal_position, request.goal_tolerance);
             s.goal->setLocalSeed(seed + 2);
-            // Reject an unreachable goal before spending the planning time.
-            ob::ScopedState<> probe(s.space);
-            s.goal->sampleGoal(probe.get());
-            if (!s.goal->isSatisfied(probe.get()) || !s.si->isValid(probe.get()))
-                throw std::runtime_error("goal position " + describe(request.goal_position) +
-                                         " is unreachable (no collision-free IK solution within the joint limits)");
+            checkGoal(s, request.goal_position, seed + 3);
 
             s.pdef = std::make_shared<ob::ProblemDefinition>(s.si);
             s.pdef->addStartState(start);

@@ -35,6 +35,8 @@ pub mod bridge {
         rm_scale: f64,
         link: String,
         point: [f64; 3],
+        /// Joint travel (rad) between RM evaluations along a motion; infinity: the ends only.
+        rm_resolution: f64,
     }
 
     /// CLIK settings (see `clik`). `orientation` is a row-major rotation, used when `has_orientation`.
@@ -522,6 +524,7 @@ pub fn objective_settings(model: &RobotModel, c: &bridge::ObjectiveConfig) -> Re
     s.joint_weight = c.joint_weight;
     s.normalization = (!c.auto_normalization).then_some(RmNormalization { offset: c.rm_offset, scale: c.rm_scale });
     s.point = point_of(model, &c.link, c.point)?;
+    s.motion_resolution = c.rm_resolution;
     s.validate(model)?;
     Ok(s)
 }

@@ -4,7 +4,8 @@
 //! (forward kinematics, Jacobians, mass matrix, written into a reusable [`Workspace`]) → [`reflected_mass`](mod@reflected_mass)
 //! (RM, its closed-form gradient, worst-case direction) → [`urdf`] (the model from a URDF) → [`batch`] and
 //! [`iso15066`] → [`objective`] and [`clik`]
-//! (the RM cost and the CLIK solver/sampler) → [`scene`] (scene and collision files) → [`ffi`] (the cxx bridge to
+//! (the RM cost and the CLIK solver/sampler) → [`scene`] (scene and collision files; [`moveit`]
+//! reads MoveIt's scenes and motion plan requests) → [`ffi`] (the cxx bridge to
 //! the C++ OMPL/FCL shim) → [`collision`] (the FCL world of a request) → [`diffusion`] (the model, which knows
 //! nothing of planning) → [`planning`] (the pipeline: context, planners, post-processing, evaluation).
 
@@ -22,6 +23,7 @@ pub mod iso15066;
 pub mod iso9283;
 pub mod kinematics;
 pub mod metrics;
+pub mod moveit;
 pub mod objective;
 pub mod output;
 pub mod planning;

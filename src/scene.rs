@@ -3,6 +3,8 @@
 //! Scene file: `{"objects": [{"name": "table", "shape": "box", "size": [x, y, z], "position": [..],
 //! "rpy": [..]}, {"shape": "sphere", "radius": r, ...}, {"shape": "cylinder" | "capsule", "radius": r,
 //! "length": l, ...}]}` — positions in the robot's base frame, cylinders and capsules along their local z axis.
+//! MoveIt's scenes are read too, by extension: `.yaml`/`.yml` a `moveit_msgs/PlanningScene`, `.scene` RViz's text
+//! export ([`crate::moveit`]; their frame is taken as the robot's base).
 //!
 //! Robot geometry comes from a collision file, `{"capsules": [{"link": NAME, "radius": r, "from": [x, y, z],
 //! "to": [x, y, z]}]}` — one or more capsules per link, segment ends in that link's frame — for URDFs that only
@@ -144,13 +146,35 @@ fn read_json<T: for<'de> Deserialize<'de>>(path: &Path, what: &str) -> Result<T>
 }
 
 impl SceneFile {
+    /// A scene by its extension: `.yaml`/`.yml` a MoveIt planning scene, `.scene` MoveIt's text export, anything
+    /// else rmplan's JSON.
     pub fn read(path: &Path) -> Result<SceneFile> {
         crate::reads::count(&crate::reads::SCENE_READS);
-        let scene: SceneFile = read_json(path, "scene")?;
-        for o in &scene.objects {
-            o.dimensions()?;
+        let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        let moveit = match extension.as_deref() {
+            Some("yaml" | "yml") => Some(crate::moveit::read_planning_scene(path)?),
+            Some("scene") => Some(crate::moveit::read_scene_text(path)?),
+            _ => None,
+        };
+        let Some(moveit) = moveit else {
+            let scene: SceneFile = read_json(path, "scene")?;
+            for o in &scene.objects {
+                o.dimensions()?;
+            }
+            return Ok(scene);
+        };
+        for o in &moveit.objects {
+            o.dimensions().map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))?;
         }
-        Ok(scene)
+        let frame = if moveit.frame.is_empty() {
+            "its planning frame".to_string()
+        } else {
+            format!("frame '{}'", moveit.frame)
+        };
+        Ok(SceneFile {
+            comment: Some(format!("MoveIt scene '{}' in {frame}, read as the robot's base frame", moveit.name)),
+            objects: moveit.objects,
+        })
     }
 }
 
@@ -307,6 +331,22 @@ mod tests {
             assert!((c.rotation * Vector3::z() * c.dims[1] / 2.0 + c.translation - b).norm() < 1e-12);
         }
         assert_eq!(RobotShape::capsule(0, 0.05, Vector3::zeros(), Vector3::zeros()).shape, Shape::Sphere);
+    }
+
+    #[test]
+    fn scene_files_dispatch_on_the_extension() {
+        let moveit = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/moveit");
+        let yaml = SceneFile::read(&moveit.join("planning_scene.yaml")).unwrap();
+        assert_eq!(yaml.objects.len(), 5);
+        assert!(yaml.comment.as_deref().is_some_and(|c| c.contains("frame 'base_link'")), "{:?}", yaml.comment);
+        assert_eq!(SceneFile::read(&moveit.join("newer_form.scene")).unwrap().objects.len(), 3);
+        assert_eq!(SceneFile::read(&moveit.join("bookshelf.scene.yaml")).unwrap().objects.len(), 5);
+        // Any other extension is JSON, as before: a MoveIt scene under another name is not read as one.
+        let copy = std::env::temp_dir().join(format!("rmplan_moveit_scene_{}.json", std::process::id()));
+        std::fs::copy(moveit.join("planning_scene.yaml"), &copy).unwrap();
+        let read = SceneFile::read(&copy);
+        std::fs::remove_file(&copy).unwrap();
+        assert!(read.unwrap_err().to_string().contains("not a scene file"));
     }
 
     #[test]

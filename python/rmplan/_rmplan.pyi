@@ -81,6 +81,7 @@ def plan(
     maximize: bool = False,
     beta: float | None = None,
     rm_normalization: str | tuple[float, float] | None = None,
+    rm_resolution: float | None = None,
     sampler: str | None = None,
     time: float | None = None,
     runs: int | None = None,
@@ -141,6 +142,7 @@ class ObjectiveCore:
         normalization: tuple[float, float] | None,
         link: str | None = None,
         point: ArrayLike | None = None,
+        rm_resolution: float = 0.2,
     ) -> None: ...
     def state_cost(self, state: Any) -> float: ...
     def motion_cost(self, a: Any, b: Any) -> float: ...

@@ -55,6 +55,11 @@ DEFAULT_JOINT_WEIGHT = 0.05
 MOTION_CHECK_RESOLUTION = _rmplan.MOTION_RESOLUTION
 
 
+#: Joint travel (rad) between RM evaluations along a motion of :class:`ReflectedMassObjective`: the C++
+#: objective's and the command line's.
+DEFAULT_RM_RESOLUTION = 0.2
+
+
 def _normalization(value) -> tuple[float, float] | None:
     if isinstance(value, str):
         if value == "auto":
@@ -67,10 +72,13 @@ def _normalization(value) -> tuple[float, float] | None:
 
 
 class ReflectedMassObjective(ob.OptimizationObjective):
-    """The RM objective: the cost of the straight joint motion a -> b is
+    """The RM objective: the cost of the straight joint motion a -> b no longer than ``rm_resolution`` is
     ``d(a, b) * (beta + (1 - beta) * (r(a) + r(b)) / 2)``, ``d = |x_b - x_a| + joint_weight * |q_b - q_a|``
     (tip travel plus a small joint term), ``r`` the normalised RM along ``direction`` (the directional mobility
-    1/RM when maximising). ``stateCost`` is the cost density ``beta + (1 - beta) r(q)`` per metre travelled.
+    1/RM when maximising); a longer motion is cut into equal pieces of at most ``rm_resolution`` rad and costs
+    the sum over them, so RM is integrated along it and a long edge between two low-RM states is not cheap when
+    it sweeps through high RM (``float("inf")``: the two ends only). ``stateCost`` is the cost density
+    ``beta + (1 - beta) r(q)`` per metre travelled.
 
     Both ``stateCost`` and ``motionCost`` are overridden (in ompl 2.0.1 an override of ``stateCost`` on
     ``StateCostIntegralObjective`` is ignored) and evaluated in Rust with the C++ objective's per-state cache.
@@ -93,9 +101,19 @@ class ReflectedMassObjective(ob.OptimizationObjective):
         rm_normalization="auto",
         link: str | None = None,
         point: Sequence[float] | None = None,
+        rm_resolution: float = DEFAULT_RM_RESOLUTION,
     ) -> None:
         core = _rmplan.ObjectiveCore(
-            robot, si, direction, beta, maximize, joint_weight, _normalization(rm_normalization), link, point
+            robot,
+            si,
+            direction,
+            beta,
+            maximize,
+            joint_weight,
+            _normalization(rm_normalization),
+            link,
+            point,
+            float(rm_resolution),
         )
         super().__init__(si)
         self._core = core

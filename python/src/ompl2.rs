@@ -230,7 +230,7 @@ struct ObjectiveCore {
 #[pymethods]
 impl ObjectiveCore {
     #[new]
-    #[pyo3(signature = (robot, si, direction, beta, maximize, joint_weight, normalization, link=None, point=None))]
+    #[pyo3(signature = (robot, si, direction, beta, maximize, joint_weight, normalization, link=None, point=None, rm_resolution=0.2))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         robot: Bound<'_, Robot>,
@@ -242,6 +242,7 @@ impl ObjectiveCore {
         normalization: Option<(f64, f64)>,
         link: Option<String>,
         point: Option<&Bound<'_, PyAny>>,
+        rm_resolution: f64,
     ) -> PyResult<ObjectiveCore> {
         let model = robot.get().model.clone();
         let direction = vector3(direction, "direction").map_err(|_| to_py_err(rmplan::Error::BadDirection))?;
@@ -259,6 +260,7 @@ impl ObjectiveCore {
             rm_scale: normalization.map_or(1.0, |n| n.1),
             link: link.unwrap_or_default(),
             point,
+            rm_resolution,
         };
         let settings = objective_settings(&model, &config).map_err(to_py_err)?;
         let at_tip = settings.point.body == model.tip_point().body

@@ -12,9 +12,9 @@ from conftest import PAPER_GOAL, PAPER_START, ROOT
 from ompl_helpers import paper_problem
 
 
-def load_example():
-    path = ROOT / "python" / "examples" / "paper_task_rrtstar.py"
-    spec = importlib.util.spec_from_file_location("paper_task_rrtstar", path)
+def load_example(name="paper_task_rrtstar"):
+    path = ROOT / "python" / "examples" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -30,6 +30,22 @@ def test_example_lowers_rm_against_path_length(ur5):
         np.testing.assert_allclose(result["states"][0], PAPER_START, atol=1e-12)
     assert rm["cumulative_rm"] < 0.9 * length["cumulative_rm"], (rm["cumulative_rm"], length["cumulative_rm"])
     assert rm["max_rm"] < length["max_rm"]
+
+
+def test_a_joint_goal_at_ompl_defaults_is_planned_around_high_rm(ur5):
+    """OMPL's RRT* with its default range and uniform sampler joins start and goal in one edge; RM is low at both
+    ends and high in between. Integrated along each motion, the RM objective finds a path around it (issue 18:
+    at least 10% lower cumulative RM than path length); at the two ends only, it keeps the blind edge."""
+    example = load_example("joint_goal_rrtstar")
+    length = example.plan_joint_goal(ur5, "path-length", 1500)
+    rm = example.plan_joint_goal(ur5, "rm", 1500)
+    ends = example.plan_joint_goal(ur5, "rm-ends", 1500)
+    assert length["range"] > 3.0 and length["path_nodes"] == 2
+    for result in (length, rm, ends):
+        np.testing.assert_allclose(result["states"][0], example.START, atol=1e-12)
+        np.testing.assert_allclose(result["states"][-1], example.GOAL, atol=1e-12)
+    assert rm["cumulative_rm"] <= 0.9 * length["cumulative_rm"], (rm["cumulative_rm"], length["cumulative_rm"])
+    assert ends["cumulative_rm"] > 0.95 * length["cumulative_rm"]
 
 
 def test_the_allocator_gives_rrtstar_the_clik_sampler(ur5):

@@ -453,6 +453,11 @@ pub struct PlanOptions {
     #[cfg_attr(feature = "cli", arg(long, value_name = "auto|paper|OFFSET,SCALE", value_parser = parse_normalization))]
     #[serde(default)]
     pub rm_normalization: Option<NormalizationChoice>,
+    /// Joint travel (rad) between RM evaluations along each RRT* motion: longer motions are integrated piece by
+    /// piece, so a long edge that sweeps through high RM is not cheap; inf: the two ends only [default: 0.2].
+    #[cfg_attr(feature = "cli", arg(long, value_name = "RAD"))]
+    #[serde(default)]
+    pub rm_resolution: Option<f64>,
     /// clik (tip positions solved by CLIK; with the nullspace RM term for rrtstar-rm) or uniform (joint values
     /// uniformly within the limits, OMPL's default sampler) [default: clik].
     #[cfg_attr(feature = "cli", arg(long, value_name = "SAMPLER", value_parser = parse_sampler))]
@@ -610,6 +615,8 @@ pub struct RrtConfig {
     pub beta: f64,
     /// How RM enters the cost; `None`: estimated from the robot.
     pub rm_normalization: Option<RmNormalization>,
+    /// Joint travel (rad) between RM evaluations along a motion of the objective.
+    pub rm_resolution: f64,
     /// Planning time (s); infinite: none.
     pub time_limit: f64,
     pub max_iterations: Option<u64>,
@@ -731,6 +738,7 @@ impl PlanOptions {
         let rrt_only = [
             (self.beta.is_some(), "--beta"),
             (self.rm_normalization.is_some(), "--rm-normalization"),
+            (self.rm_resolution.is_some(), "--rm-resolution"),
             (self.iterations.is_some(), "--iterations"),
             (self.runs.is_some(), "--runs"),
             (self.sampler.is_some(), "--sampler"),
@@ -882,9 +890,16 @@ impl PlanOptions {
         if !(0.0..=1.0).contains(&beta) {
             return Err(Error::Invalid(format!("beta must be in [0, 1], got {beta}")));
         }
+        let rm_resolution = self.rm_resolution.unwrap_or(ObjectiveSettings::DEFAULT_MOTION_RESOLUTION);
+        if !(rm_resolution > 0.0) {
+            return Err(Error::Invalid(format!(
+                "--rm-resolution must be > 0 rad (inf: the ends only), got {rm_resolution}"
+            )));
+        }
         Ok(RrtConfig {
             beta,
             rm_normalization: self.rm_normalization.and_then(NormalizationChoice::fixed),
+            rm_resolution,
             time_limit: if time_limit >= PlanConfig::UNLIMITED_TIME { f64::INFINITY } else { time_limit },
             max_iterations: self.iterations,
             runs,
@@ -1066,6 +1081,18 @@ mod tests {
         refused(PlanOptions { goal_tolerance: Some(1e-5), ..PlanOptions::new() }, "IK tolerance");
         refused(PlanOptions { iterations: Some(0), ..PlanOptions::new() }, "at least 1");
         refused(PlanOptions { contact_direction: Some("motion".into()), ..PlanOptions::new() }, "needs --region");
+        for bad in [0.0, -0.1, f64::NAN] {
+            refused(PlanOptions { rm_resolution: Some(bad), ..PlanOptions::new() }, "--rm-resolution must be > 0");
+        }
+        refused(
+            PlanOptions { rm_resolution: Some(0.1), ..PlanOptions::for_planner(Planner::ClikRm) },
+            "--rm-resolution",
+        );
+        let ends = PlanOptions { rm_resolution: Some(f64::INFINITY), ..PlanOptions::new() }.resolve(IK_TOLERANCE);
+        assert!(matches!(
+            ends.unwrap().stage,
+            PlannerConfig::Rrt { rrt: RrtConfig { rm_resolution, .. }, .. } if rm_resolution.is_infinite()
+        ));
         let infinite = PlanOptions { time: Some(f64::INFINITY), ..PlanOptions::new() }.resolve(IK_TOLERANCE).unwrap();
         assert!(
             matches!(infinite.stage, PlannerConfig::Rrt { rrt: RrtConfig { time_limit, .. }, .. } if time_limit.is_infinite())

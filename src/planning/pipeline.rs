@@ -104,7 +104,7 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
 /// [`plan`] in a context loaded already (from `spec.context_spec()`).
 pub fn plan_in(ctx: &Context, spec: &PlanSpec) -> Result<Plan> {
     let config = spec.config(ctx)?;
-    let task = spec.task(&config, start::candidates(&ctx.model, &spec.start)?);
+    let task = spec.task(&config, start::candidates(ctx, &spec.start)?);
     let t0 = Instant::now();
     let solution = planner::solve(ctx, &task, &config)?;
     let several_routes = solution.routes.len() > 1;

@@ -11,14 +11,20 @@ use crate::robot::RobotModel;
 
 /// IK solutions tried as the start of a plan from a tip position.
 pub const START_CANDIDATES: usize = 16;
+/// CLIK runs (from the neutral configuration, then from pseudo-random ones) before a start position is given up.
+pub const START_ATTEMPTS: usize = 400;
 
 fn lcg(state: &mut u64) -> f64 {
     *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
     (*state >> 11) as f64 / (1u64 << 53) as f64
 }
 
-/// The configurations a plan may start from: the given one (checked), or the IK solutions of a start position.
-pub fn candidates(model: &RobotModel, start: &Start) -> Result<Vec<Vec<f64>>> {
+/// The configurations a plan may start from: the given one (checked), or valid IK solutions of a start position
+/// (within the limits and collision-free in `ctx`). A start position is "unreachable" only when CLIK reaches it
+/// from none of [`START_ATTEMPTS`] configurations; when it reaches it but every solution collides or leaves the
+/// limits, the error says so.
+pub fn candidates(ctx: &Context, start: &Start) -> Result<Vec<Vec<f64>>> {
+    let model = &*ctx.model;
     match start {
         Start::Configuration(q) => {
             model.check_configuration(q)?;
@@ -28,37 +34,72 @@ pub fn candidates(model: &RobotModel, start: &Start) -> Result<Vec<Vec<f64>>> {
             Ok(vec![q.clone()])
         }
         Start::TipPosition(p) => {
-            let found = start_candidates(model, p, START_CANDIDATES);
-            if found.is_empty() {
-                return Err(Error::Invalid(format!(
-                    "start position ({:.4}, {:.4}, {:.4}) is unreachable",
-                    p.x, p.y, p.z
-                )));
+            let mut last_refusal = None;
+            let mut failure = None;
+            let search = start_candidates(model, p, START_CANDIDATES, START_ATTEMPTS, &mut |q| match refusal(ctx, q) {
+                Ok(None) => true,
+                Ok(Some(why)) => {
+                    last_refusal = Some(why);
+                    false
+                }
+                Err(e) => {
+                    failure.get_or_insert(e);
+                    false
+                }
+            });
+            if let Some(e) = failure {
+                return Err(e);
             }
-            Ok(found)
+            let where_ = format!("({:.4}, {:.4}, {:.4})", p.x, p.y, p.z);
+            match (search.found.is_empty(), last_refusal) {
+                (false, _) => Ok(search.found),
+                (true, Some(why)) => Err(Error::Invalid(format!(
+                    "no collision-free IK solution for the start position {where_} found in {} attempts ({} \
+                     solutions, the last one {why})",
+                    search.attempts, search.solutions
+                ))),
+                (true, None) => Err(Error::Invalid(format!(
+                    "start position {where_} is unreachable: out of the arm's reach (CLIK converged from none of \
+                     {} configurations across the joint limits)",
+                    search.attempts
+                ))),
+            }
         }
     }
 }
 
+/// What [`start_candidates`] found: the accepted solutions, and how many CLIK runs and solutions it took.
+pub struct CandidateSearch {
+    pub found: Vec<Vec<f64>>,
+    pub attempts: usize,
+    pub solutions: usize,
+}
+
 /// Candidate start configurations for a tip position, in a fixed order that does not depend on the plan's seed:
 /// plain CLIK from the neutral configuration, then from deterministic pseudo-random ones within the limits, each
-/// with whole turns of its revolute joints folded towards zero.
-pub fn start_candidates(model: &RobotModel, target: &Vector3<f64>, count: usize) -> Vec<Vec<f64>> {
+/// with whole turns of its revolute joints folded towards zero; up to `count` distinct solutions that `accept`
+/// takes, in at most `attempts` CLIK runs.
+pub fn start_candidates(
+    model: &RobotModel,
+    target: &Vector3<f64>,
+    count: usize,
+    attempts: usize,
+    accept: &mut dyn FnMut(&[f64]) -> bool,
+) -> CandidateSearch {
     let settings = ClikSettings::new(model);
     let mut buffers = ClikWorkspace::new(model);
     let mut q = vec![0.0; model.dof()];
     let mut state = 0x9e37_79b9_7f4a_7c15;
     let mut start = model.neutral_configuration();
-    let mut found: Vec<Vec<f64>> = Vec::new();
-    for _ in 0..4 * count {
-        if found.len() == count {
-            break;
-        }
-        let distinct = |q: &[f64]| found.iter().all(|f| f.iter().zip(q).any(|(a, b)| (a - b).abs() > 1e-3));
+    let mut search = CandidateSearch { found: Vec::new(), attempts: 0, solutions: 0 };
+    while search.attempts < attempts && search.found.len() < count {
+        search.attempts += 1;
         if clik::solve(model, &mut buffers, &start, target, &settings, &mut q).is_some() {
             model.fold_turns(&mut q);
-            if distinct(&q) {
-                found.push(q.clone());
+            search.solutions += 1;
+            let distinct = search.found.iter().all(|f| f.iter().zip(&q).any(|(a, b)| (a - b).abs() > 1e-3));
+            if distinct && accept(&q) {
+                search.found.push(q.clone());
             }
         }
         for (v, j) in start.iter_mut().zip(model.joints()) {
@@ -66,7 +107,7 @@ pub fn start_candidates(model: &RobotModel, target: &Vector3<f64>, count: usize)
             *v = lo + (hi - lo) * lcg(&mut state);
         }
     }
-    found
+    search
 }
 
 /// Why a candidate cannot be a start, `None` where it can.
@@ -147,9 +188,9 @@ mod tests {
     fn a_given_start_is_checked_and_kept() {
         let ctx = paper_context();
         let goal = Vector3::from(PAPER_GOAL);
-        let given = candidates(&ctx.model, &Start::Configuration(PAPER_START.to_vec())).unwrap();
+        let given = candidates(&ctx, &Start::Configuration(PAPER_START.to_vec())).unwrap();
         assert_eq!(choose_start(&ctx, &given, &goal, &|_| true).unwrap(), PAPER_START.as_slice());
-        let outside = candidates(&ctx.model, &Start::Configuration(vec![0.0, -1.0, 4.0, 0.0, 0.0, 0.0]));
+        let outside = candidates(&ctx, &Start::Configuration(vec![0.0, -1.0, 4.0, 0.0, 0.0, 0.0]));
         assert!(outside.unwrap_err().to_string().contains("outside the joint limits"));
         let in_table = [vec![0.0, 0.6, 0.0, 0.0, 0.0, 0.0]];
         let refused = choose_start(&ctx, &in_table, &goal, &|_| true).unwrap_err().to_string();
@@ -160,7 +201,7 @@ mod tests {
     fn among_ik_solutions_the_start_is_valid_preferred_and_the_same_every_time() {
         let ctx = paper_context();
         let (from, goal) = (iso_cube_point("C1").unwrap(), iso_cube_point("C7").unwrap());
-        let found = candidates(&ctx.model, &Start::TipPosition(from)).unwrap();
+        let found = candidates(&ctx, &Start::TipPosition(from)).unwrap();
         assert!(found.len() > 1 && found.iter().all(|q| ctx.model.within_limits(q)));
         let chosen = choose_start(&ctx, &found, &goal, &|_| true).unwrap();
         assert!(ctx.is_valid(chosen));
@@ -170,7 +211,11 @@ mod tests {
         if ctx.is_valid(&last) {
             assert_eq!(choose_start(&ctx, &found, &goal, &|q| q == last.as_slice()).unwrap(), last.as_slice());
         }
-        let unreachable = candidates(&ctx.model, &Start::TipPosition(Vector3::new(3.0, 0.0, 0.2)));
-        assert!(unreachable.unwrap_err().to_string().contains("unreachable"));
+        let unreachable = candidates(&ctx, &Start::TipPosition(Vector3::new(3.0, 0.0, 0.2)));
+        assert!(unreachable.unwrap_err().to_string().contains("unreachable: out of the arm's reach"));
+        // Inside the table: reachable, but every solution collides.
+        let in_table = candidates(&ctx, &Start::TipPosition(Vector3::new(0.4, 0.0, -0.05))).unwrap_err().to_string();
+        assert!(in_table.starts_with("no collision-free IK solution for the start position"), "{in_table}");
+        assert!(in_table.contains("collides with 'table'"), "{in_table}");
     }
 }

@@ -135,6 +135,7 @@ fn request(
             rm_scale: rrt.rm_normalization.map_or(1.0, |n| n.scale),
             link: String::new(),
             point: [0.0; 3],
+            rm_resolution: rrt.rm_resolution,
         },
         clik: bridge::ClikConfig {
             nullspace: clik.nullspace.is_some(),
