@@ -10,6 +10,7 @@ fn main() {
         "cpp/ClikSolver.cpp",
         "cpp/ClikStateSampler.cpp",
         "cpp/TipPositionGoal.cpp",
+        "cpp/TipPoseGoal.cpp",
         "cpp/RRTstarRM.cpp",
         "cpp/Scene.cpp",
         "cpp/session.cpp",

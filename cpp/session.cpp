@@ -8,7 +8,10 @@
 #include "rmplan/RRTstarRM.hpp"
 #include "rmplan/ReflectedMassObjective.hpp"
 #include "rmplan/Scene.hpp"
+#include "rmplan/TipPoseGoal.hpp"
 #include "rmplan/TipPositionGoal.hpp"
+
+#include <ompl/base/goals/GoalState.h>
 
 #include <ompl/base/PlannerData.h>
 #include <ompl/base/ProblemDefinition.h>
@@ -37,7 +40,8 @@ namespace rmplan
             std::shared_ptr<JointStateSpace> space;
             ob::SpaceInformationPtr si;
             ClikSolverPtr solver;
-            std::shared_ptr<TipPositionGoal> goal;
+            /// A TipPositionGoal, a TipPoseGoal, or OMPL's GoalState for a joint goal.
+            std::shared_ptr<ob::GoalSampleableRegion> goal;
             ob::ProblemDefinitionPtr pdef;
             std::shared_ptr<RRTstarRM> planner;
             double timeLimit{1.0};
@@ -63,30 +67,42 @@ namespace rmplan
             /// A goal is refused before the planning time is spent only after a thorough search: "unreachable"
             /// when CLIK reaches the position from none of many configurations across the joint limits; else "no
             /// collision-free IK solution found" (reachable, but every solution found collides or leaves the limits).
-            template <typename Session>
-            void checkGoal(Session &s, const std::array<double, 3> &position, std::uint32_t seed)
+            void checkGoal(const std::shared_ptr<JointStateSpace> &space, const TipPositionGoal &goal,
+                           const std::string &what, std::uint32_t seed)
             {
-                ob::ScopedState<> probe(s.space);
+                ob::ScopedState<> probe(space);
                 for (unsigned i = 0; i < kGoalProbes; ++i)
-                    if (s.goal->trySampleGoal(probe.get()))
+                    if (goal.trySampleGoal(probe.get()))
                         return;
                 ompl::RNG rng(seed);
-                const std::size_t n = s.space->getDimension();
+                const std::size_t n = space->getDimension();
                 std::vector<double> from(n), q(n);
                 unsigned converged = 0;
                 for (unsigned i = 0; i < kReachStarts; ++i)
                 {
-                    uniformJoints(s.space->getBounds(), rng, from.data());
-                    converged += s.solver->solve(position, from.data(), q.data(), false) ? 1 : 0;
+                    uniformJoints(space->getBounds(), rng, from.data());
+                    converged += goal.solver()->solve(goal.position(), from.data(), q.data(), false) ? 1 : 0;
                 }
                 if (converged == 0)
-                    throw std::runtime_error("goal position " + describe(position) +
-                                             " is unreachable: out of the arm's reach (CLIK converged from none of " +
+                    throw std::runtime_error(what + " is unreachable: out of the arm's reach (CLIK converged from none of " +
                                              std::to_string(kReachStarts) + " configurations across the joint limits)");
-                throw std::runtime_error("no collision-free IK solution for goal position " + describe(position) +
-                                         " found in " + std::to_string(kGoalProbes * 10) +
+                throw std::runtime_error("no collision-free IK solution for " + what + " found in " +
+                                         std::to_string(kGoalProbes * 10) +
                                          " attempts (the arm reaches it, but every solution found collides or "
                                          "leaves the joint limits)");
+            }
+
+            /// "Valid in `si`" for a solver's memory filter.
+            std::function<bool(const double *)> validIn(ob::SpaceInformation *si)
+            {
+                return [si](const double *q) {
+                    ob::State *state = si->allocState();
+                    std::copy(q, q + si->getStateDimension(), state->as<ob::RealVectorStateSpace::StateType>()->values);
+                    si->enforceBounds(state);
+                    const bool valid = si->isValid(state);
+                    si->freeState(state);
+                    return valid;
+                };
             }
 
             /// The start Rust chose (`planning::start`), checked once more in OMPL's terms (wrapped continuous joints).
@@ -131,17 +147,7 @@ namespace rmplan
             s.si->setup();
 
             // Solve later samples only from collision-free configurations.
-            {
-                ob::SpaceInformation *si = s.si.get();
-                s.solver->setMemoryFilter([si](const double *q) {
-                    ob::State *state = si->allocState();
-                    std::copy(q, q + si->getStateDimension(), state->as<ob::RealVectorStateSpace::StateType>()->values);
-                    si->enforceBounds(state);
-                    const bool valid = si->isValid(state);
-                    si->freeState(state);
-                    return valid;
-                });
-            }
+            s.solver->setMemoryFilter(validIn(s.si.get()));
             ob::ScopedState<> start(s.space);
             setStart(*s.space, *s.si, request, start);
             s.solver->addSeed(JointStateSpace::values(start.get()));
@@ -150,9 +156,44 @@ namespace rmplan
                 s.space->setStateSamplerAllocator(clikStateSamplerAllocator(
                     s.solver, WorkspaceBox{request.workspace_min, request.workspace_max}, seed + 1));
 
-            s.goal = std::make_shared<TipPositionGoal>(s.si, s.solver, request.goal_position, request.goal_tolerance);
-            s.goal->setLocalSeed(seed + 2);
-            checkGoal(s, request.goal_position, seed + 3);
+            if (!request.goal_joints.empty())
+            {
+                // A joint goal: OMPL's own goal state; the Rust side checked it (limits, collisions).
+                if (request.goal_joints.size() != n)
+                    throw std::runtime_error("the goal configuration needs " + std::to_string(n) + " joint values");
+                ob::ScopedState<> goalState(s.space);
+                for (std::size_t k = 0; k < n; ++k)
+                    goalState[k] = request.goal_joints[k];
+                s.space->wrapContinuous(goalState.get());
+                auto goal = std::make_shared<ob::GoalState>(s.si);
+                goal->setState(goalState);
+                goal->setThreshold(request.goal_tolerance);
+                s.goal = goal;
+            }
+            else if (request.has_goal_orientation)
+            {
+                // A pose goal: its own 6-D solver (the sampler's keeps the orientation free), remembering only
+                // collision-free solutions as the sampler's does.
+                ClikOptions options = fromBridge(request.clik);
+                options.orientation = request.goal_orientation;
+                auto goalSolver = std::make_shared<ClikSolver>(s.robot, options);
+                goalSolver->setMemoryFilter(validIn(s.si.get()));
+                goalSolver->addSeed(JointStateSpace::values(start.get()));
+                auto goal = std::make_shared<TipPoseGoal>(s.si, goalSolver, request.goal_position,
+                                                          request.goal_tolerance, request.goal_orientation,
+                                                          request.orientation_tolerance);
+                goal->setLocalSeed(seed + 2);
+                checkGoal(s.space, *goal, "goal pose at " + describe(request.goal_position), seed + 3);
+                s.goal = goal;
+            }
+            else
+            {
+                auto goal =
+                    std::make_shared<TipPositionGoal>(s.si, s.solver, request.goal_position, request.goal_tolerance);
+                goal->setLocalSeed(seed + 2);
+                checkGoal(s.space, *goal, "goal position " + describe(request.goal_position), seed + 3);
+                s.goal = goal;
+            }
 
             s.pdef = std::make_shared<ob::ProblemDefinition>(s.si);
             s.pdef->addStartState(start);

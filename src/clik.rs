@@ -8,7 +8,7 @@
 
 use std::sync::{Arc, Mutex};
 
-use nalgebra::{DMatrix, Matrix3, Matrix6, Rotation3, Vector3, Vector6};
+use nalgebra::{DMatrix, Matrix3, Matrix6, Vector3, Vector6};
 
 use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, point_jacobian, point_position};
@@ -172,8 +172,11 @@ pub fn solve(
     let settle = 50;
     let mut travel = 0.0;
     for iteration in 0..settings.max_iterations + settle {
-        let nullspace =
-            settings.nullspace.as_ref().filter(|ns| iteration < settings.max_iterations && travel < ns.max_travel);
+        // A task as wide as the arm (6-D on six joints) leaves no nullspace: only damping residue to chase.
+        let nullspace = settings
+            .nullspace
+            .as_ref()
+            .filter(|ns| n > rows && iteration < settings.max_iterations && travel < ns.max_travel);
         forward_kinematics(model, &mut buffers.ws, q);
         let position = point_position(&buffers.ws, &settings.point);
         let mut error = [0.0; 6];
@@ -183,7 +186,7 @@ pub fn solve(
         if let Some(goal) = &settings.orientation {
             let last = model.dof() - 1;
             let current = buffers.ws.body_rotation(last) * model.tip_offset().0;
-            let e_o = Rotation3::from_matrix_unchecked(goal * current.transpose()).scaled_axis();
+            let e_o = crate::spatial::rotation_error(goal, &current);
             orientation_error = e_o.norm();
             error[3..].copy_from_slice(e_o.as_slice());
         }
@@ -439,7 +442,7 @@ mod tests {
         forward_kinematics(&model, &mut ws, &q);
         let (r, p) = crate::kinematics::tip_pose(&model, &ws);
         assert!((p - position).norm() < 1e-4);
-        assert!(Rotation3::from_matrix_unchecked(orientation * r.transpose()).angle() < 1e-3);
+        assert!(crate::spatial::rotation_angle(&orientation, &r) < 1e-3);
     }
 
     #[test]

@@ -84,7 +84,15 @@ pub mod bridge {
         /// The start configuration (`dof` values), chosen and checked on the Rust side (`planning::start`).
         start: Vec<f64>,
         goal_position: [f64; 3],
+        /// The goal region's radius (m); with `goal_joints`, the joint-space distance to them (rad).
         goal_tolerance: f64,
+        /// A joint goal (`dof` values; empty: the goal is the tip position, or pose).
+        goal_joints: Vec<f64>,
+        /// A pose goal: the tip frame's orientation (row-major rotation, world axes) within
+        /// `orientation_tolerance` (rad), when `has_goal_orientation`.
+        has_goal_orientation: bool,
+        goal_orientation: [f64; 9],
+        orientation_tolerance: f64,
         objective: ObjectiveConfig,
         clik: ClikConfig,
         /// Seconds; infinite: no time limit.

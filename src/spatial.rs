@@ -177,6 +177,31 @@ impl std::ops::AddAssign for WorldInertia {
 }
 
 /// Rotation matrix from URDF roll-pitch-yaw (fixed axes X, then Y, then Z: `R = Rz(y) Ry(p) Rx(r)`).
+/// The rotation vector (axis × angle, world axes) that turns `current` into `target`: the orientation error of a
+/// 6-D task. From the skew part and the trace by atan2, so a product of near-equal rotations that is a little off
+/// orthonormal (trace just above 3, where `acos` of nalgebra's angle gives NaN) still gives a tiny, finite error.
+pub fn rotation_error(target: &Matrix3<f64>, current: &Matrix3<f64>) -> Vector3<f64> {
+    let r = target * current.transpose();
+    let v = Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]) * 0.5;
+    let sin = v.norm();
+    let cos = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
+    if sin < 1e-12 {
+        if cos > 0.0 {
+            return v;
+        }
+        // A half turn: the axis from the symmetric part (its largest diagonal column).
+        let k = (0..3).max_by(|&a, &b| r[(a, a)].total_cmp(&r[(b, b)])).unwrap_or(0);
+        let axis = (r.column(k) + Matrix3::identity().column(k)).normalize();
+        return axis * std::f64::consts::PI;
+    }
+    v * (sin.atan2(cos) / sin)
+}
+
+/// The angle (rad) between two orientations: the norm of [`rotation_error`].
+pub fn rotation_angle(target: &Matrix3<f64>, current: &Matrix3<f64>) -> f64 {
+    rotation_error(target, current).norm()
+}
+
 pub fn rotation_from_rpy(rpy: [f64; 3]) -> Matrix3<f64> {
     *nalgebra::Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]).matrix()
 }

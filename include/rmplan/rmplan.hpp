@@ -8,4 +8,5 @@
 #include "rmplan/ReflectedMassObjective.hpp"
 #include "rmplan/Robot.hpp"
 #include "rmplan/Scene.hpp"
+#include "rmplan/TipPoseGoal.hpp"
 #include "rmplan/TipPositionGoal.hpp"

@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 use rmplan::output::Outputs;
-use rmplan::planning::task::parse_point;
-use rmplan::planning::{plan, Plan, PlanOptions, PlanSpec, Start};
+use rmplan::planning::task::{parse_orientation, parse_point};
+use rmplan::planning::{plan, GoalKind, Plan, PlanOptions, PlanSpec, Start};
 use rmplan::trajectory::JointTrajectory;
 use rmplan::{unit_direction, Error, Result};
 
@@ -25,11 +25,23 @@ pub struct PlanArgs {
     pub from: Option<String>,
     /// Goal tip position X,Y,Z (m, base frame).
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = parse_vector3,
-          conflicts_with = "to", required_unless_present = "to")]
+          conflicts_with_all = ["to", "goal_q"], required_unless_present_any = ["to", "goal_q"])]
     pub goal_position: Option<[f64; 3]>,
     /// Goal tip position: an ISO 9283 cube point C1..C14 or X,Y,Z.
-    #[arg(long, value_name = "POINT", allow_hyphen_values = true)]
+    #[arg(long, value_name = "POINT", allow_hyphen_values = true, conflicts_with = "goal_q")]
     pub to: Option<String>,
+    /// Goal configuration Q1,...,Qn (rad, m): the plan ends exactly there (a teach pendant's or an IK service's
+    /// joint values).
+    #[arg(long, value_name = "Q1,...,Qn", allow_hyphen_values = true, value_parser = parse_numbers,
+          conflicts_with = "goal_orientation")]
+    pub goal_q: Option<Numbers>,
+    /// Goal orientation of the tip frame (base axes): a quaternion X,Y,Z,W, roll,pitch,yaw R,P,Y (rad, as URDF's
+    /// rpy), or `start` (the start's orientation). Without it the orientation is free.
+    #[arg(long, value_name = "X,Y,Z,W|R,P,Y|start", allow_hyphen_values = true)]
+    pub goal_orientation: Option<String>,
+    /// Largest angle between the tip frame at the goal and the goal orientation (rad) [default: 0.01].
+    #[arg(long, value_name = "RAD", allow_hyphen_values = true, requires = "goal_orientation")]
+    pub orientation_tolerance: Option<f64>,
     /// RM direction X,Y,Z in base axes.
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = parse_vector3)]
     pub direction: [f64; 3],
@@ -56,12 +68,22 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
         (None, Some(point)) => Start::TipPosition(parse_point(point)?),
         (None, None) => return Err(Error::Invalid("give --start or --from".into())),
     };
-    let goal = match (&args.goal_position, &args.to) {
-        (Some(p), _) => nalgebra::Vector3::from(*p),
-        (None, Some(point)) => parse_point(point)?,
-        (None, None) => return Err(Error::Invalid("give --goal-position or --to".into())),
+    let goal = match (&args.goal_position, &args.to, &args.goal_q) {
+        (Some(p), _, _) => nalgebra::Vector3::from(*p),
+        (None, Some(point), _) => parse_point(point)?,
+        // The joint goal's forward kinematics, in the pipeline.
+        (None, None, Some(_)) => nalgebra::Vector3::zeros(),
+        (None, None, None) => return Err(Error::Invalid("give --goal-position, --to or --goal-q".into())),
     };
     let mut spec = PlanSpec::new(&args.robot.robot, start, goal, unit_direction(args.direction)?);
+    spec.goal_kind = match (&args.goal_q, &args.goal_orientation) {
+        (Some(Numbers(q)), _) => GoalKind::Joints(q.clone()),
+        (None, Some(text)) => GoalKind::Pose {
+            orientation: parse_orientation(text)?,
+            tolerance: args.orientation_tolerance.unwrap_or(GoalKind::DEFAULT_ORIENTATION_TOLERANCE),
+        },
+        (None, None) => GoalKind::Position,
+    };
     spec.base = args.robot.base.clone();
     spec.tip = args.robot.tip.clone();
     spec.options = args.options.clone();
@@ -103,12 +125,16 @@ pub fn run(args: &PlanArgs) -> Result<()> {
             "{} — RM along [{:.2}, {:.2}, {:.2}]",
             plan.planner, plan.direction[0], plan.direction[1], plan.direction[2]
         );
-        let goal = [spec.goal_position.x, spec.goal_position.y, spec.goal_position.z];
+        let goal = match spec.goal_kind {
+            // A joint goal's tip position is where the plan ends.
+            GoalKind::Joints(_) => plan.tip_positions.last().copied().unwrap_or_default(),
+            _ => [spec.goal_position.x, spec.goal_position.y, spec.goal_position.z],
+        };
         outputs.stage_with(png, |tmp| plot_plan(tmp, &title, &series, Some(goal)))?;
     }
     outputs.commit()?;
     println!(
-        "{}: {} waypoints over {:.2} s, cumulative RM {:.4} kg (mean {:.4}, max {:.4}), goal error {:.2} mm, \
+        "{}: {} waypoints over {:.2} s, cumulative RM {:.4} kg (mean {:.4}, max {:.4}), goal error {:.2} mm{}, \
          planned in {:.2} s ({} iterations, {} tree states, {}) -> {}",
         plan.planner,
         plan.positions.len(),
@@ -117,6 +143,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         plan.mean_rm,
         plan.max_rm,
         plan.goal_error_m * 1000.0,
+        plan.goal_orientation_error_rad.map_or(String::new(), |e| format!(" and {e:.4} rad")),
         plan.planning_time_s,
         plan.iterations,
         plan.tree_size,

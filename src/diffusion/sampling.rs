@@ -19,7 +19,7 @@
 use std::time::Instant;
 
 use burn::tensor::{Device, Tensor};
-use nalgebra::{DMatrix, Matrix3, Matrix6, Rotation3, Vector3, Vector6};
+use nalgebra::{DMatrix, Matrix3, Matrix6, Vector3, Vector6};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -180,7 +180,7 @@ fn guidance_shift(
             let mut rows = 3;
             if let Some(target) = &settings.goal_orientation {
                 let (rotation, _) = tip_pose(robot, &buffers.ws);
-                let e_o = Rotation3::from_matrix_unchecked(target * rotation.transpose()).scaled_axis();
+                let e_o = crate::spatial::rotation_error(target, &rotation);
                 e[3..].copy_from_slice((e_o * settings.orientation_weight).as_slice());
                 rows = 6;
             }

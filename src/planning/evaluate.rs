@@ -38,6 +38,12 @@ pub struct Plan {
     pub mean_rm: f64,
     pub max_rm: f64,
     pub goal_error_m: f64,
+    /// With a pose or joint goal: the angle between the tip frame at the end and the goal orientation (rad).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub goal_orientation_error_rad: Option<f64>,
+    /// With a joint goal: the largest joint difference between the last waypoint and the goal (rad or m).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub goal_joint_error: Option<f64>,
     /// Mean RM over the last 5 waypoints (where the paper's DM-RM loses its gains).
     pub last_five_mean_rm: f64,
     /// Smoothness: ∫ ‖joint jerk‖² dt of the timed trajectory (rad²/s⁵).
@@ -119,6 +125,8 @@ pub fn evaluate(ctx: &Context, task: &Task, origin: &Origin, processed: Processe
         mean_rm: 0.0,
         max_rm: 0.0,
         goal_error_m: 0.0,
+        goal_orientation_error_rad: None,
+        goal_joint_error: None,
         last_five_mean_rm: 0.0,
         summed_squared_jerk: 0.0,
         duration_s: 0.0,
@@ -169,6 +177,15 @@ pub fn set_trajectory(plan: &mut Plan, ctx: &Context, task: &Task, trajectory: T
     plan.path_average_rm = path_average_rm(model, &mut ws, &trajectory.positions, &task.direction)?;
     let last = tip_positions.last().copied().unwrap_or([f64::NAN; 3]);
     plan.goal_error_m = (Vector3::from(last) - task.goal).norm();
+    let end = trajectory.positions.last().expect("a trajectory has waypoints");
+    crate::kinematics::forward_kinematics(model, &mut ws, end);
+    let end_rotation = crate::kinematics::tip_pose(model, &ws).0;
+    plan.goal_orientation_error_rad =
+        task.goal_orientation.map(|(goal, _)| crate::spatial::rotation_angle(&goal, &end_rotation));
+    plan.goal_joint_error = task
+        .goal_joints
+        .as_ref()
+        .map(|goal| (0..goal.len()).map(|k| model.joint_difference(k, end[k], goal[k]).abs()).fold(0.0, f64::max));
     plan.last_five_mean_rm = rm[rm.len().saturating_sub(5)..].iter().sum::<f64>() / rm.len().min(5) as f64;
     plan.summed_squared_jerk = summed_squared_jerk(&trajectory.times, &trajectory.positions);
     (plan.max_velocity_ratio, plan.max_acceleration_ratio) =

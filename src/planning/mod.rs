@@ -17,4 +17,4 @@ pub use context::{timing_limits, Context, ContextSpec};
 pub use evaluate::Plan;
 pub use options::{ObjectiveKind, PlanConfig, PlanOptions, Planner, Sampler};
 pub use pipeline::{plan, plan_in, refine_plan, speed_limited, PlanSpec};
-pub use task::{Start, Task};
+pub use task::{GoalKind, Start, Task};

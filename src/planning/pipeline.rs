@@ -8,6 +8,7 @@ use nalgebra::Vector3;
 
 use crate::clik::ClikSettings;
 use crate::error::{Error, Result};
+use crate::kinematics::{forward_kinematics, point_position, tip_pose};
 use crate::planning::context::{Context, ContextSpec};
 use crate::planning::evaluate::{evaluate, set_trajectory, Origin, Plan};
 use crate::planning::options::{PlanConfig, PlanOptions};
@@ -17,8 +18,9 @@ use crate::planning::post::timing::TimedTrajectory;
 use crate::planning::post::{self as post_stages, chain};
 use crate::planning::select::select;
 use crate::planning::start;
-use crate::planning::task::{Start, Task};
+use crate::planning::task::{GoalKind, Start, Task};
 use crate::trajectory::JointTrajectory;
+use crate::workspace::Workspace;
 
 /// A plan request: the robot, the task, and the options.
 #[derive(Clone, Debug)]
@@ -27,7 +29,10 @@ pub struct PlanSpec {
     pub base: Option<String>,
     pub tip: Option<String>,
     pub start: Start,
+    /// The goal tip position (ignored with a joint goal, whose tip position is its forward kinematics).
     pub goal_position: Vector3<f64>,
+    /// An orientation or a configuration to reach besides the position (default: the position alone).
+    pub goal_kind: GoalKind,
     /// Unit RM direction in base axes.
     pub direction: Vector3<f64>,
     /// Joint-space paths inserted into the RRT* tree before planning; their joint names must be the chain's.
@@ -45,6 +50,7 @@ impl PlanSpec {
             tip: None,
             start,
             goal_position,
+            goal_kind: GoalKind::Position,
             direction,
             seed_paths: Vec::new(),
             workspace: None,
@@ -75,18 +81,57 @@ impl PlanSpec {
                 config.planner.name()
             )));
         }
-        if !self.goal_position.iter().all(|v| v.is_finite()) {
+        match &self.goal_kind {
+            GoalKind::Position => {}
+            GoalKind::Pose { tolerance, .. } => {
+                if !(tolerance.is_finite() && *tolerance > 0.0 && *tolerance <= std::f64::consts::PI) {
+                    return Err(Error::Invalid(format!(
+                        "orientation tolerance must be in (0, pi] rad, got {tolerance}"
+                    )));
+                }
+            }
+            GoalKind::Joints(q) => {
+                ctx.model.check_configuration(q).map_err(|e| Error::Invalid(format!("goal configuration: {e}")))?;
+                if !ctx.model.within_limits(q) {
+                    return Err(Error::Invalid("goal configuration is outside the joint limits".into()));
+                }
+                if let Some(obstacle) = ctx.world.contact(q)? {
+                    return Err(Error::Invalid(format!("goal configuration collides with {obstacle}")));
+                }
+            }
+        }
+        if !matches!(self.goal_kind, GoalKind::Joints(_)) && !self.goal_position.iter().all(|v| v.is_finite()) {
             return Err(Error::Invalid("goal position must be finite".into()));
         }
         Ok(config)
     }
 
-    /// The task under `config`, starting from one of `start_candidates`.
-    fn task(&self, config: &PlanConfig, start_candidates: Vec<Vec<f64>>) -> Task {
+    /// The task under `config`, starting from one of `start_candidates`: a joint goal's tip pose, a pose goal's
+    /// orientation ("the start's": that of the first candidate) resolved.
+    fn task(&self, ctx: &Context, config: &PlanConfig, start_candidates: Vec<Vec<f64>>) -> Task {
+        let model = &*ctx.model;
+        let pose_of = |q: &[f64]| {
+            let mut ws = Workspace::new(model);
+            forward_kinematics(model, &mut ws, q);
+            (point_position(&ws, &model.tip_point()), tip_pose(model, &ws).0)
+        };
+        let (goal, goal_orientation, goal_joints) = match &self.goal_kind {
+            GoalKind::Position => (self.goal_position, None, None),
+            GoalKind::Pose { orientation, tolerance } => {
+                let orientation = orientation.or_else(|| start_candidates.first().map(|q| pose_of(q).1));
+                (self.goal_position, orientation.map(|r| (r, *tolerance)), None)
+            }
+            GoalKind::Joints(q) => {
+                let (position, rotation) = pose_of(q);
+                (position, Some((rotation, JOINT_GOAL_ORIENTATION_TOLERANCE)), Some(q.clone()))
+            }
+        };
         Task {
             start_candidates,
-            goal: self.goal_position,
+            goal,
             goal_tolerance: config.goal_tolerance,
+            goal_orientation,
+            goal_joints,
             direction: self.direction,
             sense: config.sense,
             seed_paths: self.seed_paths.clone(),
@@ -94,6 +139,10 @@ impl PlanSpec {
         }
     }
 }
+
+/// The orientation tolerance (rad) a joint goal's tip pose is steered to before the last waypoint is put on the
+/// configuration itself.
+const JOINT_GOAL_ORIENTATION_TOLERANCE: f64 = 1e-3;
 
 /// Load the context, plan, post-process, choose and evaluate.
 pub fn plan(spec: &PlanSpec) -> Result<Plan> {
@@ -104,7 +153,7 @@ pub fn plan(spec: &PlanSpec) -> Result<Plan> {
 /// [`plan`] in a context loaded already (from `spec.context_spec()`).
 pub fn plan_in(ctx: &Context, spec: &PlanSpec) -> Result<Plan> {
     let config = spec.config(ctx)?;
-    let task = spec.task(&config, start::candidates(ctx, &spec.start)?);
+    let task = spec.task(ctx, &config, start::candidates(ctx, &spec.start)?);
     let t0 = Instant::now();
     let solution = planner::solve(ctx, &task, &config)?;
     let several_routes = solution.routes.len() > 1;
@@ -155,7 +204,7 @@ pub fn refine_plan(ctx: &Context, spec: &PlanSpec, plan: &Plan) -> Result<Plan> 
     }
     // The refinement and the evaluation need the goal and the RM direction, not the start candidates.
     let config = spec.config(ctx)?;
-    let task = spec.task(&config, Vec::new());
+    let task = spec.task(ctx, &config, vec![plan.positions[0].clone()]);
     let t0 = Instant::now();
     let trajectory = TimedTrajectory { positions: plan.positions.clone(), times: plan.times.clone() };
     let mut out = plan.clone();

@@ -5,7 +5,7 @@
 //! Start configuration (1.383, −0.933, −1.989, −1.790, 1.571, −0.188) rad (tip ≈ (0.149, 0.200, 0.434) m), goal tip
 //! position (0.55, 0.0, 0.234) m, RM along the base x axis, orientation free.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 use crate::error::{Error, Result};
 
@@ -144,6 +144,53 @@ mod tests {
     }
 }
 
+/// What the motion must end at besides the tip position that every stage plans to ([`Task::goal`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum GoalKind {
+    /// The tip position alone; the orientation is free (the paper's task).
+    #[default]
+    Position,
+    /// The tip frame's orientation too, within `tolerance` (rad); `orientation` `None`: the start's.
+    Pose { orientation: Option<Matrix3<f64>>, tolerance: f64 },
+    /// A joint configuration (a teach pendant's, an IK service's, a MoveIt request's), reached exactly; the tip
+    /// position is its forward kinematics.
+    Joints(Vec<f64>),
+}
+
+impl GoalKind {
+    /// The default orientation tolerance of a pose goal (rad): about 0.6°.
+    pub const DEFAULT_ORIENTATION_TOLERANCE: f64 = 0.01;
+    /// How far the last waypoint may be from a joint goal (rad or m, any joint): the planners end on it exactly.
+    pub const JOINT_TOLERANCE: f64 = 1e-6;
+}
+
+/// A goal orientation given as a quaternion `X,Y,Z,W` (4 numbers, normalised) or roll, pitch, yaw `R,P,Y` (3
+/// numbers, rad, fixed axes x then y then z, as URDF's `rpy`), or `start` (the start's orientation: `None`).
+pub fn parse_orientation(text: &str) -> Result<Option<Matrix3<f64>>> {
+    if text.trim() == "start" {
+        return Ok(None);
+    }
+    let bad = || {
+        Error::Invalid(format!("goal orientation '{text}' is neither X,Y,Z,W (quaternion), R,P,Y (rad) nor 'start'"))
+    };
+    let values: Vec<f64> =
+        text.split(',').map(|s| s.trim().parse::<f64>()).collect::<std::result::Result<_, _>>().map_err(|_| bad())?;
+    if !values.iter().all(|v| v.is_finite()) {
+        return Err(bad());
+    }
+    match values.as_slice() {
+        [x, y, z, w] => {
+            let q = nalgebra::Quaternion::new(*w, *x, *y, *z);
+            if !(q.norm() > 1e-9) {
+                return Err(Error::Invalid(format!("goal orientation quaternion '{text}' has no length")));
+            }
+            Ok(Some(*UnitQuaternion::from_quaternion(q).to_rotation_matrix().matrix()))
+        }
+        [r, p, y] => Ok(Some(crate::spatial::rotation_from_rpy([*r, *p, *y]))),
+        _ => Err(bad()),
+    }
+}
+
 /// Where the motion starts.
 #[derive(Clone, Debug)]
 pub enum Start {
@@ -161,6 +208,11 @@ pub struct Task {
     pub goal: Vector3<f64>,
     /// Goal region radius (m).
     pub goal_tolerance: f64,
+    /// The tip frame's goal orientation (world axes) and its tolerance (rad): a pose goal's, or a joint goal's
+    /// forward kinematics (the stages that steer the tip reach the configuration through its pose).
+    pub goal_orientation: Option<(Matrix3<f64>, f64)>,
+    /// A joint goal: the last waypoint is this configuration.
+    pub goal_joints: Option<Vec<f64>>,
     /// Unit RM direction in base axes.
     pub direction: Vector3<f64>,
     pub sense: crate::objective::RmSense,

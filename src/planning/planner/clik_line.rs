@@ -2,13 +2,19 @@
 //! line from its start to the goal by CLIK, with the RM descent (or ascent) in the nullspace of J_v at every
 //! waypoint, each solved from the one before. A local method: no search, no obstacle avoidance; a waypoint that
 //! does not converge, a joint jump or a collision along the way is an error.
+//!
+//! With a pose goal the tip frame turns along the line too (spherical interpolation from the start's orientation
+//! to the goal's) and CLIK solves position and orientation (6-D: the nullspace RM term acts only where the arm is
+//! redundant). A joint goal is steered to as its pose; the remaining joint difference at the end (the nullspace
+//! of a redundant arm, the orientation tolerance) is blended in along the path, or, where it is more than a small
+//! motion (another IK branch), the line is refused.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 use crate::clik::{self, ClikSettings, ClikWorkspace};
 use crate::collision::CollisionChecker;
 use crate::error::{Error, Result};
-use crate::kinematics::{forward_kinematics, point_position};
+use crate::kinematics::{forward_kinematics, point_position, tip_pose};
 use crate::objective::RmSense;
 use crate::planning::context::Context;
 use crate::planning::planner::{PlannerReport, Route, Solution};
@@ -20,11 +26,25 @@ use crate::workspace::Workspace;
 /// Largest joint change between waypoints (rad or m): more is a jump to another IK branch, not a motion.
 pub const MAX_JOINT_STEP: f64 = 0.6;
 
+/// The most a line may end away from a joint goal (rad or m, any joint) and still be blended onto it.
+pub const MAX_JOINT_GOAL_BLEND: f64 = 0.6;
+
+/// Where the line ends besides its position.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LineEnd<'a> {
+    /// The tip frame's orientation at the goal (world axes).
+    pub orientation: Option<&'a Matrix3<f64>>,
+    /// The configuration the last waypoint must be.
+    pub joints: Option<&'a [f64]>,
+}
+
 /// `waypoints` configurations along the straight tip line from `start`'s tip to `goal`.
+#[allow(clippy::too_many_arguments)]
 pub fn straight_line_path(
     model: &RobotModel,
     start: &[f64],
     goal: &Vector3<f64>,
+    end: LineEnd,
     direction: &Vector3<f64>,
     sense: RmSense,
     waypoints: usize,
@@ -33,6 +53,10 @@ pub fn straight_line_path(
     let mut ws = Workspace::new(model);
     forward_kinematics(model, &mut ws, start);
     let from = point_position(&ws, &model.tip_point());
+    let turn = end.orientation.map(|goal_rotation| {
+        let at_start = UnitQuaternion::from_matrix(&tip_pose(model, &ws).0);
+        (at_start, UnitQuaternion::from_matrix(goal_rotation))
+    });
     let mut settings = ClikSettings::new(model).with_nullspace(*direction, sense);
     if let Some(ns) = settings.nullspace.as_mut() {
         // Per waypoint the descent moves the arm a little; over the line it adds up.
@@ -44,6 +68,9 @@ pub fn straight_line_path(
     for i in 1..waypoints {
         let s = i as f64 / (waypoints - 1) as f64;
         let target = from + (goal - from) * s;
+        if let Some((a, b)) = &turn {
+            settings.orientation = Some(*a.slerp(b, s).to_rotation_matrix().matrix());
+        }
         let previous = path.last().expect("the start is there");
         clik::solve(model, &mut buffers, previous, &target, &settings, &mut q).ok_or_else(|| {
             Error::Invalid(format!(
@@ -59,6 +86,9 @@ pub fn straight_line_path(
         }
         path.push(q.clone());
     }
+    if let Some(goal_q) = end.joints {
+        blend_onto(model, &mut path, goal_q)?;
+    }
     if let Some((i, obstacle)) = checker.path_contact(&path)? {
         return Err(Error::Invalid(format!(
             "clik-rm: the straight line to the goal collides with {obstacle} between waypoints {i} and {}",
@@ -68,9 +98,47 @@ pub fn straight_line_path(
     Ok(path)
 }
 
+/// Make `path` end exactly at `goal_q`: the difference at its end added in proportion to the joint travel so far,
+/// so the start stays and the motion stays smooth; refused when the difference is more than a small motion.
+pub fn blend_onto(model: &RobotModel, path: &mut [Vec<f64>], goal_q: &[f64]) -> Result<()> {
+    let last = path.last().expect("a path has a start").clone();
+    let difference: Vec<f64> = (0..goal_q.len()).map(|k| model.joint_difference(k, last[k], goal_q[k])).collect();
+    let largest = difference.iter().fold(0.0_f64, |m, d| m.max(d.abs()));
+    if largest > MAX_JOINT_GOAL_BLEND {
+        return Err(Error::Invalid(format!(
+            "the path ends {largest:.3} rad from the joint goal in some joint (another IK solution of the goal's \
+             pose); plan a joint goal with rrtstar or rrtstar-rm"
+        )));
+    }
+    let travel: Vec<f64> = std::iter::once(0.0)
+        .chain(path.windows(2).scan(0.0, |total, w| {
+            *total += model.joint_distance(&w[0], &w[1]);
+            Some(*total)
+        }))
+        .collect();
+    let whole = travel.last().copied().unwrap_or(0.0);
+    let count = path.len();
+    for (i, q) in path.iter_mut().enumerate().skip(1) {
+        // By travel, or by index where the path does not move.
+        let share = if whole > 0.0 { travel[i] / whole } else { i as f64 / (count - 1) as f64 };
+        for (v, d) in q.iter_mut().zip(&difference) {
+            *v += share * d;
+        }
+    }
+    if let Some(end) = path.last_mut() {
+        end.copy_from_slice(goal_q);
+    }
+    if path.iter().any(|q| !model.within_limits(q)) {
+        return Err(Error::Invalid("the path blended onto the joint goal leaves the joint limits".into()));
+    }
+    Ok(())
+}
+
 /// The clik-rm path from `start` in the context's world.
 pub fn line(ctx: &Context, task: &Task, start: &[f64], waypoints: usize) -> Result<Vec<Vec<f64>>> {
-    straight_line_path(&ctx.model, start, &task.goal, &task.direction, task.sense, waypoints, &ctx.world)
+    let end =
+        LineEnd { orientation: task.goal_orientation.as_ref().map(|(r, _)| r), joints: task.goal_joints.as_deref() };
+    straight_line_path(&ctx.model, start, &task.goal, end, &task.direction, task.sense, waypoints, &ctx.world)
 }
 
 /// clik-rm: the straight tip line by CLIK with nullspace RM descent, checked in the context's world.

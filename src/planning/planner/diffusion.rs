@@ -11,6 +11,10 @@
 //!   smoothstep weight, so the trajectory stays smooth, and the result is checked again.
 //! * Best: `dm` (the paper's unguided baseline) keeps the sample closest to the goal; `dm-rm` the one with the
 //!   lowest (or, maximising, highest) cumulative RM among those within the goal tolerance after correction.
+//! * Pose goals: the guidance's orientation term (the paper's γ₂, Eq. 15) steers the last waypoints' tip frame,
+//!   the correction solves position and orientation, and a sample must end within the orientation tolerance.
+//!   Joint goals are steered to as their pose, and the corrected sample is blended onto the configuration
+//!   ([`clik_line::blend_onto`]).
 
 use std::path::{Path, PathBuf};
 
@@ -28,7 +32,7 @@ use crate::metrics::max_joint_step;
 use crate::objective::RmSense;
 use crate::planning::context::Context;
 use crate::planning::options::DiffusionConfig;
-use crate::planning::planner::{PlannerReport, Route, Solution};
+use crate::planning::planner::{clik_line, PlannerReport, Route, Solution};
 use crate::planning::start::choose_start;
 use crate::planning::task::Task;
 use crate::reflected_mass::{reflected_mass, RmOptions};
@@ -75,6 +79,10 @@ pub struct DiffusionSettings {
     pub batch: usize,
     pub seed: u64,
     pub goal_tolerance: f64,
+    /// The goal orientation's tolerance (rad), with `guidance.goal_orientation`.
+    pub orientation_tolerance: f64,
+    /// A joint goal the samples are blended onto.
+    pub goal_joints: Option<Vec<f64>>,
 }
 
 impl DiffusionSettings {
@@ -86,7 +94,14 @@ impl DiffusionSettings {
             weight: GuidanceSettings::DEFAULT_RM_WEIGHT,
             near_goal_nullspace: true,
         });
-        DiffusionSettings { guidance: GuidanceSettings::new(rm), batch: DEFAULT_BATCH, seed, goal_tolerance }
+        DiffusionSettings {
+            guidance: GuidanceSettings::new(rm),
+            batch: DEFAULT_BATCH,
+            seed,
+            goal_tolerance,
+            orientation_tolerance: f64::INFINITY,
+            goal_joints: None,
+        }
     }
 }
 
@@ -143,6 +158,9 @@ struct SampleJudge<'a> {
     goal: &'a Vector3<f64>,
     direction: &'a Vector3<f64>,
     goal_tolerance: f64,
+    /// With a goal orientation (in `clik` too), the largest angle from it (rad).
+    orientation_tolerance: f64,
+    goal_joints: Option<&'a [f64]>,
     clik: ClikSettings,
     buffers: ClikWorkspace,
     ws: Workspace,
@@ -165,9 +183,24 @@ impl SampleJudge<'_> {
         let Some(path) = corrected.or_else(|| (before <= self.goal_tolerance).then_some(path)) else {
             return Ok(Err(Verdict::Goal));
         };
+        let mut path = path;
+        if let Some(goal_q) = self.goal_joints {
+            if clik_line::blend_onto(robot, &mut path, goal_q).is_err()
+                || !matches!(check_sample(robot, checker, &path)?, Verdict::Valid)
+            {
+                return Ok(Err(Verdict::Goal));
+            }
+        }
         let after = tip_error(robot, &mut self.ws, path.last().expect("horizon >= 2"), goal);
         if after > self.goal_tolerance {
             return Ok(Err(Verdict::Goal));
+        }
+        if let Some(target) = &self.clik.orientation {
+            // `tip_error` left the last waypoint's kinematics in the workspace.
+            let rotation = crate::kinematics::tip_pose(robot, &self.ws).0;
+            if crate::spatial::rotation_angle(target, &rotation) > self.orientation_tolerance {
+                return Ok(Err(Verdict::Goal));
+            }
         }
         let (tip, options) = (robot.tip_point(), RmOptions::default());
         let mut cumulative_rm = 0.0;
@@ -240,12 +273,15 @@ pub fn plan_with_diffusion(
     if rm_guided {
         clik = clik.with_nullspace(*direction, sense);
     }
+    clik.orientation = settings.guidance.goal_orientation;
     let mut judge = SampleJudge {
         robot,
         checker,
         goal,
         direction,
         goal_tolerance: settings.goal_tolerance,
+        orientation_tolerance: settings.orientation_tolerance,
+        goal_joints: settings.goal_joints.as_deref(),
         clik,
         buffers: ClikWorkspace::new(robot),
         ws: Workspace::new(robot),
@@ -273,8 +309,14 @@ pub fn plan_with_diffusion(
         return Err(Error::Invalid(format!(
             "none of the {} diffusion samples is valid ({rejected_collision} in collision, {rejected_limits} outside \
              the joint limits or jumping, {rejected_goal} ending more than {MAX_CORRECTION} m from the goal or not \
-             within {} m of it after correction)",
-            settings.batch, settings.goal_tolerance
+             within {} m{} of it after correction)",
+            settings.batch,
+            settings.goal_tolerance,
+            match (&settings.goal_joints, settings.guidance.goal_orientation) {
+                (Some(_), _) => " or not blending onto the joint goal".to_string(),
+                (None, Some(_)) => format!(" and {} rad", settings.orientation_tolerance),
+                (None, None) => String::new(),
+            }
         )));
     };
     let report = DiffusionReport {
@@ -331,6 +373,11 @@ pub fn batch(
     if let Some(weight) = config.goal_guidance {
         settings.guidance.goal_weight = weight;
     }
+    if let Some((orientation, tolerance)) = task.goal_orientation {
+        settings.guidance.goal_orientation = Some(orientation);
+        settings.orientation_tolerance = tolerance;
+    }
+    settings.goal_joints = task.goal_joints.clone();
     let outcome = plan_with_diffusion(
         &ctx.model,
         &dm,

@@ -16,7 +16,7 @@ use crate::planning::context::Context;
 use crate::planning::options::{ObjectiveKind, RrtConfig, Sampler};
 use crate::planning::planner::{clik_line, PlannerReport, Route, Solution};
 use crate::planning::start::choose_start;
-use crate::planning::task::Task;
+use crate::planning::task::{GoalKind, Task};
 use crate::trajectory::JointTrajectory;
 use crate::workspace::Workspace;
 
@@ -124,7 +124,12 @@ fn request(
     bridge::PlanRequest {
         start: start.to_vec(),
         goal_position: array3(&task.goal),
-        goal_tolerance: task.goal_tolerance,
+        goal_tolerance: if task.goal_joints.is_some() { GoalKind::JOINT_TOLERANCE } else { task.goal_tolerance },
+        goal_joints: task.goal_joints.clone().unwrap_or_default(),
+        // A joint goal is reached as a configuration, not through its pose.
+        has_goal_orientation: task.goal_orientation.is_some() && task.goal_joints.is_none(),
+        goal_orientation: task.goal_orientation.map_or([0.0; 9], |(r, _)| row_major(&r)),
+        orientation_tolerance: task.goal_orientation.map_or(0.0, |(_, tolerance)| tolerance),
         objective: bridge::ObjectiveConfig {
             direction: array3(&task.direction),
             beta: rrt.beta,
@@ -164,6 +169,11 @@ fn request(
     }
 }
 
+/// `r` row by row, as the bridge takes rotations.
+pub fn row_major(r: &nalgebra::Matrix3<f64>) -> [f64; 9] {
+    std::array::from_fn(|i| r[(i / 3, i % 3)])
+}
+
 /// One RRT* session in the context's world from `start`: its path (continuous joints unwrapped to continue from
 /// the start) or the budget that ran out.
 pub fn solve_rrt(
@@ -182,8 +192,9 @@ pub fn solve_rrt(
     let mut session = bridge::new_planning_session(ctx.world.world(), &request).map_err(bridge_error)?;
     let result = session.pin_mut().solve().map_err(bridge_error)?;
     if !result.exact {
+        let unit = if task.goal_joints.is_some() { "rad" } else { "m" };
         let closest = match result.goal_distance.is_finite() {
-            true => format!(" (closest approach {:.4} m from the goal)", result.goal_distance),
+            true => format!(" (closest approach {:.4} {unit} from the goal)", result.goal_distance),
             false => String::new(),
         };
         // Name the budget that ran out.

@@ -133,7 +133,7 @@ fn refined_retimed(
     task: &Task,
     trajectory: &TimedTrajectory,
 ) -> Result<(TimedTrajectory, Option<TimingReport>, RefineReport)> {
-    let settings = RefineSettings::new(task.direction, task.sense, task.goal, task.goal_tolerance);
+    let settings = refine_settings(task);
     let waypoints = trajectory.positions.len();
     let mut retime = |positions: &[Vec<f64>]| -> Result<(TimedTrajectory, TimingReport)> {
         let (curve, shape) = smoothed(ctx, positions)?;
@@ -153,9 +153,17 @@ fn refined_retimed(
     )
 }
 
+/// What the refinement of a plan for `task` keeps: a pose or joint goal holds the last waypoint where the
+/// planner put it (the refinement's goal step moves the tip position only).
+fn refine_settings(task: &Task) -> RefineSettings {
+    let mut settings = RefineSettings::new(task.direction, task.sense, task.goal, task.goal_tolerance);
+    settings.hold_goal = task.goal_orientation.is_some() || task.goal_joints.is_some();
+    settings
+}
+
 /// `trajectory` refined for the task (the times fixed), checked in the context's world.
 fn refined(ctx: &Context, task: &Task, trajectory: &TimedTrajectory) -> Result<(TimedTrajectory, RefineReport)> {
-    let settings = RefineSettings::new(task.direction, task.sense, task.goal, task.goal_tolerance);
+    let settings = refine_settings(task);
     refine::refine(&ctx.model, trajectory, &ctx.timing, &settings, &mut |q: &[f64]| ctx.is_valid(q))
 }
 

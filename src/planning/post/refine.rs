@@ -62,6 +62,8 @@ pub struct RefineSettings {
     /// The time step the smoothness term is measured at (s); `None`: the trajectory's own. Re-timed rounds
     /// keep the first round's, so that the term measures the path's shape the same way in every round.
     pub smoothness_dt: Option<f64>,
+    /// Hold the last waypoint as it is (a pose or joint goal, which the goal step would not keep).
+    pub hold_goal: bool,
 }
 
 impl RefineSettings {
@@ -83,6 +85,7 @@ impl RefineSettings {
             check_resolution: crate::collision::MOTION_RESOLUTION,
             fixed_timing: true,
             smoothness_dt: None,
+            hold_goal: false,
         }
     }
 }
@@ -736,7 +739,8 @@ impl<'a> Refiner<'a> {
     ) -> bool {
         let count = self.positions.len();
         let n = self.model.dof();
-        let unheld = || -> Vec<bool> { (0..count * n).map(|e| e < n).collect() };
+        let hold_goal = self.settings.hold_goal;
+        let unheld = || -> Vec<bool> { (0..count * n).map(|e| e < n || (hold_goal && e >= (count - 1) * n)).collect() };
         let mut held = unheld();
         let mut direction = self.direction(&search.gradient, &held, search.covariant, &search.metric);
         let mut rounds = 0;
