@@ -63,6 +63,14 @@ namespace rmplan
         return callRust([&] { return impl_->handle->tip_position(slice(q, dof())); });
     }
 
+    std::array<double, 9> Robot::tipOrientation(const double *q) const
+    {
+        const auto pose = callRust([&] { return impl_->handle->tip_pose(slice(q, dof())); });
+        std::array<double, 9> rotation{};
+        std::copy(pose.begin(), pose.begin() + 9, rotation.begin());
+        return rotation;
+    }
+
     double Robot::reflectedMass(const double *q, const std::array<double, 3> &direction) const
     {
         return callRust([&] { return impl_->handle->reflected_mass(slice(q, dof()), direction); });

@@ -46,6 +46,8 @@ namespace rmplan
 
         /// World position of the tip link origin; `q` holds dof() values.
         std::array<double, 3> tipPosition(const double *q) const;
+        /// The tip link frame's orientation (row-major rotation, world axes) at `q`: what a TipPoseGoal takes.
+        std::array<double, 9> tipOrientation(const double *q) const;
         /// Reflected mass (kg) at the tip along `direction` (normalised).
         double reflectedMass(const double *q, const std::array<double, 3> &direction) const;
 

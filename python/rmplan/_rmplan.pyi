@@ -73,10 +73,13 @@ class Robot:
 def plan(
     robot: Robot,
     start: ArrayLike | str,
-    goal_position: ArrayLike | str,
+    goal_position: ArrayLike | str | None,
     direction: ArrayLike,
     planner: str = "rrtstar-rm",
     *,
+    goal_q: ArrayLike | None = None,
+    goal_orientation: str | ArrayLike | None = None,
+    orientation_tolerance: float | None = None,
     goal_tolerance: float | None = None,
     maximize: bool = False,
     beta: float | None = None,
@@ -117,6 +120,9 @@ def plan(
     ``contact_direction`` (``"motion"`` or ``"x,y,z"``). ``timing``: ``"time-optimal"`` (default) or
     ``"trapezoid"``, within ``max_acceleration`` (rad/s², one value or one per joint) and the URDF's speed limits,
     each scaled by ``velocity_scaling`` / ``acceleration_scaling`` in (0, 1]. ``start``: a configuration, or a tip position as a string (``"C3"``, ``"x,y,z"``).
+    ``goal_q``: a goal configuration (the plan ends exactly there; ``goal_position`` may then be None);
+    ``goal_orientation``: the tip frame's goal orientation, ``"start"``, roll-pitch-yaw (3 numbers) or a quaternion
+    x, y, z, w (4), within ``orientation_tolerance`` rad (default 0.01).
     Runs with the GIL released; Ctrl-C raises ``KeyboardInterrupt``. ``RuntimeError`` when no solution was
     found, ``ValueError``/``FileNotFoundError`` for bad input."""
 
@@ -170,6 +176,7 @@ class ClikCore:
         max_travel: float = 0.5,
         tolerance: float = 1e-4,
         max_iterations: int = 200,
+        orientation: Sequence[float] | None = None,
     ) -> None: ...
     def add_seed(self, q: ArrayLike) -> None: ...
     def solve(
@@ -202,10 +209,18 @@ class ClikSamplerCore:
     def drawn(self) -> int: ...
 
 class TipDistanceCore:
-    """rmplan.ompl.TipPositionGoal's engine."""
+    """rmplan.ompl.TipPositionGoal's and TipPoseGoal's engine."""
 
-    def __init__(self, robot: Robot, space: Any, goal: ArrayLike) -> None: ...
+    def __init__(
+        self,
+        robot: Robot,
+        space: Any,
+        goal: ArrayLike,
+        orientation: Sequence[float] | None = None,
+        metres_per_radian: float = 0.0,
+    ) -> None: ...
     def distance(self, state: Any) -> float: ...
+    def errors(self, state: Any) -> tuple[float, float]: ...
     def read(self, state: Any) -> FloatArray: ...
     def write(self, state: Any, values: Sequence[float]) -> None: ...
 

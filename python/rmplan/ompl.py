@@ -6,7 +6,8 @@
   checking resolution of about 0.02 rad and a working ``setStateSamplerAllocator``.
 * :class:`ClikSolver`, :class:`ClikStateSampler`, :func:`clik_state_sampler_allocator` — the paper's RRT*-RM
   sampler (tip targets solved by CLIK with the nullspace RM descent) for OMPL's own planners.
-* :class:`TipPositionGoal` — "tip within a tolerance of a position", sampled by CLIK.
+* :class:`TipPositionGoal` — "tip within a tolerance of a position", sampled by CLIK; :class:`TipPoseGoal` —
+  a position and an orientation, sampled by 6-D CLIK.
 * :class:`SceneValidityChecker` — the core's FCL scene (obstacles, robot shapes) as a state validity checker.
 
 Everything here calls the compiled module; nothing is computed in Python but the bookkeeping of goal sampling.
@@ -58,6 +59,26 @@ MOTION_CHECK_RESOLUTION = _rmplan.MOTION_RESOLUTION
 #: Joint travel (rad) between RM evaluations along a motion of :class:`ReflectedMassObjective`: the C++
 #: objective's and the command line's.
 DEFAULT_RM_RESOLUTION = 0.2
+
+
+def _rotation(value) -> np.ndarray:
+    """A 3x3 rotation from a rotation matrix or a quaternion (x, y, z, w)."""
+    value = np.asarray(value, dtype=float)
+    if value.shape == (4,):
+        norm = np.linalg.norm(value)
+        if not (np.isfinite(norm) and norm > 1e-9):
+            raise ValueError(f"orientation quaternion {value.tolist()} has no length")
+        x, y, z, w = value / norm
+        return np.array([
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ])
+    if value.shape != (3, 3) or not np.all(np.isfinite(value)):
+        raise ValueError("orientation must be a 3x3 rotation matrix or a quaternion x, y, z, w")
+    if np.abs(value @ value.T - np.eye(3)).max() > 1e-6 or np.linalg.det(value) < 0:
+        raise ValueError("orientation must be a rotation matrix (orthonormal, determinant 1)")
+    return value
 
 
 def _normalization(value) -> tuple[float, float] | None:
@@ -212,7 +233,8 @@ class ClikSolver:
     """The CLIK solver of the C++ ``rmplan::ClikSolver``: it solves each tip target from the known configuration
     whose tip is nearest (solutions stay on one IK branch); with ``direction`` it descends RM along it in the
     nullspace of J_v (``maximize``: ascends), at most ``max_travel`` rad per solve. Without ``direction``: plain
-    CLIK (the paper's RRT* baseline)."""
+    CLIK (the paper's RRT* baseline). With ``orientation`` (a 3x3 rotation, or a quaternion x, y, z, w) every
+    solve also turns the tip frame to it: a 6-D task, whose nullspace is left only on a redundant arm."""
 
     def __init__(
         self,
@@ -224,9 +246,12 @@ class ClikSolver:
         max_travel: float = 0.5,
         tolerance: float = 1e-4,
         max_iterations: int = 200,
+        orientation=None,
     ) -> None:
         self.robot = robot
-        self._core = _rmplan.ClikCore(robot, direction, maximize, step, max_travel, tolerance, max_iterations)
+        self.orientation = None if orientation is None else _rotation(orientation)
+        rows = None if self.orientation is None else self.orientation.ravel().tolist()
+        self._core = _rmplan.ClikCore(robot, direction, maximize, step, max_travel, tolerance, max_iterations, rows)
 
     @classmethod
     def following(cls, objective: ReflectedMassObjective, **options) -> ClikSolver:
@@ -392,6 +417,43 @@ class TipPositionGoal(ob.GoalSampleableRegion):
     def sample_statistics(self) -> tuple[int, int]:
         """Goal samples drawn so far and how many of them failed."""
         return self._memory.statistics()
+
+
+class TipPoseGoal(TipPositionGoal):
+    """The goal region "tip within ``tolerance`` (m) of ``position`` and its frame within ``orientation_tolerance``
+    (rad) of ``orientation``" (a 3x3 rotation or a quaternion x, y, z, w), like the C++ ``rmplan::TipPoseGoal``:
+    sampled as :class:`TipPositionGoal` by ``solver``, which must target that orientation
+    (``ClikSolver(..., orientation=...)``: 6-D CLIK, with the nullspace RM descent where the arm is redundant).
+    ``distanceGoal`` is ``max(position error, tolerance / orientation_tolerance x angle)``: below the tolerance
+    exactly when both errors are within theirs."""
+
+    def __init__(
+        self,
+        si: ob.SpaceInformation,
+        solver: ClikSolver,
+        position: Sequence[float],
+        orientation,
+        tolerance: float = 0.005,
+        orientation_tolerance: float = 0.01,
+        *,
+        attempts: int = 10,
+        seed: int | None = None,
+    ) -> None:
+        rotation = _rotation(orientation)
+        if not (np.isfinite(orientation_tolerance) and 0 < orientation_tolerance <= np.pi):
+            raise ValueError(f"orientation tolerance must be in (0, pi] rad, got {orientation_tolerance}")
+        if solver.orientation is None or np.abs(solver.orientation - rotation).max() > 1e-9:
+            raise ValueError("the solver must target the goal orientation: ClikSolver(..., orientation=...)")
+        super().__init__(si, solver, position, tolerance, attempts=attempts, seed=seed)
+        self.orientation = rotation
+        self.orientation_tolerance = float(orientation_tolerance)
+        self._distance = _rmplan.TipDistanceCore(
+            solver.robot, si, position, rotation.ravel().tolist(), tolerance / orientation_tolerance
+        )
+
+    def errors(self, state) -> tuple[float, float]:
+        """The position error (m) and the angle to the goal orientation (rad) of ``state``."""
+        return self._distance.errors(state)
 
 
 class SceneValidityChecker(ob.StateValidityChecker):

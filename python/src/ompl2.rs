@@ -344,7 +344,8 @@ pub struct ClikCore {
 impl ClikCore {
     #[new]
     #[pyo3(signature = (robot, direction=None, maximize=false, step=0.5, max_travel=NullspaceSettings::DEFAULT_MAX_TRAVEL,
-                        tolerance=1e-4, max_iterations=200))]
+                        tolerance=1e-4, max_iterations=200, orientation=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         robot: Bound<'_, Robot>,
         direction: Option<&Bound<'_, PyAny>>,
@@ -353,6 +354,7 @@ impl ClikCore {
         max_travel: f64,
         tolerance: f64,
         max_iterations: u32,
+        orientation: Option<Vec<f64>>,
     ) -> PyResult<ClikCore> {
         let model = robot.get().model.clone();
         let nullspace_direction = match direction {
@@ -367,8 +369,13 @@ impl ClikCore {
             max_travel,
             tolerance,
             max_iterations,
-            has_orientation: false,
-            orientation: [0.0; 9],
+            has_orientation: orientation.is_some(),
+            orientation: match &orientation {
+                Some(r) => r.as_slice().try_into().map_err(|_| {
+                    PyValueError::new_err("orientation must be a rotation matrix of 9 values (row by row)")
+                })?,
+                None => [0.0; 9],
+            },
         };
         if max_iterations == 0 {
             return Err(PyValueError::new_err("max_iterations must be at least 1"));
@@ -646,35 +653,65 @@ impl GoalMemoryCore {
     }
 }
 
-/// The tip's distance to a goal position, for `rmplan.ompl.TipPositionGoal`, and state conversions for it.
+/// The tip's distance to a goal position, for `rmplan.ompl.TipPositionGoal`, and state conversions for it; with
+/// a goal orientation (`rmplan.ompl.TipPoseGoal`), max(position error, metres_per_radian × rotation angle).
 #[pyclass(frozen, module = "rmplan._rmplan")]
 struct TipDistanceCore {
     model: Arc<RobotModel>,
     access: StateAccess,
     goal: Vector3<f64>,
+    orientation: Option<(nalgebra::Matrix3<f64>, f64)>,
     workspace: Mutex<Workspace>,
 }
 
 #[pymethods]
 impl TipDistanceCore {
     #[new]
-    fn new(robot: &Robot, space: &Bound<'_, PyAny>, goal: &Bound<'_, PyAny>) -> PyResult<TipDistanceCore> {
+    #[pyo3(signature = (robot, space, goal, orientation=None, metres_per_radian=0.0))]
+    fn new(
+        robot: &Robot,
+        space: &Bound<'_, PyAny>,
+        goal: &Bound<'_, PyAny>,
+        orientation: Option<Vec<f64>>,
+        metres_per_radian: f64,
+    ) -> PyResult<TipDistanceCore> {
         let model = robot.model.clone();
         let access = StateAccess::new(space, model.dof())?;
         let workspace = Mutex::new(Workspace::new(&model));
-        Ok(TipDistanceCore { model, access, goal: Vector3::from(vector3(goal, "goal position")?), workspace })
+        let orientation = match orientation {
+            Some(r) if r.len() == 9 && r.iter().all(|v| v.is_finite()) => {
+                Some((nalgebra::Matrix3::from_row_slice(&r), metres_per_radian))
+            }
+            Some(_) => return Err(PyValueError::new_err("orientation must be 9 finite values (row by row)")),
+            None => None,
+        };
+        Ok(TipDistanceCore { model, access, goal: Vector3::from(vector3(goal, "goal position")?), orientation, workspace })
     }
 
-    /// Distance (m) of the tip at `state` from the goal position.
+    /// Distance (m) of the tip at `state` from the goal position (with an orientation: the pose distance).
     fn distance(&self, state: &Bound<'_, PyAny>) -> PyResult<f64> {
+        let (position, angle) = self.errors(state)?;
+        Ok(match &self.orientation {
+            Some((_, scale)) => position.max(scale * angle),
+            None => position,
+        })
+    }
+
+    /// The position error (m) and the rotation angle to the goal orientation (rad; 0 without one).
+    fn errors(&self, state: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
         let mut q = read_joints(&self.access, None, state)?;
         let q = q.values();
         if q.iter().any(|v| !v.is_finite()) {
-            return Ok(f64::INFINITY);
+            return Ok((f64::INFINITY, f64::INFINITY));
         }
         let mut ws = self.workspace.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
         forward_kinematics(&self.model, &mut ws, q);
-        Ok((point_position(&ws, &self.model.tip_point()) - self.goal).norm())
+        let position = (point_position(&ws, &self.model.tip_point()) - self.goal).norm();
+        let angle = match &self.orientation {
+            Some((goal, _)) => rmplan::spatial::rotation_angle(goal, &rmplan::kinematics::tip_pose(&self.model, &ws).0),
+            None => 0.0,
+        };
+        Ok((position, angle))
     }
 
     /// The state's joint values as a `(dof,)` array.

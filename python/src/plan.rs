@@ -12,8 +12,8 @@ use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString};
 
-use rmplan::planning::task::parse_point;
-use rmplan::planning::{PlanOptions, PlanSpec, Planner, Start};
+use rmplan::planning::task::{parse_orientation, parse_point};
+use rmplan::planning::{GoalKind, PlanOptions, PlanSpec, Planner, Start};
 use rmplan::trajectory::JointTrajectory;
 use rmplan::unit_direction;
 
@@ -187,14 +187,56 @@ fn to_python<'py>(py: Python<'py>, value: &serde_json::Value) -> PyResult<Bound<
     })
 }
 
+/// The goal besides its position: `goal_q` (a configuration), or `goal_orientation` ("start", roll-pitch-yaw (3)
+/// or a quaternion x, y, z, w (4)) with `orientation_tolerance` (rad).
+fn goal_kind(
+    robot: &Robot,
+    goal_q: Option<&Bound<'_, PyAny>>,
+    goal_orientation: Option<&Bound<'_, PyAny>>,
+    orientation_tolerance: Option<f64>,
+) -> PyResult<GoalKind> {
+    if orientation_tolerance.is_some() && goal_orientation.is_none() {
+        return Err(PyValueError::new_err("orientation_tolerance needs goal_orientation"));
+    }
+    match (goal_q, goal_orientation) {
+        (Some(_), Some(_)) => {
+            Err(PyValueError::new_err("give goal_q or goal_orientation, not both (a joint goal fixes the orientation)"))
+        }
+        (Some(q), None) => match robot.configurations(q)? {
+            Configurations::One(q) => Ok(GoalKind::Joints(q.as_slice()?.to_vec())),
+            Configurations::Many(..) => Err(PyValueError::new_err("goal_q must be one configuration of shape (dof,)")),
+        },
+        (None, Some(o)) => {
+            let text = match o.extract::<String>() {
+                Ok(text) => text,
+                Err(_) => o
+                    .extract::<Vec<f64>>()
+                    .map_err(|_| PyValueError::new_err("goal_orientation takes 'start' or 3 or 4 numbers"))?
+                    .iter()
+                    .map(f64::to_string)
+                    .collect::<Vec<_>>()
+                    .join(","),
+            };
+            Ok(GoalKind::Pose {
+                orientation: parse_orientation(&text).map_err(to_py_err)?,
+                tolerance: orientation_tolerance.unwrap_or(GoalKind::DEFAULT_ORIENTATION_TOLERANCE),
+            })
+        }
+        (None, None) => Ok(GoalKind::Position),
+    }
+}
+
 /// Plan a motion of `robot` from `start` to the tip position `goal_position`, lowering (or with `maximize`,
-/// raising) the reflected mass along `direction`. The keyword arguments are the options of `rmplan plan` (their
-/// names with underscores; `line_seed=False` for `--no-line-seed`), mapped through the core's one options type, and
+/// raising) the reflected mass along `direction`. `goal_q` makes the goal a configuration (then `goal_position` may
+/// be None), `goal_orientation` a pose. The keyword arguments are the options of `rmplan plan` (their names with
+/// underscores; `line_seed=False` for `--no-line-seed`), mapped through the core's one options type, and
 /// `seed_paths` (files, previous plans or arrays); the result is its JSON as a dict. Planning runs on a worker
 /// thread with the GIL released; Ctrl-C raises `KeyboardInterrupt` at once (the worker then finishes its budget in
 /// the background and its result is dropped).
 #[pyfunction]
-#[pyo3(signature = (robot, start, goal_position, direction, planner="rrtstar-rm", *, seed_paths=None, **kwargs))]
+#[pyo3(signature = (robot, start, goal_position, direction, planner="rrtstar-rm", *, seed_paths=None,
+                     goal_q=None, goal_orientation=None, orientation_tolerance=None, **kwargs))]
+#[allow(clippy::too_many_arguments)]
 pub fn plan<'py>(
     py: Python<'py>,
     robot: &Robot,
@@ -203,17 +245,22 @@ pub fn plan<'py>(
     direction: &Bound<'py, PyAny>,
     planner: &str,
     seed_paths: Option<Vec<Bound<'py, PyAny>>>,
+    goal_q: Option<Bound<'py, PyAny>>,
+    goal_orientation: Option<Bound<'py, PyAny>>,
+    orientation_tolerance: Option<f64>,
     kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let direction =
         unit_direction(vector3(direction, "direction").map_err(|_| to_py_err(rmplan::Error::BadDirection))?)
             .map_err(to_py_err)?;
-    let mut spec = PlanSpec::new(
-        robot.urdf.clone(),
-        self::start(robot, start)?,
-        point(goal_position, "goal_position")?,
-        direction,
-    );
+    let goal_kind = goal_kind(robot, goal_q.as_ref(), goal_orientation.as_ref(), orientation_tolerance)?;
+    let goal = match (&goal_kind, goal_position.is_none()) {
+        // A joint goal's position is its forward kinematics.
+        (GoalKind::Joints(_), true) => Vector3::zeros(),
+        _ => point(goal_position, "goal_position")?,
+    };
+    let mut spec = PlanSpec::new(robot.urdf.clone(), self::start(robot, start)?, goal, direction);
+    spec.goal_kind = goal_kind;
     spec.base = robot.base.clone();
     spec.tip = robot.tip.clone();
     spec.options = options(planner, kwargs)?;

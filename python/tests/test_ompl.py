@@ -5,6 +5,7 @@ import importlib.util
 
 import numpy as np
 import ompl.base as ob
+import ompl.geometric as og
 import pytest
 
 import rmplan.ompl as rom
@@ -146,3 +147,43 @@ def test_maximizing_prefers_the_higher_rm(ur5):
     assert low.stateCost(heavier).value() > low.stateCost(lighter).value()
     assert high.stateCost(heavier).value() < high.stateCost(lighter).value()
     assert high.maximize and not low.maximize
+
+
+def test_the_pose_goal_samples_poses_and_rrtstar_reaches_one(ur5):
+    """rmplan.ompl.TipPoseGoal (position and orientation, 6-D CLIK) with PyPI ompl's RRT*: the paper task with the
+    start's orientation at the goal."""
+    _, rotation = ur5.forward_kinematics(np.array(PAPER_START))
+    space = rom.joint_space(ur5)
+    si = ob.SpaceInformation(space)
+    si.setStateValidityChecker(rom.SceneValidityChecker(si, ur5, ROOT / "robots" / "ur5_paper_scene.json"))
+    si.setup()
+    cost = rom.ReflectedMassObjective(si, ur5, [1.0, 0.0, 0.0])
+    solver = rom.ClikSolver(ur5, orientation=rotation)
+    solver.add_seed(PAPER_START)
+    with pytest.raises(ValueError, match="must target the goal orientation"):
+        rom.TipPoseGoal(si, rom.ClikSolver(ur5), PAPER_GOAL, rotation)
+    with pytest.raises(ValueError, match="rotation matrix"):
+        rom.ClikSolver(ur5, orientation=np.ones((3, 3)))
+    goal = rom.TipPoseGoal(si, solver, PAPER_GOAL, rotation, tolerance=0.005, orientation_tolerance=0.01, seed=2)
+    state = si.allocState()
+    for _ in range(5):
+        assert goal.try_sample_goal(state)
+        position_error, angle = goal.errors(state)
+        assert position_error < 0.005 and angle < 0.01 and goal.isSatisfied(state)
+    start = si.allocState()
+    for k, v in enumerate(PAPER_START):
+        start[k] = float(v)
+    pdef = ob.ProblemDefinition(si)
+    pdef.addStartState(start)
+    pdef.setGoal(goal)
+    pdef.setOptimizationObjective(cost)
+    planner = og.RRTstar(si)
+    planner.setRange(0.5)
+    planner.setProblemDefinition(pdef)
+    planner.setup()
+    planner.solve(ob.PlannerTerminationCondition(lambda: planner.numIterations() >= 300))
+    assert pdef.hasExactSolution()
+    path = pdef.getSolutionPath()
+    end = path.getState(path.getStateCount() - 1)
+    position_error, angle = goal.errors(end)
+    assert position_error < 0.005 and angle < 0.01

@@ -232,3 +232,38 @@ def test_infinite_time_is_no_time_limit_and_nan_is_refused(ur5):
     assert plan["iterations"] == 300
     with pytest.raises(ValueError, match="beta must be a number, got nan"):
         rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], beta=float("nan"))
+
+
+GOAL_Q = [0.26418064, -1.83799344, -1.72675625, -1.51924458, 1.13870488, -0.188]
+
+
+def test_joint_and_pose_goals_match_the_command_line(ur5, tmp_path):
+    joint = rmplan.plan(ur5, PAPER_START, None, [1, 0, 0], goal_q=GOAL_Q, scene=PAPER_SCENE, **BUDGET)
+    np.testing.assert_allclose(joint["positions"][-1], GOAL_Q, atol=1e-6)
+    assert joint["goal_joint_error"] <= 1e-6
+    out = tmp_path / "joint.json"
+    cli("plan", "--robot", str(UR5), f"--start={numbers(PAPER_START)}", f"--goal-q={numbers(GOAL_Q)}",
+        "--direction=1,0,0", "--scene", str(PAPER_SCENE), f"--iterations={BUDGET['iterations']}",
+        f"--time={BUDGET['time']}", f"--seed={BUDGET['seed']}", "--out", str(out))
+    assert_same(joint, json.loads(out.read_text()))
+    pose = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], goal_orientation="start", orientation_tolerance=0.02,
+                       scene=PAPER_SCENE, **BUDGET)
+    assert pose["goal_error_m"] <= 1e-3 and pose["goal_orientation_error_rad"] <= 0.02
+    assert_same(pose, cli_plan(tmp_path, "--goal-orientation", "start", "--orientation-tolerance", "0.02"))
+    # A quaternion (x, y, z, w) and roll-pitch-yaw are the same orientation.
+    by_rpy = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", goal_orientation=[np.pi, 0, 0],
+                         scene=PAPER_SCENE)
+    by_quaternion = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm",
+                                goal_orientation=[1, 0, 0, 0], scene=PAPER_SCENE)
+    np.testing.assert_allclose(by_rpy["positions"], by_quaternion["positions"], atol=1e-9)
+
+
+def test_bad_goals_are_value_errors(ur5):
+    with pytest.raises(ValueError, match="not both"):
+        rmplan.plan(ur5, PAPER_START, None, [1, 0, 0], goal_q=GOAL_Q, goal_orientation="start")
+    with pytest.raises(ValueError, match="outside the joint limits"):
+        rmplan.plan(ur5, PAPER_START, None, [1, 0, 0], goal_q=[0, -1, 4, 0, 0, 0])
+    with pytest.raises(ValueError, match="goal orientation"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], goal_orientation=[1, 2])
+    with pytest.raises(ValueError, match="needs goal_orientation"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], orientation_tolerance=0.1)

@@ -6,6 +6,7 @@
 #include <rmplan/ReflectedMassObjective.hpp>
 #include <rmplan/Robot.hpp>
 #include <rmplan/Scene.hpp>
+#include <rmplan/TipPoseGoal.hpp>
 #include <rmplan/TipPositionGoal.hpp>
 
 #include <ompl/base/ProblemDefinition.h>
@@ -144,6 +145,49 @@ int main()
     }
     const auto stats = solver->statistics();
     CHECK(stats[1] > 0 && stats[1] <= stats[0]);
+
+    // A pose goal: the start's orientation at the goal position, sampled by 6-D CLIK; its samples are within both
+    // tolerances, and OMPL's RRT* reaches it.
+    {
+        const auto orientation = robot->tipOrientation(start.data());
+        rmplan::ClikOptions poseOptions;
+        poseOptions.orientation = orientation;
+        auto poseSolver = std::make_shared<rmplan::ClikSolver>(robot, poseOptions);
+        poseSolver->addSeed(start.data());
+        try
+        {
+            rmplan::TipPoseGoal wrong(si, solver, {0.55, 0.0, 0.234}, 0.005, orientation, 0.01);
+            CHECK(false);
+        }
+        catch (const std::runtime_error &e)
+        {
+            CHECK(std::string(e.what()).find("must target the goal orientation") != std::string::npos);
+        }
+        auto pose = std::make_shared<rmplan::TipPoseGoal>(si, poseSolver, std::array<double, 3>{0.55, 0.0, 0.234},
+                                                          0.005, orientation, 0.01);
+        pose->setLocalSeed(4);
+        ob::ScopedState<> sample(space);
+        for (int i = 0; i < 5; ++i)
+        {
+            CHECK(pose->trySampleGoal(sample.get()));
+            const auto e = pose->errors(sample.get());
+            CHECK(e[0] < 0.005 && e[1] < 0.01 && pose->isSatisfied(sample.get()));
+        }
+        auto posePdef = std::make_shared<ob::ProblemDefinition>(si);
+        posePdef->addStartState(s);
+        posePdef->setGoal(pose);
+        posePdef->setOptimizationObjective(objective);
+        auto posePlanner = std::make_shared<og::RRTstar>(si);
+        posePlanner->setRange(0.5);
+        posePlanner->setProblemDefinition(posePdef);
+        posePlanner->setup();
+        CHECK(posePlanner->ob::Planner::solve(1.0) == ob::PlannerStatus::EXACT_SOLUTION);
+        if (posePdef->hasExactSolution())
+        {
+            const auto e = pose->errors(posePdef->getSolutionPath()->as<og::PathGeometric>()->getStates().back());
+            CHECK(e[0] < 0.005 && e[1] < 0.01);
+        }
+    }
 
     std::printf("%s\n", rmplan_test::failures() == 0 ? "ok" : "FAILED");
     return rmplan_test::failures() == 0 ? 0 : 1;
