@@ -121,3 +121,42 @@ fn bad_goals_are_one_line_errors() {
     assert_error(&with(&base, &["--goal-q=0,-1,1,0,0,0", "--goal-position", "0.5,0,0.2"]), "cannot be used with");
     assert!(!Path::new(out).exists());
 }
+
+#[test]
+fn moveit_requests_give_the_start_and_the_goal() {
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let dir = std::env::temp_dir().join(format!("rmplan-requests-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let plan_of = |request: &str, extra: &[&str]| -> serde_json::Value {
+        let out = dir.join("plan.json");
+        let request = repo(&format!("tests/fixtures/moveit/{request}"));
+        let mut args = vec!["plan", "--robot", &ur5, "--scene", &scene, "--direction", "1,0,0", "--request", &request];
+        let out_text = out.display().to_string();
+        args.extend(["--out", &out_text, "--iterations", "300", "--time", "30"]);
+        args.extend(extra);
+        let o = common::rmplan(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap()
+    };
+    // Start and joint goal from the request.
+    let joint = plan_of("ur5_paper_joint_goal.request.yaml", &[]);
+    let positions = joint["positions"].as_array().unwrap();
+    let number = |v: &serde_json::Value| v.as_f64().unwrap();
+    let first: Vec<f64> = positions[0].as_array().unwrap().iter().map(number).collect();
+    let last: Vec<f64> = positions.last().unwrap().as_array().unwrap().iter().map(number).collect();
+    assert!(first.iter().zip(START).all(|(a, b)| (a - b).abs() < 1e-12));
+    assert!(last.iter().zip(PAPER_GOAL_Q).all(|(a, b)| (a - b).abs() <= 1e-6));
+    // A pose request (position region 1 cm, orientation half a turn about y, 0.02 rad) with --start.
+    let start = format!("--start={PAPER_START}");
+    let pose = plan_of("pose_goal.request.yaml", &[&start]);
+    assert!(number(&pose["goal_error_m"]) <= 0.01);
+    assert!(number(&pose["goal_orientation_error_rad"]) <= 0.02);
+    // The request's joints must be the chain's.
+    let request = repo("tests/fixtures/moveit/joint_goal.request.yaml");
+    let out = dir.join("x.json").display().to_string();
+    let args = ["plan", "--robot", &ur5, "--direction", "1,0,0", "--request", &request, "--out", &out];
+    assert_error(&args, "has no value for joint 'elbow_joint'");
+    let args =
+        ["plan", "--robot", &ur5, "--direction", "1,0,0", "--request", &request, "--goal-q=0,0,0,0,0,0", "--out", &out];
+    assert_error(&args, "cannot be used with");
+}

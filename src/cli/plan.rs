@@ -18,15 +18,21 @@ pub struct PlanArgs {
     pub robot: RobotArgs,
     /// Start configuration Q1,...,Qn (rad, m).
     #[arg(long, value_name = "Q1,...,Qn", allow_hyphen_values = true, value_parser = parse_numbers,
-          conflicts_with = "from", required_unless_present = "from")]
+          conflicts_with = "from", required_unless_present_any = ["from", "request"])]
     pub start: Option<Numbers>,
     /// Start tip position: an ISO 9283 cube point C1..C14 or X,Y,Z.
     #[arg(long, value_name = "POINT", allow_hyphen_values = true)]
     pub from: Option<String>,
     /// Goal tip position X,Y,Z (m, base frame).
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = parse_vector3,
-          conflicts_with_all = ["to", "goal_q"], required_unless_present_any = ["to", "goal_q"])]
+          conflicts_with_all = ["to", "goal_q", "request"], required_unless_present_any = ["to", "goal_q", "request"])]
     pub goal_position: Option<[f64; 3]>,
+    /// A MoveIt `MotionPlanRequest` (YAML, as `ros2 topic echo` or a MoveGroup goal writes it): its start joint
+    /// state (unless --start or --from is given) and its first goal constraint — joint constraints, or a position
+    /// constraint on the tip link (its region's radius the goal tolerance) with an optional orientation constraint.
+    /// Frames: the URDF's root.
+    #[arg(long, value_name = "FILE.yaml", conflicts_with_all = ["to", "goal_q", "goal_orientation"])]
+    pub request: Option<PathBuf>,
     /// Goal tip position: an ISO 9283 cube point C1..C14 or X,Y,Z.
     #[arg(long, value_name = "POINT", allow_hyphen_values = true, conflicts_with = "goal_q")]
     pub to: Option<String>,
@@ -63,6 +69,9 @@ pub struct PlanArgs {
 }
 
 pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
+    if let Some(path) = &args.request {
+        return spec_from_request(args, path);
+    }
     let start = match (&args.start, &args.from) {
         (Some(Numbers(q)), _) => Start::Configuration(q.clone()),
         (None, Some(point)) => Start::TipPosition(parse_point(point)?),
@@ -87,6 +96,85 @@ pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
     spec.base = args.robot.base.clone();
     spec.tip = args.robot.tip.clone();
     spec.options = args.options.clone();
+    for path in &args.seed_path {
+        spec.seed_paths.push(JointTrajectory::read(path)?);
+    }
+    Ok(spec)
+}
+
+/// The plan request of `--request`: the start and goal of a MoveIt `MotionPlanRequest`, the chain's joints picked
+/// by name, the other flags as given.
+fn spec_from_request(args: &PlanArgs, path: &std::path::Path) -> Result<PlanSpec> {
+    let request = rmplan::moveit::read_motion_request(path)?;
+    let (_, model) = rmplan::planning::Context::load_model(&rmplan::planning::ContextSpec {
+        urdf: args.robot.robot.clone(),
+        base: args.robot.base.clone(),
+        tip: args.robot.tip.clone(),
+        ..Default::default()
+    })?;
+    let names = model.joint_names();
+    let file = path.display();
+    let by_name = |values: &[(String, f64)], what: &str| -> Result<Vec<f64>> {
+        names
+            .iter()
+            .map(|name| {
+                values.iter().find(|(n, _)| n == name).map(|(_, v)| *v).ok_or_else(|| {
+                    Error::Invalid(format!("{file}: the request's {what} has no value for joint '{name}'"))
+                })
+            })
+            .collect()
+    };
+    let start = match (&args.start, &args.from, &request.start) {
+        (Some(Numbers(q)), _, _) => Start::Configuration(q.clone()),
+        (None, Some(point), _) => Start::TipPosition(parse_point(point)?),
+        (None, None, Some(state)) if !state.is_empty() => Start::Configuration(by_name(state, "start state")?),
+        (None, None, _) => {
+            return Err(Error::Invalid(format!("{file}: the request has no start joint state: give --start or --from")))
+        }
+    };
+    let tip = model.tip_link().to_string();
+    let on_tip = |link: &str| -> Result<()> {
+        match link == tip {
+            true => Ok(()),
+            false => Err(Error::Invalid(format!(
+                "{file}: the request constrains link '{link}', but the chain's tip is '{tip}' (choose it with --tip)"
+            ))),
+        }
+    };
+    let mut options = args.options.clone();
+    let (goal, goal_kind) = match (&request.joint_goal, &request.position_goal) {
+        (Some(joints), _) => {
+            let values: Vec<(String, f64)> = joints.iter().map(|(n, v, _)| (n.clone(), *v)).collect();
+            (nalgebra::Vector3::zeros(), GoalKind::Joints(by_name(&values, "joint goal")?))
+        }
+        (None, Some(position)) => {
+            on_tip(&position.link)?;
+            options.goal_tolerance = options.goal_tolerance.or(Some(position.tolerance));
+            let kind = match &request.orientation_goal {
+                Some(o) => {
+                    on_tip(&o.link)?;
+                    let [x, y, z, w] = o.quaternion;
+                    let rotation = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+                    GoalKind::Pose {
+                        orientation: Some(*rotation.to_rotation_matrix().matrix()),
+                        tolerance: o.tolerance,
+                    }
+                }
+                None => GoalKind::Position,
+            };
+            (nalgebra::Vector3::from(position.position), kind)
+        }
+        (None, None) => {
+            return Err(Error::Invalid(format!(
+                "{file}: the request's goal has an orientation constraint only: rmplan needs a position or joints"
+            )))
+        }
+    };
+    let mut spec = PlanSpec::new(&args.robot.robot, start, goal, unit_direction(args.direction)?);
+    spec.goal_kind = goal_kind;
+    spec.base = args.robot.base.clone();
+    spec.tip = args.robot.tip.clone();
+    spec.options = options;
     for path in &args.seed_path {
         spec.seed_paths.push(JointTrajectory::read(path)?);
     }

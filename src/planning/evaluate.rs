@@ -156,7 +156,31 @@ pub fn evaluate(ctx: &Context, task: &Task, origin: &Origin, processed: Processe
         timing: processed.timing,
     };
     set_trajectory(&mut plan, ctx, task, processed.trajectory)?;
+    check_goal(&plan, task)?;
     Ok(plan)
+}
+
+/// A route that does not end on its goal is no plan: every planner promises the goal within its tolerances (a
+/// little slack for the smoothing's rounding).
+fn check_goal(plan: &Plan, task: &Task) -> Result<()> {
+    let slack = 1.0 + 1e-6;
+    if let (Some(angle), Some((_, tolerance))) = (plan.goal_orientation_error_rad, task.goal_orientation) {
+        if task.goal_joints.is_none() && angle > tolerance * slack {
+            return Err(crate::error::Error::Invalid(format!(
+                "the {} route ends {angle:.4} rad from the goal orientation (tolerance {tolerance} rad)",
+                plan.planner
+            )));
+        }
+    }
+    if let Some(error) = plan.goal_joint_error {
+        if error > crate::planning::task::GoalKind::JOINT_TOLERANCE * slack {
+            return Err(crate::error::Error::Invalid(format!(
+                "the {} route ends {error:.2e} rad from the goal configuration",
+                plan.planner
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Put `trajectory` into `plan` with everything measured along it (RM profile, tip path, goal error, smoothness,

@@ -9,7 +9,7 @@
 //! of a redundant arm, the orientation tolerance) is blended in along the path, or, where it is more than a small
 //! motion (another IK branch), the line is refused.
 
-use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 use crate::clik::{self, ClikSettings, ClikWorkspace};
 use crate::collision::CollisionChecker;
@@ -53,10 +53,10 @@ pub fn straight_line_path(
     let mut ws = Workspace::new(model);
     forward_kinematics(model, &mut ws, start);
     let from = point_position(&ws, &model.tip_point());
-    let turn = end.orientation.map(|goal_rotation| {
-        let at_start = UnitQuaternion::from_matrix(&tip_pose(model, &ws).0);
-        (at_start, UnitQuaternion::from_matrix(goal_rotation))
-    });
+    // Shepperd's exact conversion: nalgebra's iterative `from_matrix` starts at the identity and stalls on a
+    // rotation half a turn from it.
+    let quaternion = |r: &Matrix3<f64>| UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r));
+    let turn = end.orientation.map(|goal_rotation| (quaternion(&tip_pose(model, &ws).0), quaternion(goal_rotation)));
     let mut settings = ClikSettings::new(model).with_nullspace(*direction, sense);
     if let Some(ns) = settings.nullspace.as_mut() {
         // Per waypoint the descent moves the arm a little; over the line it adds up.
