@@ -685,7 +685,13 @@ impl TipDistanceCore {
             Some(_) => return Err(PyValueError::new_err("orientation must be 9 finite values (row by row)")),
             None => None,
         };
-        Ok(TipDistanceCore { model, access, goal: Vector3::from(vector3(goal, "goal position")?), orientation, workspace })
+        Ok(TipDistanceCore {
+            model,
+            access,
+            goal: Vector3::from(vector3(goal, "goal position")?),
+            orientation,
+            workspace,
+        })
     }
 
     /// Distance (m) of the tip at `state` from the goal position (with an orientation: the pose distance).
