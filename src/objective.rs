@@ -17,12 +17,12 @@
 //! # Along the motion
 //! A motion longer than the objective's motion resolution (joint travel, default 0.2 rad) is cut into equal
 //! pieces of the straight joint motion (at most 8), and the rule above is summed over the pieces, RM evaluated at
-//! every cut:
-//! a long edge whose two ends have low RM is no longer cheap when it sweeps through high RM (OMPL's
+//! every cut: a long edge whose two ends have low RM is no longer cheap when it sweeps through high RM (OMPL's
 //! `StateCostIntegralObjective` with motion-cost interpolation does the same). The ends come from the per-state
 //! cache, the cuts are evaluated afresh. 0.2 rad because RM is smooth: over 800 random UR5 motions of 0.5–4 rad,
-//! the trapezoid on 0.2 rad pieces was within 3% of an 800-piece integral for 95% of them (`python/bench/rm_integral_accuracy.py`) (ends only: 28–246%); the
-//! motion-check resolution (0.02 rad) is set by thin obstacles, not by RM, and would cost 10× the evaluations.
+//! the trapezoid on 0.2 rad pieces was within 3% of an 800-piece integral for 95% of them (ends only: 28–246%;
+//! `python/bench/rm_integral_accuracy.py`); the motion-check resolution (0.02 rad) is set by thin obstacles, not by
+//! RM, and would cost 10× the evaluations.
 //!
 //! # Normalisation `x₀`, `s`
 //! With the paper's plain `r = m_u / 1 kg` the RM term hardly moves the cost: the UR5's RM along x spans about
