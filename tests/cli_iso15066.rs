@@ -97,7 +97,19 @@ fn region_timing_keeps_the_permissible_speed_and_the_check_exits_by_result() {
         "direction",
     );
     let out = dir.join("x.json").display().to_string();
-    assert_error(&paper_task(&ur5, &scene, &out, &["--region", "lower"]), "unknown body region");
+    // Issue 19 class 6: an ambiguous prefix is called so, not "unknown"; an absurd payload is refused by name;
+    // clik-rm with two waypoints blames the waypoints, not a singularity.
+    assert_error(
+        &paper_task(&ur5, &scene, &out, &["--region", "lower"]),
+        "body region 'lower' is ambiguous: 'lower arms and wrist joints' or 'lower legs'",
+    );
+    assert_error(&paper_task(&ur5, &scene, &out, &["--region", "xyz"]), "unknown body region");
+    assert_error(&paper_task(&ur5, &scene, &out, &["--payload", "1e300"]), "payload mass must be at most 10000 kg");
+    assert_error(&paper_task(&ur5, &scene, &out, &["--payload", "1", "--payload-com", "1e9,0,0"]), "centre of mass");
+    let two = ["--planner", "clik-rm", "--waypoints", "2"];
+    assert_error(&paper_task(&ur5, &scene, &out, &two), "2 waypoints are too few for this line");
+    // Class 8: the largest batch is one that finishes.
+    assert_error(&paper_task(&ur5, &scene, &out, &["--planner", "dm", "--batch", "4096"]), "between 1 and 1024");
     assert_error(&paper_task(&ur5, &scene, &out, &["--contact-direction", "motion"]), "--region");
 }
 

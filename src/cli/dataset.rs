@@ -19,7 +19,7 @@ pub struct DatasetArgs {
     /// Number of trajectories.
     #[arg(long)]
     pub count: usize,
-    /// Waypoints per trajectory (a multiple of 8).
+    /// Waypoints per trajectory (a multiple of 4, at least 8: the U-Net halves it twice).
     #[arg(long, default_value_t = dataset::DEFAULT_HORIZON)]
     pub horizon: usize,
     #[arg(long, default_value_t = 0)]

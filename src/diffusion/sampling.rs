@@ -35,7 +35,9 @@ use crate::workspace::Workspace;
 
 /// Distance (m) below which the goal pull falls off linearly (Huber).
 pub const GOAL_SMOOTHING: f64 = 0.02;
-pub const MAX_BATCH: usize = 4096;
+/// The largest batch of one plan: 512 UR5 samples took 20 s on two CPU cores, so this many finish in well under
+/// two minutes (4096 did not finish in 120 s).
+pub const MAX_BATCH: usize = 1024;
 
 /// RM guidance.
 #[derive(Clone, Debug)]

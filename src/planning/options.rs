@@ -505,7 +505,8 @@ pub struct PlanOptions {
     #[cfg_attr(feature = "cli", arg(long, value_name = "MODEL"))]
     #[serde(default)]
     pub model: Option<PathBuf>,
-    /// Trajectories in the guided diffusion batch (dm, dm-rm, hybrid) [default: 64].
+    /// Trajectories in the guided diffusion batch (dm, dm-rm, hybrid; at most 1024, about 40 s on two cores)
+    /// [default: 64].
     #[cfg_attr(feature = "cli", arg(long, value_name = "B"))]
     #[serde(default)]
     pub batch: Option<usize>,

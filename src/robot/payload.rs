@@ -17,17 +17,45 @@ pub struct Payload {
 }
 
 impl Payload {
+    /// The heaviest payload accepted (kg): ten times what heavy industrial arms carry.
+    pub const MAX_MASS: f64 = 10_000.0;
+    /// The farthest centre of mass from the tip link accepted (m).
+    pub const MAX_COM_DISTANCE: f64 = 10.0;
+    /// The largest inertia entry accepted (kg m²): the heaviest payload at the farthest centre of mass.
+    pub const MAX_INERTIA: f64 = Self::MAX_MASS * Self::MAX_COM_DISTANCE * Self::MAX_COM_DISTANCE;
+
     /// A checked payload: finite values, mass ≥ 0, and a physical inertia (symmetric positive semi-definite,
     /// principal moments obeying the triangle inequality).
     pub fn new(mass: f64, com: Vector3<f64>, inertia: [f64; 6]) -> Result<Payload> {
         if !(mass.is_finite() && mass >= 0.0) {
             return Err(Error::Invalid(format!("the payload mass must be a finite number >= 0 kg, got {mass}")));
         }
+        // Far beyond any arm's rating, the mass matrix loses its precision and every later error would blame
+        // CLIK or the matrix instead of the payload.
+        if mass > Self::MAX_MASS {
+            return Err(Error::Invalid(format!(
+                "the payload mass must be at most {} kg, got {mass:e} kg",
+                Self::MAX_MASS
+            )));
+        }
+        if com.norm() > Self::MAX_COM_DISTANCE {
+            return Err(Error::Invalid(format!(
+                "the payload's centre of mass must be within {} m of the tip link, got {:.3} m",
+                Self::MAX_COM_DISTANCE,
+                com.norm()
+            )));
+        }
         if !com.iter().all(|v| v.is_finite()) {
             return Err(Error::Invalid("the payload's centre of mass must be finite".into()));
         }
         if !inertia.iter().all(|v| v.is_finite()) {
             return Err(Error::Invalid("the payload inertia must be finite".into()));
+        }
+        if inertia.iter().any(|v| v.abs() > Self::MAX_INERTIA) {
+            return Err(Error::Invalid(format!(
+                "the payload inertia's entries must be at most {} kg m^2",
+                Self::MAX_INERTIA
+            )));
         }
         let payload = Payload { mass, com, inertia };
         let moments = payload.inertia_matrix().symmetric_eigenvalues();

@@ -79,10 +79,18 @@ pub fn straight_line_path(
             ))
         })?;
         if previous.iter().zip(&q).any(|(a, b)| (a - b).abs() > MAX_JOINT_STEP) {
-            return Err(Error::Invalid(format!(
-                "clik-rm: the arm jumps by more than {MAX_JOINT_STEP} rad at waypoint {i} of the straight line \
-                 (a singularity on the way)"
-            )));
+            return Err(Error::Invalid(if waypoints <= 8 {
+                format!(
+                    "clik-rm: the arm moves more than {MAX_JOINT_STEP} rad between waypoints {} and {i}: {waypoints} \
+                     waypoints are too few for this line (--waypoints)",
+                    i - 1
+                )
+            } else {
+                format!(
+                    "clik-rm: the arm jumps by more than {MAX_JOINT_STEP} rad at waypoint {i} of the straight line \
+                     (a singularity on the way)"
+                )
+            }));
         }
         path.push(q.clone());
     }

@@ -70,7 +70,11 @@ pub fn body_region(name: &str) -> Result<BodyRegion> {
         BODY_REGIONS.iter().filter(|r| !wanted.is_empty() && r.name.starts_with(&wanted)).collect();
     match matches.as_slice() {
         [one] => Ok(**one),
-        _ => Err(Error::Invalid(format!(
+        [_, _, ..] => Err(Error::Invalid(format!(
+            "body region '{name}' is ambiguous: {} (give more of the name)",
+            matches.iter().map(|r| format!("'{}'", r.name)).collect::<Vec<_>>().join(" or ")
+        ))),
+        [] => Err(Error::Invalid(format!(
             "unknown body region '{name}' (choose one of: {})",
             BODY_REGIONS.iter().map(|r| r.name).collect::<Vec<_>>().join(", ")
         ))),
