@@ -248,6 +248,10 @@ class ClikSolver:
         max_iterations: int = 200,
         orientation=None,
     ) -> None:
+        for name, value, least in (("step", step, 0.0), ("max_travel", max_travel, None), ("tolerance", tolerance, None)):
+            if not (np.isfinite(value) and (value >= least if least is not None else value > 0)):
+                bound = ">= 0" if least is not None else "> 0"
+                raise ValueError(f"ClikSolver: {name} must be a finite number {bound}, got {value}")
         self.robot = robot
         self.orientation = None if orientation is None else _rotation(orientation)
         rows = None if self.orientation is None else self.orientation.ravel().tolist()

@@ -45,16 +45,24 @@ fn numpy_module(py: Python<'_>) -> PyResult<&Bound<'_, PyModule>> {
 /// Anything else (complex, strings, objects, booleans) is a `ValueError` naming `what`.
 pub(crate) fn float_array<'py>(value: &Bound<'py, PyAny>, what: &str) -> PyResult<PyReadonlyArrayDyn<'py, f64>> {
     let py = value.py();
-    if let Ok(array) = value.cast::<PyUntypedArray>() {
+    if value.is_instance_of::<pyo3::types::PyString>() || value.is_none() {
+        return Err(PyValueError::new_err(format!("{what} must be an array of numbers")));
+    }
+    // Lists too are judged by the dtype numpy gives them: `[True, False, ...]` is no configuration.
+    let as_array = match value.cast::<PyUntypedArray>() {
+        Ok(_) => value.clone(),
+        Err(_) => numpy_module(py)?
+            .call_method1("asarray", (value,))
+            .map_err(|e| PyValueError::new_err(format!("{what} must be an array of numbers ({})", e.value(py))))?,
+    };
+    if let Ok(array) = as_array.cast::<PyUntypedArray>() {
         let kind = array.dtype().kind();
         if !matches!(kind, b'f' | b'i' | b'u') {
             let dtype = array.dtype().str().map(|s| s.to_string()).unwrap_or_default();
             return Err(PyValueError::new_err(format!("{what} must be an array of real numbers, got dtype {dtype}")));
         }
     }
-    if value.is_instance_of::<pyo3::types::PyString>() || value.is_none() {
-        return Err(PyValueError::new_err(format!("{what} must be an array of numbers")));
-    }
+    let value = &as_array;
     let converted = numpy_module(py)?
         .call_method1("ascontiguousarray", (value, "float64"))
         .map_err(|e| PyValueError::new_err(format!("{what} must be an array of numbers ({})", e.value(py))))?;

@@ -119,10 +119,24 @@ impl StateAccess {
         (!values.is_null()).then_some(values)
     }
 
-    fn direct(&self, state: &Bound<'_, PyAny>) -> Option<*mut f64> {
-        let state_type = self.state_type.as_ref()?;
+    /// The C++ values of a RealVectorStateType state, once its layout passed the check; `None` for other states.
+    /// A state whose values block is smaller than the robot's joints (a state of a smaller space) is an error
+    /// before anything is read or written: a state does not know its space, but the block it points to knows its
+    /// size (OMPL allocates it with `new double[dimension]`).
+    fn direct(&self, state: &Bound<'_, PyAny>) -> PyResult<Option<*mut f64>> {
+        let Some(state_type) = self.state_type.as_ref() else { return Ok(None) };
         if !state.get_type().is(state_type.bind(state.py())) {
-            return None;
+            return Ok(None);
+        }
+        // SAFETY: the type is exactly RealVectorStateType.
+        let Some(values) = (unsafe { Self::values_pointer(state) }) else { return Ok(None) };
+        // SAFETY: `values` is OMPL's heap block of the state's values (glibc's operator new is malloc).
+        let capacity = unsafe { libc::malloc_usable_size(values.cast()) } / std::mem::size_of::<f64>();
+        if capacity < self.dof {
+            return Err(PyValueError::new_err(format!(
+                "the state holds {capacity} values or fewer, but the robot has {} joints (a state of another space)",
+                self.dof
+            )));
         }
         let layout = match self.layout.load(Ordering::Relaxed) {
             LAYOUT_UNCHECKED => {
@@ -132,8 +146,7 @@ impl StateAccess {
             }
             layout => layout,
         };
-        // SAFETY: the type is exactly RealVectorStateType, whose layout passed the check.
-        (layout == LAYOUT_DIRECT).then(|| unsafe { Self::values_pointer(state) }).flatten()
+        Ok((layout == LAYOUT_DIRECT).then_some(values))
     }
 
     fn slice<'py>(&self, py: Python<'py>) -> Bound<'py, PySlice> {
@@ -159,7 +172,7 @@ impl StateAccess {
     }
 
     fn write(&self, state: &Bound<'_, PyAny>, values: &[f64]) -> PyResult<()> {
-        match self.direct(state) {
+        match self.direct(state)? {
             // SAFETY: as in `read`.
             Some(p) => unsafe { std::ptr::copy_nonoverlapping(values.as_ptr(), p, self.dof) },
             None => self.write_slow(state, values)?,
@@ -199,7 +212,7 @@ impl Joints {
 /// Read a state or, for calls from Python with arrays, a `(dof,)` array.
 fn read_joints(access: &StateAccess, robot: Option<&Robot>, value: &Bound<'_, PyAny>) -> PyResult<Joints> {
     let mut joints = Joints::new(access.dof);
-    if let Some(pointer) = access.direct(value) {
+    if let Some(pointer) = access.direct(value)? {
         // SAFETY: `dof` values: the space's dimension was checked when the accessor was made.
         joints.values().copy_from_slice(unsafe { std::slice::from_raw_parts(pointer, access.dof) });
         return Ok(joints);

@@ -22,7 +22,8 @@ X = [1.0, 0.0, 0.0]
         (np.zeros(6, dtype=complex), "real numbers, got dtype"),
         (np.array(["a"] * 6), "real numbers, got dtype"),
         (np.zeros(6, dtype=bool), "real numbers, got dtype"),
-        (["a", 1, 2, 3, 4, 5], "array of numbers"),
+        (["a", 1, 2, 3, 4, 5], "real numbers, got dtype"),
+        ([True, False, True, False, True, False], "real numbers, got dtype"),
         ("1,2,3,4,5,6", "array of numbers"),
         (None, "array of numbers"),
         (np.array([0, np.nan, 0, 0, 0, 0]), "not finite at joint 1"),
@@ -156,6 +157,45 @@ def test_wrong_state_space_dimension(ur5):
         rom.SceneValidityChecker(si, ur5)
     with pytest.raises(ValueError, match=message):
         rom.ClikStateSampler(space, rom.ClikSolver(ur5), ([0, 0, 0], [1, 1, 1]))
+
+
+def test_a_state_of_a_smaller_space_is_refused_after_a_good_one(ur5):
+    """Issue 19 class 7: after one call with a 6-D state (which lets the objective read states directly), a state
+    from a 3-D space is refused by the objective, the goal and the validity checker — before anything is read
+    or written past its three values."""
+    si, _, objective, goal = paper_problem(ur5)
+    checker = rom.SceneValidityChecker(si, ur5)
+    good = si.allocState()
+    for k, v in enumerate(PAPER_START):
+        good[k] = float(v)
+    assert np.isfinite(objective.stateCost(good).value()) and checker.isValid(good)
+    assert goal.try_sample_goal(good)
+    small_space = ob.RealVectorStateSpace(3)
+    bounds = ob.RealVectorBounds(3)
+    bounds.setLow(-1.0)
+    bounds.setHigh(1.0)
+    small_space.setBounds(bounds)
+    small = ob.SpaceInformation(small_space).allocState()
+    message = "robot has 6 joints"
+    with pytest.raises(ValueError, match=message):
+        objective.stateCost(small)
+    with pytest.raises(ValueError, match=message):
+        objective.motionCost(good, small)
+    with pytest.raises(ValueError, match=message):
+        goal.try_sample_goal(small)
+    with pytest.raises(ValueError, match=message):
+        goal.distanceGoal(small)
+    with pytest.raises(ValueError, match=message):
+        checker.isValid(small)
+
+
+def test_booleans_and_bad_solver_numbers_are_refused(ur5):
+    with pytest.raises(ValueError, match="real numbers, got dtype"):
+        ur5.reflected_mass([True, False, True, False, True, False], X)
+    for options, name in [({"step": float("nan")}, "step"), ({"max_travel": -1.0}, "max_travel"),
+                          ({"tolerance": 0.0}, "tolerance")]:
+        with pytest.raises(ValueError, match=name):
+            rom.ClikSolver(ur5, X, **options)
 
 
 def test_bad_ompl_piece_settings(ur5):
