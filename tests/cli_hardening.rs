@@ -370,3 +370,40 @@ fn bench_task_sets_run_and_report_every_task() {
     assert_error(&["bench", "--tasks", "set", "--compare", "nope"], "--compare");
     assert_error(&["bench", "--tasks", "set", "--plot", "x.png"], "paper task only");
 }
+
+/// Every JSON path whose value is null (a NaN or an infinity would be written so).
+fn null_paths(value: &Value, path: &str, out: &mut Vec<String>) {
+    match value {
+        Value::Null => out.push(path.to_string()),
+        Value::Array(items) => items.iter().enumerate().for_each(|(i, v)| null_paths(v, &format!("{path}[{i}]"), out)),
+        Value::Object(map) => map.iter().for_each(|(k, v)| null_paths(v, &format!("{path}.{k}"), out)),
+        _ => {}
+    }
+}
+
+#[test]
+fn plans_write_no_null_numbers() {
+    // Issue 19 class 5: a skipped line seed (two waypoints), planners without RRT* and the hybrid's report write
+    // finite numbers or leave the field out (with a reason where one is owed).
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let out = std::env::temp_dir().join(format!("rmplan-nulls-{}.json", std::process::id()));
+    let o = out.display().to_string();
+    let runs: [&[&str]; 4] = [
+        &["--waypoints", "2", "--iterations", "3000", "--time", "30"],
+        &["--planner", "clik-rm"],
+        &["--planner", "dm", "--batch", "8"],
+        &["--planner", "hybrid", "--batch", "8", "--iterations", "100", "--time", "30"],
+    ];
+    for extra in runs {
+        let args = common::paper_task(&ur5, &scene, &o, extra);
+        let result = rmplan(&args);
+        assert!(result.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&result.stderr));
+        let plan: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        let mut nulls = Vec::new();
+        null_paths(&plan, "", &mut nulls);
+        assert!(nulls.is_empty(), "{extra:?}: null at {nulls:?}");
+        if extra[0] == "--waypoints" {
+            assert!(plan["line_seed"]["skipped_because"].as_str().unwrap().contains("too few"));
+        }
+    }
+}

@@ -55,7 +55,8 @@ pub struct Plan {
     pub max_velocity_ratio: f64,
     pub max_acceleration_ratio: f64,
     pub planning_time_s: f64,
-    /// Time until RRT* found its first solution (s).
+    /// Time until RRT* found its first solution (s); absent for planners without RRT* or where none was found.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub first_solution_time_s: Option<f64>,
     pub planner: &'static str,
     pub tip_positions: Vec<[f64; 3]>,
@@ -69,6 +70,8 @@ pub struct Plan {
     pub path_nodes: Vec<Vec<f64>>,
     pub iterations: u64,
     pub tree_size: u64,
+    /// RRT*'s cost of its path; absent for the planners without RRT*.
+    #[serde(skip_serializing_if = "not_finite")]
     pub path_cost: f64,
     /// The diffusion planners' batch: valid samples, goal correction, batch time.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -102,6 +105,11 @@ impl Plan {
     pub fn at_limit_share(&self) -> f64 {
         self.timing.as_ref().map_or(f64::NAN, |t| t.at_limit_share)
     }
+}
+
+/// Numbers that are not finite are left out of the output (the brief: every number written is finite).
+fn not_finite(value: &f64) -> bool {
+    !value.is_finite()
 }
 
 /// Who made the plan, for its record.

@@ -23,13 +23,15 @@ pub struct HybridReport {
     /// Cumulative RM of each seed (the DM-RM samples, best first).
     pub seed_cumulative_rm: Vec<f64>,
     /// RRT*-RM's cost of each seed path (null where a seed did not reach the goal region in its tree).
-    pub seed_path_costs: Vec<f64>,
+    pub seed_path_costs: Vec<Option<f64>>,
     /// RRT*-RM's cost of its path (never above the cheapest seed's).
     pub rrt_path_cost: f64,
-    /// Cumulative RM after smoothing, timing and refinement: of RRT*'s path (null if its post-processing failed),
-    /// and of the best seed on its own.
-    pub rrt_cumulative_rm: f64,
-    pub best_seed_cumulative_rm: f64,
+    /// Cumulative RM after smoothing, timing and refinement: of RRT*'s path, and of the best seed on its own
+    /// (each absent where its post-processing failed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rrt_cumulative_rm: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub best_seed_cumulative_rm: Option<f64>,
     /// "rrt" or "seed": the route with the better cumulative RM, which the plan is.
     pub chosen: &'static str,
     pub diffusion_time_s: f64,
@@ -78,10 +80,10 @@ pub fn solve(
     let mut report = found.report;
     report.hybrid = Some(HybridReport {
         seed_cumulative_rm: samples.iter().map(|s| s.cumulative_rm).collect(),
-        seed_path_costs: found.seed_costs,
+        seed_path_costs: found.seed_costs.iter().map(|c| c.is_finite().then_some(*c)).collect(),
         rrt_path_cost: found.path_cost,
-        rrt_cumulative_rm: f64::NAN,
-        best_seed_cumulative_rm: f64::NAN,
+        rrt_cumulative_rm: None,
+        best_seed_cumulative_rm: None,
         chosen: "rrt",
         diffusion_time_s,
         rrt_time_s,

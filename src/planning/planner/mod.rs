@@ -45,9 +45,9 @@ pub struct PlannerReport {
 
 impl PlannerReport {
     /// The choice among the routes (each route's name and cumulative RM after post-processing, NaN where that
-    /// failed), recorded where the planner reports it.
+    /// failed: recorded as absent), recorded where the planner reports it.
     pub fn record_choice(&mut self, chosen: &'static str, routes: &[(&'static str, f64)]) {
-        let rm_of = |name: &str| routes.iter().find(|(n, _)| *n == name).map_or(f64::NAN, |(_, rm)| *rm);
+        let rm_of = |name: &str| routes.iter().find(|(n, _)| *n == name).map(|(_, rm)| *rm).filter(|rm| rm.is_finite());
         if let Some(line) = self.line_seed.as_mut().filter(|_| routes.len() > 1) {
             line.rrt_cumulative_rm = rm_of("rrt");
             line.line_cumulative_rm = rm_of("line");

@@ -25,17 +25,20 @@ use crate::workspace::Workspace;
 pub struct LineSeedReport {
     /// Whether the clik-rm path was valid and seeded the tree.
     pub used: bool,
-    /// RRT*'s cost of it: RRT*'s own path costs at most this (null where it was not used).
+    /// RRT*'s cost of it: RRT*'s own path costs at most this (absent where it was not used).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub path_cost: Option<f64>,
     /// Why it was not used (the line is blocked, leaves the joint limits, ...): RRT* then planned alone.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub skipped_because: Option<String>,
-    /// Cumulative RM of RRT*'s path and of the line, each post-processed (null where that failed), and "rrt" or
-    /// "line": the lower, which the plan is.
+    /// Cumulative RM of RRT*'s path and of the line, each post-processed (absent where that failed or the line
+    /// was skipped), and "rrt" or "line": the lower, which the plan is.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub chosen: Option<&'static str>,
-    pub rrt_cumulative_rm: f64,
-    pub line_cumulative_rm: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rrt_cumulative_rm: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub line_cumulative_rm: Option<f64>,
 }
 
 impl LineSeedReport {
@@ -46,8 +49,8 @@ impl LineSeedReport {
             path_cost: None,
             skipped_because,
             chosen: None,
-            rrt_cumulative_rm: f64::NAN,
-            line_cumulative_rm: f64::NAN,
+            rrt_cumulative_rm: None,
+            line_cumulative_rm: None,
         }
     }
 }
