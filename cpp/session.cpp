@@ -92,6 +92,9 @@ namespace rmplan
                                          "leaves the joint limits)");
             }
 
+            /// How much longer than its share of the budget an RRT* run may plan for a first solution.
+            constexpr double kFirstSolutionFactor = 10.0;
+
             /// "Valid in `si`" for a solver's memory filter.
             std::function<bool(const double *)> validIn(ob::SpaceInformation *si)
             {
@@ -233,8 +236,10 @@ namespace rmplan
             auto &s = *impl_;
             const auto t0 = std::chrono::steady_clock::now();
             double firstSolution = -1.0;
+            bool solvedThisRun = false;
             s.pdef->setIntermediateSolutionCallback(
                 [&](const ob::Planner *, const std::vector<const ob::State *> &, const ob::Cost &) {
+                    solvedThisRun = true;
                     if (firstSolution < 0.0)
                         firstSolution =
                             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -258,10 +263,23 @@ namespace rmplan
                         s.planner->addSeedPath(seedPath);
                 }
                 // An infinite time limit (Rust sends one for very long budgets, whose deadline would overflow
-                // OMPL's clock) leaves only the iteration budget.
-                ob::PlannerTerminationCondition ptc =
-                    std::isfinite(s.timeLimit) ? ob::timedPlannerTerminationCondition(s.timeLimit / runs)
-                                               : ob::plannerNonTerminatingCondition();
+                // OMPL's clock) leaves only the iteration budget. A time budget is OMPL's usual one: plan until
+                // a first solution, then improve until the budget is spent (a cluttered cell may need more than
+                // the budget for the first one), up to kFirstSolutionFactor times the budget without any.
+                solvedThisRun = false;
+                ob::PlannerTerminationCondition ptc = ob::plannerNonTerminatingCondition();
+                if (std::isfinite(s.timeLimit))
+                {
+                    const double share = s.timeLimit / runs;
+                    const auto runStart = std::chrono::steady_clock::now();
+                    auto *planner = s.planner.get();
+                    ptc = ob::PlannerTerminationCondition([&solvedThisRun, planner, share, runStart] {
+                        const double elapsed =
+                            std::chrono::duration<double>(std::chrono::steady_clock::now() - runStart).count();
+                        const bool solved = solvedThisRun || planner->seededGoals() > 0;
+                        return elapsed >= share * (solved ? 1.0 : kFirstSolutionFactor);
+                    });
+                }
                 if (s.maxIterations > 0)
                 {
                     auto *planner = s.planner.get();

@@ -3,6 +3,7 @@
 //! stage configurations, one [`start`] choice, a [`planner`] that returns candidate routes, the [`post`]-processing
 //! chain, [`evaluate`] and [`select`]. OMPL itself is reached through [`crate::ffi`].
 
+pub mod cells;
 pub mod context;
 pub mod evaluate;
 pub mod options;

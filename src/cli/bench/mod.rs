@@ -49,10 +49,18 @@ pub struct BenchArgs {
     #[arg(long, value_name = "FILE.png")]
     pub plot: Option<PathBuf>,
     /// paper (the paper task and the objective's cost per iteration), set (twelve UR5 cube tasks along x, y and z
-    /// and two Panda tasks), cube (all 182 ordered cube pairs on the UR5 along --direction), or dm (the paper task
-    /// with dm, dm-rm and rrtstar-rm, one plan per seed).
-    #[arg(long, value_name = "paper|set|cube|dm", default_value = "paper", value_parser = ["paper", "set", "cube", "dm"])]
+    /// and two Panda tasks), cube (all 182 ordered cube pairs on the UR5 along --direction), cells (the cluttered
+    /// cells of robots/cells/: shelf, bin, cage, under a table, a narrow passage; pose goals on the UR5 with a
+    /// gripper and the Panda), or dm (the paper task with dm, dm-rm and rrtstar-rm, one plan per seed).
+    #[arg(long, value_name = "paper|set|cube|cells|dm", default_value = "paper",
+          value_parser = ["paper", "set", "cube", "cells", "dm"])]
     pub tasks: String,
+    /// With --tasks cells: only the cells whose "ROBOT TYPE" name contains this (e.g. `shelf`, `Panda`).
+    #[arg(long, value_name = "TEXT")]
+    pub cell: Option<String>,
+    /// With --tasks cells: the first N problems of each cell.
+    #[arg(long, value_name = "N")]
+    pub problems: Option<usize>,
     /// With --tasks set|cube: planners (rrtstar against rrtstar-rm), objective (the rrtstar planner with path
     /// length against the RM objective, minimising and maximising) or diffusion (dm against dm-rm, on the tasks
     /// whose robot has a model).
@@ -113,7 +121,10 @@ fn check_args(args: &BenchArgs) -> Result<()> {
     if args.iterations == Some(0) {
         return Err(Error::Invalid("--iterations must be at least 1".into()));
     }
-    let task_set = matches!(args.tasks.as_str(), "set" | "cube");
+    let task_set = matches!(args.tasks.as_str(), "set" | "cube" | "cells");
+    if args.tasks != "cells" && (args.cell.is_some() || args.problems.is_some()) {
+        return Err(Error::Invalid("--cell and --problems choose among the cells: use them with --tasks cells".into()));
+    }
     if args.refine && !task_set {
         return Err(Error::Invalid(
             "--refine applies to --tasks set|cube; `rmplan bench paper` compares every planner with and without it"
@@ -163,10 +174,38 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     }
 }
 
+/// The cell problems `--cell` and `--problems` choose, with pose goals at the default orientation tolerance.
+fn cell_cases(args: &BenchArgs) -> Result<Vec<tasks::Case>> {
+    let root = common::repo_file("robots/cells/tasks.json");
+    let root = root.parent().and_then(|p| p.parent()).and_then(|p| p.parent()).unwrap_or(std::path::Path::new("."));
+    let mut per_cell: std::collections::BTreeMap<String, usize> = Default::default();
+    let mut cases = Vec::new();
+    for task in rmplan::planning::cells::cell_tasks(root)? {
+        let case = tasks::Case::from_cell_task(&task, rmplan::planning::GoalKind::DEFAULT_ORIENTATION_TOLERANCE);
+        if args.cell.as_ref().is_some_and(|c| !case.group.contains(c.as_str())) {
+            continue;
+        }
+        let taken = per_cell.entry(case.group.clone()).or_default();
+        if args.problems.is_some_and(|n| *taken >= n) {
+            continue;
+        }
+        *taken += 1;
+        cases.push(case);
+    }
+    if cases.is_empty() {
+        return Err(Error::Invalid("no cell problem matches --cell".into()));
+    }
+    Ok(cases)
+}
+
 fn run_task_set(args: &BenchArgs, outputs: Outputs) -> Result<()> {
+    let cube_cases = |tasks: Vec<rmplan::planning::task::BenchTask>| -> Result<Vec<tasks::Case>> {
+        tasks.iter().map(tasks::Case::from_bench_task).collect()
+    };
     let task_list = match args.tasks.as_str() {
-        "set" => bench_task_set(),
-        _ => cube_pair_tasks(args.direction.chars().next().unwrap_or('x')),
+        "set" => cube_cases(bench_task_set())?,
+        "cells" => cell_cases(args)?,
+        _ => cube_cases(cube_pair_tasks(args.direction.chars().next().unwrap_or('x')))?,
     };
     let comparison = match args.compare.as_str() {
         "objective" => tasks::Comparison::Objective { beta: args.beta },

@@ -203,7 +203,9 @@ pub fn solve_rrt(
         // Name the budget that ran out.
         let budget = match rrt.max_iterations {
             Some(i) if result.iterations >= i => format!("{i} iterations"),
-            _ => format!("{} s of planning", rrt.time_limit),
+            // The session plans up to ten times its budget for a first solution (OMPL's way: solve, then
+            // improve for the budget).
+            _ => format!("{} s of planning, nor in ten times that for a first solution", rrt.time_limit),
         };
         return Err(Error::Invalid(format!("no solution within {budget}{closest}")));
     }
