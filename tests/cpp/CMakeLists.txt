@@ -19,14 +19,17 @@ foreach(name plugin_checks ompl_rrtstar_with_rm_objective rrtstar_rm_seed_path j
   set_tests_properties(${name} PROPERTIES TIMEOUT 60)
 endforeach()
 
-# One test per OMPL optimizing planner, each with a 1 s planning budget; FMT* returns once its batch is solved
-# (~0.2 s), so its cap is higher for slow machines.
+# One test per OMPL optimizing planner, each with a 1 s planning budget; FMT* returns once its batch is solved:
+# ~0.2 s with RM at the ends of each motion, ~3 s since RM is integrated along every motion (its batch costs each
+# of ~1000 samples against its neighbours), so its cap is 10 s.
 rmplan_test_program(ompl_optimizing_planners)
 foreach(planner RRTstar InformedRRTstar BITstar ABITstar AITstar PRMstar LazyPRMstar FMT RRTXstatic path-length)
   set(budget 1)
+  set(cap 10)
   if(planner STREQUAL "FMT")
-    set(budget 3)
+    set(budget 10)
+    set(cap 30)
   endif()
   add_test(NAME ompl_planner.${planner} COMMAND ompl_optimizing_planners ${planner} ${budget})
-  set_tests_properties(ompl_planner.${planner} PROPERTIES TIMEOUT 10)
+  set_tests_properties(ompl_planner.${planner} PROPERTIES TIMEOUT ${cap})
 endforeach()
