@@ -89,6 +89,16 @@ fn region_timing_keeps_the_permissible_speed_and_the_check_exits_by_result() {
 
     // Bad input: exit 2 with one line.
     assert_error(&["iso15066", "--robot", &ur5, "--trajectory", &plain, "--region", "elbow"], "unknown body region");
+    // Issue 19 class 4: flags that cannot act are refused, not ignored: --cap and --direction belong to --q, the
+    // contact direction to --trajectory, and a contact direction must be one.
+    let check = ["iso15066", "--robot", &ur5, "--trajectory", &plain, "--region", "hands"];
+    let with = |extra: &[&'static str]| check.iter().copied().chain(extra.iter().copied()).collect::<Vec<&str>>();
+    assert_error(&with(&["--cap", "-5"]), "cannot be used with '--cap");
+    assert_error(&with(&["--direction", "0,0,0"]), "cannot be used with '--direction");
+    assert_error(&with(&["--contact-direction", "up"]), "--contact-direction takes 'motion' or X,Y,Z, got 'up'");
+    let q = format!("--q={}", common::PAPER_START);
+    assert_error(&["iso15066", "--robot", &ur5, &q, "--contact-direction", "1,0,0"], "--trajectory");
+    assert_error(&["iso15066", "--robot", &ur5, &q, "--cap", "-5"], "RM cap must be a positive finite mass");
     assert_error(&["iso15066", "--robot", &ur5, "--trajectory", &plain], "--region");
     let missing = dir.join("missing.json").display().to_string();
     assert_error(&["iso15066", "--robot", &ur5, "--trajectory", &missing, "--region", "hands"], "missing.json");

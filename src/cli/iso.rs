@@ -26,15 +26,17 @@ pub struct IsoArgs {
     /// With --trajectory: the body region (a name below, or a unique start of one: hands, chest, ...).
     #[arg(long, value_name = "REGION", requires = "trajectory")]
     pub region: Option<String>,
-    /// With --trajectory: the contact direction, motion (the tip's direction of motion) or X,Y,Z.
-    #[arg(long, value_name = "motion|X,Y,Z", default_value = "motion", allow_hyphen_values = true)]
-    pub contact_direction: String,
-    /// Contact direction X,Y,Z; default: the worst-case (largest-RM) direction.
-    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = parse_vector3)]
+    /// With --trajectory: the contact direction, motion (the tip's direction of motion) or X,Y,Z [default: motion].
+    #[arg(long, value_name = "motion|X,Y,Z", allow_hyphen_values = true, requires = "trajectory")]
+    pub contact_direction: Option<String>,
+    /// With --q: the contact direction X,Y,Z; default: the worst-case (largest-RM) direction.
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = parse_vector3,
+          conflicts_with = "trajectory")]
     pub direction: Option<[f64; 3]>,
-    /// RM cap (kg) at singular configurations.
-    #[arg(long, value_name = "KG", default_value_t = DEFAULT_RM_CAP_KG, allow_hyphen_values = true)]
-    pub cap: f64,
+    /// With --q: the RM cap (kg) at singular configurations [default: 1000] (a trajectory is checked with the
+    /// planner's own cap).
+    #[arg(long, value_name = "KG", allow_hyphen_values = true, conflicts_with = "trajectory")]
+    pub cap: Option<f64>,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -45,7 +47,7 @@ pub fn run(args: &IsoArgs) -> Result<()> {
     if let Some(path) = &args.trajectory {
         return check(args, &model, path);
     }
-    let options = RmOptions::with_cap(args.cap)?;
+    let options = RmOptions::with_cap(args.cap.unwrap_or(DEFAULT_RM_CAP_KG))?;
     let tip = model.tip_point();
     let mut ws = Workspace::new(&model);
     let q = &args.q.as_ref().expect("clap requires --q without --trajectory").0;
@@ -116,7 +118,8 @@ fn check(args: &IsoArgs, model: &rmplan::RobotModel, path: &std::path::Path) -> 
         }
     }
     let region = body_region(args.region.as_deref().unwrap_or_default())?;
-    let limit = SpeedLimit { region, contact: ContactDirection::parse(&args.contact_direction)? };
+    let limit =
+        SpeedLimit { region, contact: ContactDirection::parse(args.contact_direction.as_deref().unwrap_or("motion"))? };
     let rows = check_trajectory(model, &positions, &times, &limit)?;
     let worst = rows.iter().enumerate().max_by(|a, b| a.1.ratio.total_cmp(&b.1.ratio)).map(|(k, r)| (k, r.ratio));
     if args.json {
