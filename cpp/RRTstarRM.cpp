@@ -7,6 +7,7 @@
 #include <ompl/util/Console.h>
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <stdexcept>
 
@@ -34,9 +35,14 @@ namespace rmplan
     {
         const std::size_t n = si_->getStateDimension();
         for (const auto &w : waypoints)
+        {
             if (w.size() != n)
                 throw std::runtime_error("RRTstarRM::addSeedPath: every waypoint needs " + std::to_string(n) +
                                             " values");
+            for (double v : w)
+                if (!std::isfinite(v))
+                    throw std::runtime_error("RRTstarRM::addSeedPath: a waypoint value is not finite");
+        }
         if (!waypoints.empty())
             pendingSeeds_.push_back(waypoints);
     }

@@ -181,6 +181,16 @@ fn flags_that_cannot_act_are_refused_or_act() {
     )
     .unwrap();
     assert_error(&paper_plan(&ur5, &scene, o, &["--seed-path", seed.to_str().unwrap()]), "do not match the chain");
+    // A seed path outside the joint limits is refused, not cut short in the tree (issue 19 class 4).
+    let names = r#"["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint", "wrist_3_joint"]"#;
+    let text = format!(
+        r#"{{"joint_names": {names}, "positions": [[1.383, -0.933, -1.989, -1.790, 1.571, -0.188], [1.0, -1.0, 4.0, -1.5, 1.5, 0.0]]}}"#
+    );
+    std::fs::write(&seed, text).unwrap();
+    assert_error(
+        &paper_plan(&ur5, &scene, o, &["--seed-path", seed.to_str().unwrap()]),
+        "seed path 1: waypoint 1 is outside the joint limits",
+    );
 
     // rm --trajectory with --grad and --worst-case reports them at every waypoint.
     let rm =

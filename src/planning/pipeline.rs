@@ -81,6 +81,17 @@ impl PlanSpec {
                 config.planner.name()
             )));
         }
+        // A seed path outside the limits would be cut short in the tree without a word (issue 19 class 4).
+        for (n, path) in self.seed_paths.iter().enumerate() {
+            if let Some(k) = path.positions.iter().position(|q| q.iter().any(|v| !v.is_finite())) {
+                return Err(Error::Invalid(format!("seed path {}: waypoint {k} is not finite", n + 1)));
+            }
+            if let Some(k) =
+                path.positions.iter().position(|q| q.len() == ctx.model.dof() && !ctx.model.within_limits(q))
+            {
+                return Err(Error::Invalid(format!("seed path {}: waypoint {k} is outside the joint limits", n + 1)));
+            }
+        }
         match &self.goal_kind {
             GoalKind::Position => {}
             GoalKind::Pose { tolerance, .. } => {

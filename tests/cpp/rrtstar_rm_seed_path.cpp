@@ -75,6 +75,16 @@ int main()
     catch (const std::runtime_error &)
     {
     }
+    // A waypoint with NaN is refused, not kept (issue 19 class 4).
+    try
+    {
+        planner->addSeedPath({{1.0, 2.0, std::nan(""), 0.0, 0.0, 0.0}});
+        CHECK(false);
+    }
+    catch (const std::runtime_error &e)
+    {
+        CHECK(std::string(e.what()).find("not finite") != std::string::npos);
+    }
     planner->addSeedPath(seed);
     planner->setRange(0.5);
     planner->setProblemDefinition(pdef);
