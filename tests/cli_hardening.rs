@@ -417,3 +417,17 @@ fn plans_write_no_null_numbers() {
         }
     }
 }
+
+#[test]
+fn dataset_obstacles_without_a_scene_are_refused() {
+    // Issue 19 class 4: `--obstacles` names objects of a scene; without one it would be ignored.
+    let out = std::env::temp_dir().join(format!("rmplan-obstacles-{}.safetensors", std::process::id()));
+    let out = out.display().to_string();
+    let (ur5, panda) = (repo("robots/ur5.urdf"), repo("robots/panda_collision.urdf"));
+    let base = ["dataset", "--count", "2", "--out", &out];
+    let args = [&base[..], &["--robot", &ur5, "--scene", "none", "--obstacles", "table"]].concat();
+    assert_error(&args, "--obstacles table chooses among a scene's objects, but there is no scene");
+    let args = [&base[..], &["--robot", &panda, "--tip", "panda_hand_tcp", "--obstacles", "cup"]].concat();
+    assert_error(&args, "there is no scene");
+    assert!(!Path::new(&out).exists());
+}

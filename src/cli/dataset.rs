@@ -8,7 +8,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rmplan::collision::ObstacleFilter;
 use rmplan::diffusion::dataset::{self, DatasetSpec};
 use rmplan::output::{sibling, Outputs};
-use rmplan::Result;
+use rmplan::{Error, Result};
 
 use super::args::RobotArgs;
 
@@ -28,9 +28,9 @@ pub struct DatasetArgs {
     /// `none` for no obstacles).
     #[arg(long, value_name = "FILE")]
     pub scene: Option<PathBuf>,
-    /// Comma-separated names of the scene objects to check, or `all`.
-    #[arg(long, default_value = "table", value_name = "NAMES")]
-    pub obstacles: String,
+    /// Comma-separated names of the scene objects to check, or `all` [default: table].
+    #[arg(long, value_name = "NAMES")]
+    pub obstacles: Option<String>,
     /// Robot collision shapes (as for `rmplan plan`).
     #[arg(long, value_name = "FILE")]
     pub collision: Option<PathBuf>,
@@ -53,10 +53,18 @@ pub fn run(args: &DatasetArgs) -> Result<()> {
         Some(p) => Some(p.clone()),
         None => default_scene(&args.robot.robot),
     };
-    let filter = if args.obstacles == "all" {
+    // Names chosen among no scene's objects would be ignored (issue 19 class 4).
+    if let (Some(names), None) = (&args.obstacles, &scene) {
+        return Err(Error::Invalid(format!(
+            "--obstacles {names} chooses among a scene's objects, but there is no scene (--scene none, or no \
+             NAME_paper_scene.json beside the URDF)"
+        )));
+    }
+    let obstacles = args.obstacles.as_deref().unwrap_or("table");
+    let filter = if obstacles == "all" {
         ObstacleFilter::All
     } else {
-        ObstacleFilter::Named(args.obstacles.split(',').map(|s| s.trim().to_string()).collect())
+        ObstacleFilter::Named(obstacles.split(',').map(|s| s.trim().to_string()).collect())
     };
     let spec = DatasetSpec {
         urdf: args.robot.robot.clone(),
