@@ -8,8 +8,8 @@
 //! turned towards the target) at a tip position outside the goal's region, and the goal configuration is the goal
 //! solution nearest to it. All are rounded to 6 decimals first, then checked: within the limits, collision-free in
 //! the scene and free of self-collision. A problem is kept only when `rrtstar` plans from the start to the goal
-//! position within 10 s (tries of 1200 iterations with seeds 1, 2, ...); the others are dropped and resampled.
-//! Deterministic apart from that time limit.
+//! position in one of 20 tries of 1200 iterations (seeds 1 to 20), its first solution within 10 s of planning in
+//! all; the others are dropped and resampled. Deterministic unless a machine needs more than 10 s for the tries.
 //!
 //! `nice -n 10 cargo run --release --example make_cells` (progress on stderr, a summary per cell at the end).
 
@@ -29,8 +29,10 @@ use rmplan::{JointKind, RobotModel};
 const PER_CELL: usize = 20;
 /// The feasibility budget of one problem (s).
 const PLAN_TIME: f64 = 10.0;
-/// RRT* iterations of one feasibility try.
+/// RRT* iterations of one feasibility try, and the most tries: a fixed budget, so that the set does not depend on
+/// the machine (20 tries take 2-10 s here).
 const TRY_ITERATIONS: u64 = 1200;
+const TRIES: u64 = 20;
 
 struct Robot {
     name: &'static str,
@@ -73,7 +75,7 @@ fn robots() -> Vec<Robot> {
 /// A scene object as the scene file writes it.
 enum Solid {
     Cuboid([f64; 3]),
-    /// Radius and length, along the local z axis (turned by the object's rpy).
+    /// Radius and length, upright.
     Cylinder(f64, f64),
 }
 
@@ -81,7 +83,6 @@ struct Object {
     name: String,
     solid: Solid,
     position: [f64; 3],
-    rpy: [f64; 3],
 }
 
 /// An axis-aligned box between two corners.
@@ -90,18 +91,12 @@ fn cuboid(name: &str, lo: [f64; 3], hi: [f64; 3]) -> Object {
         name: name.to_string(),
         solid: Solid::Cuboid([hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]]),
         position: [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0, (lo[2] + hi[2]) / 2.0],
-        rpy: [0.0; 3],
     }
 }
 
 /// An upright cylinder standing on `z`.
 fn can(name: &str, radius: f64, length: f64, x: f64, y: f64, z: f64) -> Object {
-    Object {
-        name: name.to_string(),
-        solid: Solid::Cylinder(radius, length),
-        position: [x, y, z + length / 2.0],
-        rpy: [0.0; 3],
-    }
+    Object { name: name.to_string(), solid: Solid::Cylinder(radius, length), position: [x, y, z + length / 2.0] }
 }
 
 fn round6(v: f64) -> f64 {
@@ -126,11 +121,7 @@ impl Object {
                 format!("\"shape\": \"cylinder\", \"radius\": {}, \"length\": {}", round6(r), round6(l))
             }
         };
-        let rpy = match self.rpy == [0.0; 3] {
-            true => String::new(),
-            false => format!(", \"rpy\": {}", numbers(&self.rpy)),
-        };
-        format!("{{\"name\": \"{}\", {shape}, \"position\": {}{rpy}}}", self.name, numbers(&self.position))
+        format!("{{\"name\": \"{}\", {shape}, \"position\": {}}}", self.name, numbers(&self.position))
     }
 }
 
@@ -248,10 +239,10 @@ fn shelf(r: &Robot) -> Cell {
     }
     let about = format!(
         "Shelf cell for the {robot} (base frame, metres): the robot stands on a floor (top z = {f}) facing a shelf \
-         unit {depth_:.2} m deep (front x = {x0}, back wall at x = {x1}), {width:.2} m wide, with a bottom board at \
-         z = {zb}, a middle board at z = {zm} and a top board at z = {zt}; two dividers (y = ±{d}) make 3 × 2 \
-         compartments. Cartons, cans, books and bottles stand on the boards, some of them near the compartment \
-         fronts. Goals: the tip {g0:.2} to {g1:.2} m in x inside a compartment, the tool along +x.",
+         unit {depth_:.2} m deep (front x = {x0}, back wall at x = {x1}), {width:.2} m wide, with a bottom board at z \
+         = {zb}, a middle board at z = {zm} and a top board at z = {zt}; two dividers (y = ±{d}) make 3 × 2 \
+         compartments. Cartons, cans, books and bottles stand on the boards, some of them near the compartment fronts. \
+         Goals: the tip {g0:.2} to {g1:.2} m in x inside a compartment, the tool along +x.",
         robot = r.name,
         depth_ = x1 - x0,
         width = 2.0 * (w + t),
@@ -324,10 +315,11 @@ fn bin(r: &Robot) -> Cell {
     ];
     let about = format!(
         "Bin cell for the {robot} (base frame, metres): the robot stands on a floor (top z = {f}); in front of it an \
-         open bin, outside x {bx0} to {bx1}, y {by0} to {by1}, walls {t} m thick and {h} m high (rim z = {top:.2}), split \
-         by a divider at x = {dx} of {dh} m; four parts lie on its floor, a feeder box 0.60 m high stands \
-         beside it (+y), and a camera (0.10 × 0.12 × 0.08) hangs over the divider at z = {c0:.2} to {cam:.2} from a boom \
-         and a gantry behind the bin. Goals: the tip inside the bin, {g0} to {g1} m above its floor, the tool pointing down (-z).",
+         open bin, outside x {bx0} to {bx1}, y {by0} to {by1}, walls {t} m thick and {h} m high (rim z = {top:.2}), \
+         split by a divider at x = {dx} of {dh} m; four parts lie on its floor, a feeder box 0.60 m high stands beside \
+         it (+y), and a camera (0.10 × 0.12 × 0.08) hangs over the divider at z = {c0:.2} to {cam:.2} from a boom and \
+         a gantry behind the bin. Goals: the tip inside the bin, {g0} to {g1} m above its floor, the tool pointing \
+         down (-z).",
         robot = r.name,
         bx0 = bx.0,
         bx1 = bx.1,
@@ -390,11 +382,11 @@ fn cage(r: &Robot) -> Cell {
     }
     let about = format!(
         "Cage cell for the {robot} (base frame, metres): the robot stands on a floor (top z = {f}) inside a cage \
-         {side:.2} m square (posts at x, y = ±{a} and mid-side, 4 cm thick), {height:.2} m high: rails 3 cm thick along \
-         the front and both sides at z = {r0} and {r1}, a roof frame with cross bars at z = {roof}, a solid back \
-         panel at x = -{a}, a pedestal 0.45 m high in the front-right corner, a bench 0.22 m high along the right \
-         side (x ±0.25) and a lamp (r = 0.05) hanging from the roof to z = {lamp} at (-0.15, 0.22). Goals: the tip {n} to {m} m from the \
-         base axis towards one of the four sides, the tool facing that side (±x, ±y).",
+         {side:.2} m square (posts at x, y = ±{a} and mid-side, 4 cm thick), {height:.2} m high: rails 3 cm thick \
+         along the front and both sides at z = {r0} and {r1}, a roof frame with cross bars at z = {roof}, a solid back \
+         panel at x = -{a}, a pedestal 0.45 m high in the front-right corner, a bench 0.22 m high along the right side \
+         (x ±0.25) and a lamp (r = 0.05) hanging from the roof to z = {lamp} at (-0.15, 0.22). Goals: the tip {n} to \
+         {m} m from the base axis towards one of the four sides, the tool facing that side (±x, ±y).",
         robot = r.name,
         side = 2.0 * a,
         height = roof - f,
@@ -440,7 +432,8 @@ fn under_table(r: &Robot) -> Cell {
         "Under-table cell for the {robot} (base frame, metres): the robot stands on a floor (top z = {f}) in front of \
          a table, top x {x0} to {x1}, y ±{w}, {t} m thick with its underside at z = {under}, a {apron} m apron round \
          it and four 5 cm legs; a crate stands under it (x {c0:.2} to 0.95, y -0.40 to -0.05, 0.18 m high), a monitor \
-         and a bottle on it. Goals: the tip under the top, x {g0} to {g1}, y ±0.30, z {z0} to {z1}, the tool along +x.",
+         and a bottle on it. Goals: the tip under the top, x {g0} to {g1}, y ±0.30, z {z0} to {z1}, the tool along \
+         +x.",
         robot = r.name,
         c0 = gx.1 + 0.10,
         g0 = gx.0,
@@ -495,9 +488,9 @@ fn passage(r: &Robot) -> Cell {
     }
     let about = format!(
         "Narrow-passage cell for the {robot} (base frame, metres): the robot stands on a floor (top z = {f}) beside a \
-         wall 0.10 m thick (y {y0} to {y1}, x -0.10 to 0.95, up to z = {top}) with two windows: a low wide slot x \
-         {a0} to {a1}, z {a2} to {a3} and a tall narrow one x {b0} to {b1}, z {b2} to {b3}; a machine stands 0.20 m behind the \
-         wall and a cable duct 8 cm high along its foot. Goals: the tip in a window or up to 3 cm through it, the \
+         wall 0.10 m thick (y {y0} to {y1}, x -0.10 to 0.95, up to z = {top}) with two windows: a low wide slot x {a0} \
+         to {a1}, z {a2} to {a3} and a tall narrow one x {b0} to {b1}, z {b2} to {b3}; a machine stands 0.20 m behind \
+         the wall and a cable duct 8 cm high along its foot. Goals: the tip in a window or up to 3 cm through it, the \
          tool along +y (tilted 8° at most).",
         robot = r.name,
         a0 = ax.0,
@@ -672,10 +665,10 @@ struct Planned {
     tries: u64,
 }
 
-/// Plans `rrtstar` from `start` to `goal` in `worlds.ctx`: independent tries of [`TRY_ITERATIONS`] with seeds 1,
-/// 2, ... until one finds a path, within [`PLAN_TIME`] in all (RRT* finds a path within a few hundred iterations
-/// or commits to a region that does not lead there; `--runs` restarts the same way). Deterministic unless the time
-/// runs out within a try.
+/// Plans `rrtstar` from `start` to `goal` in `worlds.ctx`: up to [`TRIES`] independent tries of [`TRY_ITERATIONS`]
+/// with seeds 1, 2, ... until one finds a path, its first solution within [`PLAN_TIME`] of planning in all (an RRT*
+/// run that has found no path in a few hundred iterations seldom finds one later; `--runs` restarts the same
+/// way). Deterministic unless the machine needs more than that time for the tries.
 fn feasible(
     robot: &Robot,
     worlds: &Worlds,
@@ -693,7 +686,7 @@ fn feasible(
     spec.options.iterations = Some(TRY_ITERATIONS);
     let t0 = Instant::now();
     let mut errors = Vec::new();
-    for seed in 1.. {
+    for seed in 1..=TRIES {
         let spent = t0.elapsed().as_secs_f64();
         if PLAN_TIME - spent < 0.2 {
             break;
@@ -704,6 +697,11 @@ fn feasible(
             Ok(plan) => {
                 let seconds = t0.elapsed().as_secs_f64();
                 let first_solution = spent + plan.first_solution_time_s.unwrap_or(seconds - spent);
+                // The session may overrun a try's time limit for a first solution; this one must count anyway.
+                if first_solution > PLAN_TIME {
+                    errors.push(format!("the first solution came after {first_solution:.2} s"));
+                    break;
+                }
                 return Ok(Planned { seconds, first_solution, tries: seed });
             }
             Err(e) => errors.push(e.to_string()),
@@ -855,8 +853,9 @@ fn main() {
             let _ = writeln!(
                 summary,
                 "{} {}: {} goal poses sampled ({} without a valid IK solution), {} start poses missed, {} dropped \
-                 (rrtstar found no path in {PLAN_TIME} s), {} of {count} straight joint motions blocked, {} solved \
-                 after the first try, first solution after {:.2} s on average, {:.2} s at worst; {:.0} s",
+                 (no rrtstar path in {TRIES} tries within {PLAN_TIME} s), {} of {count} straight joint motions \
+                 blocked, {} solved after the first try, first solution after {:.2} s on average, {:.2} s at worst; \
+                 {:.0} s",
                 robot.name,
                 cell.name,
                 tally.goal_poses,
@@ -881,8 +880,8 @@ fn main() {
              made by `cargo run --release --example make_cells`. Every start and goal configuration is within the \
              limits and collision-free in its scene (self-collision too); goal_position and goal_orientation \
              (quaternion x, y, z, w) are the tip frame's at goal_q; direction is the RM direction, the approach into \
-             the cell's target region. rrtstar planned each from start to goal_position within {PLAN_TIME} s (tries of \
-             {TRY_ITERATIONS} iterations with seeds 1, 2, ...)."
+             the cell's target region. rrtstar planned each from start to goal_position within {PLAN_TIME} s (in one \
+             of {TRIES} tries of {TRY_ITERATIONS} iterations, seeds 1 to {TRIES})."
         )),
         tasks,
     };

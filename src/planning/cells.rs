@@ -1,8 +1,9 @@
 //! The cluttered-cell task set (issue 18 item 5): planning problems in realistic robot cells — a shelf, a bin, a
 //! cage, under a table, a narrow passage — for the UR5 (with a gripper's collision shapes) and the Panda, 20 per
-//! cell type and robot, each with a start and a goal configuration and the goal tip pose. Made and shown
-//! feasible (RRT* from the start to the goal position, orientation free, within 10 s) by `cargo run --release --example make_cells`;
-//! the cells are described in `robots/README.md`. Paths are relative to the repository root.
+//! cell type and robot, each with a start and a goal configuration and the goal tip pose. Made and shown feasible
+//! (RRT* from the start to the goal position, orientation free, within 10 s) by
+//! `cargo run --release --example make_cells`; the cells are described in `robots/README.md`. Paths are relative to
+//! the repository root.
 
 use std::path::Path;
 
