@@ -257,6 +257,11 @@ pub fn plan<'py>(
     let goal = match (&goal_kind, goal_position.is_none()) {
         // A joint goal's position is its forward kinematics.
         (GoalKind::Joints(_), true) => Vector3::zeros(),
+        (GoalKind::Joints(_), false) => {
+            return Err(PyValueError::new_err(
+                "goal_q fixes the goal position (its forward kinematics): give goal_position=None",
+            ))
+        }
         _ => point(goal_position, "goal_position")?,
     };
     let mut spec = PlanSpec::new(robot.urdf.clone(), self::start(robot, start)?, goal, direction);

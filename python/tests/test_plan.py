@@ -265,5 +265,7 @@ def test_bad_goals_are_value_errors(ur5):
         rmplan.plan(ur5, PAPER_START, None, [1, 0, 0], goal_q=[0, -1, 4, 0, 0, 0])
     with pytest.raises(ValueError, match="goal orientation"):
         rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], goal_orientation=[1, 2])
+    with pytest.raises(ValueError, match="goal_position=None"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], goal_q=GOAL_Q)
     with pytest.raises(ValueError, match="needs goal_orientation"):
         rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], orientation_tolerance=0.1)
