@@ -202,6 +202,13 @@ pub fn rotation_angle(target: &Matrix3<f64>, current: &Matrix3<f64>) -> f64 {
     rotation_error(target, current).norm()
 }
 
+/// The rotation of a quaternion given as `[x, y, z, w]` (ROS's and MoveIt's order), normalised; `None` when it has
+/// no length.
+pub fn rotation_from_quaternion([x, y, z, w]: [f64; 4]) -> Option<Matrix3<f64>> {
+    let q = nalgebra::Quaternion::new(w, x, y, z);
+    (q.norm() > 1e-9).then(|| *nalgebra::UnitQuaternion::from_quaternion(q).to_rotation_matrix().matrix())
+}
+
 pub fn rotation_from_rpy(rpy: [f64; 3]) -> Matrix3<f64> {
     *nalgebra::Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]).matrix()
 }

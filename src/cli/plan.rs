@@ -153,12 +153,10 @@ fn spec_from_request(args: &PlanArgs, path: &std::path::Path) -> Result<PlanSpec
             let kind = match &request.orientation_goal {
                 Some(o) => {
                     on_tip(&o.link)?;
-                    let [x, y, z, w] = o.quaternion;
-                    let rotation = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
-                    GoalKind::Pose {
-                        orientation: Some(*rotation.to_rotation_matrix().matrix()),
-                        tolerance: o.tolerance,
-                    }
+                    let orientation = rmplan::spatial::rotation_from_quaternion(o.quaternion).ok_or_else(|| {
+                        Error::Invalid(format!("{file}: the request's goal quaternion has no length"))
+                    })?;
+                    GoalKind::Pose { orientation: Some(orientation), tolerance: o.tolerance }
                 }
                 None => GoalKind::Position,
             };

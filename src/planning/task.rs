@@ -5,7 +5,7 @@
 //! Start configuration (1.383, −0.933, −1.989, −1.790, 1.571, −0.188) rad (tip ≈ (0.149, 0.200, 0.434) m), goal tip
 //! position (0.55, 0.0, 0.234) m, RM along the base x axis, orientation free.
 
-use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Vector3};
 
 use crate::error::{Error, Result};
 
@@ -179,13 +179,9 @@ pub fn parse_orientation(text: &str) -> Result<Option<Matrix3<f64>>> {
         return Err(bad());
     }
     match values.as_slice() {
-        [x, y, z, w] => {
-            let q = nalgebra::Quaternion::new(*w, *x, *y, *z);
-            if !(q.norm() > 1e-9) {
-                return Err(Error::Invalid(format!("goal orientation quaternion '{text}' has no length")));
-            }
-            Ok(Some(*UnitQuaternion::from_quaternion(q).to_rotation_matrix().matrix()))
-        }
+        [x, y, z, w] => crate::spatial::rotation_from_quaternion([*x, *y, *z, *w])
+            .map(Some)
+            .ok_or_else(|| Error::Invalid(format!("goal orientation quaternion '{text}' has no length"))),
         [r, p, y] => Ok(Some(crate::spatial::rotation_from_rpy([*r, *p, *y]))),
         _ => Err(bad()),
     }

@@ -181,7 +181,7 @@ fn cell_cases(args: &BenchArgs) -> Result<Vec<tasks::Case>> {
     let mut per_cell: std::collections::BTreeMap<String, usize> = Default::default();
     let mut cases = Vec::new();
     for task in rmplan::planning::cells::cell_tasks(root)? {
-        let case = tasks::Case::from_cell_task(&task, rmplan::planning::GoalKind::DEFAULT_ORIENTATION_TOLERANCE);
+        let case = tasks::Case::from_cell_task(&task, rmplan::planning::GoalKind::DEFAULT_ORIENTATION_TOLERANCE)?;
         if args.cell.as_ref().is_some_and(|c| !case.group.contains(c.as_str())) {
             continue;
         }

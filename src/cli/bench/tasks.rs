@@ -6,7 +6,7 @@ use std::path::Path;
 
 use std::collections::BTreeMap;
 
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use rmplan::objective::{RmNormalization, RmSense};
 use rmplan::output::Outputs;
 use rmplan::planning::cells::CellTask;
@@ -95,20 +95,21 @@ impl Case {
     }
 
     /// A cell problem: a start configuration and a pose goal (the goal configuration's tip pose).
-    pub fn from_cell_task(task: &CellTask, orientation_tolerance: f64) -> Case {
-        let [x, y, z, w] = task.goal_orientation;
-        let rotation = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)).to_rotation_matrix();
+    pub fn from_cell_task(task: &CellTask, orientation_tolerance: f64) -> Result<Case> {
+        let orientation = rmplan::spatial::rotation_from_quaternion(task.goal_orientation).ok_or_else(|| {
+            rmplan::Error::Invalid(format!("cell task '{}': its goal quaternion has no length", task.name))
+        })?;
         let mut base = PlanSpec::new(
             repo_file(&task.urdf),
             Start::Configuration(task.start.clone()),
             Vector3::from(task.goal_position),
             Vector3::from(task.direction),
         );
-        base.goal_kind = GoalKind::Pose { orientation: Some(*rotation.matrix()), tolerance: orientation_tolerance };
+        base.goal_kind = GoalKind::Pose { orientation: Some(orientation), tolerance: orientation_tolerance };
         base.tip = task.tip.clone();
         base.options.scene = Some(repo_file(&task.scene));
         base.options.collision = task.collision.as_deref().map(repo_file);
-        Case { name: task.name.clone(), group: format!("{} {}", task.robot, task.cell), base }
+        Ok(Case { name: task.name.clone(), group: format!("{} {}", task.robot, task.cell), base })
     }
 }
 
