@@ -103,11 +103,8 @@ impl PlanSpec {
             }
             GoalKind::Joints(q) => {
                 ctx.model.check_configuration(q).map_err(|e| Error::Invalid(format!("goal configuration: {e}")))?;
-                if !ctx.model.within_limits(q) {
-                    return Err(Error::Invalid("goal configuration is outside the joint limits".into()));
-                }
-                if let Some(obstacle) = ctx.world.contact(q)? {
-                    return Err(Error::Invalid(format!("goal configuration collides with {obstacle}")));
+                if let Some(why) = start::refusal(ctx, q)? {
+                    return Err(Error::Invalid(format!("goal configuration {why}")));
                 }
             }
         }

@@ -110,8 +110,8 @@ pub fn start_candidates(
     search
 }
 
-/// Why a candidate cannot be a start, `None` where it can.
-fn refusal(ctx: &Context, q: &[f64]) -> Result<Option<String>> {
+/// Why a configuration cannot be a start (or a joint goal), `None` where it can.
+pub(crate) fn refusal(ctx: &Context, q: &[f64]) -> Result<Option<String>> {
     if !ctx.model.within_limits(q) {
         return Ok(Some("is outside the joint limits".into()));
     }
