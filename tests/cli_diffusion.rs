@@ -69,9 +69,22 @@ fn train_smoke_run_writes_model_log_and_curve_and_refuses_bad_input() {
     assert!(csv.starts_with("step,loss,seconds\n") && csv.lines().count() == 2, "{csv}");
     assert!(std::fs::metadata(dir.join("m.loss.png")).unwrap().len() > 1000);
     assert!(!dir.join("m.checkpoint.dm").exists());
-    // Resumed training continues the step count.
+    // Resumed training continues the step count. A checkpoint this run did not write is left alone.
+    std::fs::write(dir.join("r.checkpoint.dm"), "someone else's").unwrap();
     let resumed = dir.join("r.dm").display().to_string();
     ok(&["train", "--data", &data, "--out", &resumed, "--steps", "2", "--batch", "4", "--resume", &model]);
+    assert_eq!(std::fs::read_to_string(dir.join("r.checkpoint.dm")).unwrap(), "someone else's");
+    // A model whose header is corrupt (issue 19 class 1): refused in one line, not a panic.
+    let bytes = std::fs::read(&model).unwrap();
+    let text = String::from_utf8_lossy(&bytes);
+    let groups = text.find("\"groups\":").expect("a groups field");
+    let mut corrupt = bytes.clone();
+    let digits = text[groups + 9..].find(|c: char| !c.is_ascii_digit()).unwrap();
+    corrupt.splice(groups + 9..groups + 9 + digits, std::iter::repeat_n(b'0', digits));
+    let corrupt_model = dir.join("groups0.dm");
+    std::fs::write(&corrupt_model, &corrupt).unwrap();
+    let resume = corrupt_model.display().to_string();
+    assert_error(&["train", "--data", &data, "--out", &resumed, "--steps", "2", "--resume", &resume], "0 groups");
 
     assert_error(&["train", "--data", &data, "--out", &model, "--steps", "0"], "--steps");
     assert_error(&["train", "--data", &data, "--out", &model, "--batch", "0"], "--batch");

@@ -431,3 +431,86 @@ fn dataset_obstacles_without_a_scene_are_refused() {
     assert_error(&args, "there is no scene");
     assert!(!Path::new(&out).exists());
 }
+
+#[test]
+fn corrupt_models_are_refused_in_one_line() {
+    // Issue 19 class 1: a header that would divide by zero, overflow a shape or allocate terabytes.
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let dir = scratch("models");
+    let bytes = std::fs::read(repo("robots/ur5_diffusion.dm")).unwrap();
+    let magic = rmplan::diffusion::model::MAGIC.len();
+    let len = u64::from_le_bytes(bytes[magic..magic + 8].try_into().unwrap()) as usize;
+    let header: Value = serde_json::from_slice(&bytes[magic + 8..magic + 8 + len]).unwrap();
+    let out = dir.join("p.json");
+    let o = out.to_str().unwrap();
+    for (pointer, value, needle) in [
+        ("/network/groups", Value::from(0), "0 groups"),
+        ("/network/dim", Value::from(1u64 << 40), "dim"),
+        ("/network/kernel", Value::from(1_000_000_001u64), "kernel"),
+        ("/horizon", Value::from(1u64 << 40), "inconsistent"),
+    ] {
+        let mut edited = header.clone();
+        *edited.pointer_mut(pointer).unwrap() = value;
+        let text = serde_json::to_vec(&edited).unwrap();
+        let mut file = bytes[..magic].to_vec();
+        file.extend((text.len() as u64).to_le_bytes());
+        file.extend(text);
+        file.extend(&bytes[magic + 8 + len..]);
+        let model = dir.join("corrupt.dm");
+        std::fs::write(&model, file).unwrap();
+        let m = model.to_str().unwrap();
+        for planner in ["dm", "dm-rm", "hybrid"] {
+            let args = common::paper_task(&ur5, &scene, o, &["--planner", planner, "--model", m]);
+            assert_error(&args, needle);
+        }
+    }
+    assert!(!out.exists());
+}
+
+#[test]
+fn one_file_under_two_names_and_failed_reports_touch_nothing() {
+    // Issue 19 class 3.
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let dir = scratch("clobber");
+    std::fs::create_dir_all(dir.join("d")).unwrap();
+    let plan = dir.join("d/p.json");
+    std::fs::write(&plan, "old").unwrap();
+    let other_spelling = dir.join("d/../d/p.json");
+    let args = common::paper_task(
+        &ur5,
+        &scene,
+        plan.to_str().unwrap(),
+        &["--planner", "dm", "--batch", "4", "--samples-out", other_spelling.to_str().unwrap()],
+    );
+    assert_error(&args, "same file");
+    assert_eq!(std::fs::read_to_string(&plan).unwrap(), "old");
+    // A report directory is not made for a report that fails (here: its robot has no such scene file).
+    let report = dir.join("iso-report");
+    let missing_scene = dir.join("missing.json");
+    let args = ["bench", "iso", "--runs", "1", "--scene", missing_scene.to_str().unwrap()];
+    assert_error(&[&args[..], &["--out", report.to_str().unwrap()]].concat(), "missing.json");
+    assert!(!report.exists(), "bench iso made its directory before failing");
+    let args = ["bench", "paper", "--runs", "1", "--scene", missing_scene.to_str().unwrap()];
+    assert_error(&[&args[..], &["--out", report.to_str().unwrap()]].concat(), "missing.json");
+    assert!(!report.exists(), "bench paper made its directory before failing");
+}
+
+#[test]
+fn trajectories_with_time_steps_too_small_for_a_speed_are_refused() {
+    // Issue 19 class 5: a time step of 1e-300 s made speeds infinite and the contact direction NaN.
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let dir = scratch("tiny-steps");
+    let plan = dir.join("p.json");
+    let ok = rmplan(&common::paper_task(&ur5, &scene, plan.to_str().unwrap(), &["--planner", "clik-rm"]));
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    let mut value: Value = serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    let n = value["times"].as_array().unwrap().len();
+    for step in [1e-300, 1e-12, 1e-7] {
+        value["times"] = (0..n).map(|k| k as f64 * step).collect::<Vec<_>>().into();
+        let path = dir.join("tiny.json");
+        std::fs::write(&path, value.to_string()).unwrap();
+        let args = ["iso15066", "--robot", &ur5, "--trajectory", path.to_str().unwrap(), "--region", "face"];
+        assert_error(&args, "time steps below");
+        assert_error(&[&args[..], &["--json"]].concat(), "time steps below");
+    }
+}

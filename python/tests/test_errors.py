@@ -1,6 +1,8 @@
 """Every bad input raises a Python exception that says what is wrong — never a crash — including errors raised
 inside OMPL's callbacks."""
 
+import json
+
 import numpy as np
 import ompl.base as ob
 import pytest
@@ -84,6 +86,20 @@ def test_bad_scene_and_model_files(ur5, tmp_path):
     not_a_model.write_bytes(b"not a diffusion model")
     with pytest.raises(ValueError, match="model.dm"):
         rmplan.plan(ur5, PAPER_START, PAPER_GOAL, X, planner="dm", model=not_a_model)
+    # A real model whose header is corrupt (issue 19 class 1): zero groups would divide by zero, a dimension of
+    # 2^40 overflow burn's shapes.
+    data = (ROOT / "robots" / "ur5_diffusion.dm").read_bytes()
+    magic = len(b"RMPLAN-DM1\n")
+    length = int.from_bytes(data[magic : magic + 8], "little")
+    header = json.loads(data[magic + 8 : magic + 8 + length])
+    for field, value, message in [("groups", 0, "0 groups"), ("dim", 1 << 40, "dim")]:
+        edited = json.loads(json.dumps(header))
+        edited["network"][field] = value
+        text = json.dumps(edited).encode()
+        corrupt = tmp_path / f"{field}.dm"
+        corrupt.write_bytes(data[:magic] + len(text).to_bytes(8, "little") + text + data[magic + 8 + length :])
+        with pytest.raises(ValueError, match=message):
+            rmplan.plan(ur5, PAPER_START, PAPER_GOAL, X, planner="dm", model=corrupt)
     not_a_trajectory = tmp_path / "seed.json"
     not_a_trajectory.write_text("[1, 2, 3]")
     with pytest.raises(ValueError, match="not a trajectory"):

@@ -55,6 +55,10 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     outputs.declare(&args.out, "dm")?;
     outputs.declare(&log, "csv")?;
     outputs.declare(&plot, "png")?;
+    if args.checkpoint_every > 0 {
+        // Declared here so that no other output is the checkpoint; written (and committed) on its own below.
+        outputs.declare(&checkpoint, "dm")?;
+    }
     let settings = TrainSettings {
         steps: args.steps,
         batch: args.batch,
@@ -80,6 +84,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let mut csv = String::from("step,loss,seconds\n");
     let mut curve: Vec<(f64, f64)> = Vec::new();
     let (mut window, mut window_len) = (0.0, 0u64);
+    let mut wrote_checkpoint = false;
     let result = training::train(model, &data, &settings, &device, &mut |r| {
         window += r.loss;
         window_len += 1;
@@ -96,6 +101,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             out.declare(&checkpoint, "dm")?;
             out.stage(&checkpoint, &r.snapshot().to_bytes()?)?;
             out.commit()?;
+            wrote_checkpoint = true;
         }
         Ok(())
     });
@@ -109,8 +115,10 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         plot_lines(p, "Training loss (mean of 10 steps)", ("step", "loss"), &[Curve { label: "loss", points: &curve }])
     })?;
     outputs.commit()?;
-    // The checkpoint is superseded by the model.
-    let _ = std::fs::remove_file(&checkpoint);
+    // This run's checkpoint is superseded by the model; one it did not write is not its to delete.
+    if wrote_checkpoint {
+        let _ = std::fs::remove_file(&checkpoint);
+    }
     let mut stdout = std::io::stdout();
     writeln!(
         stdout,

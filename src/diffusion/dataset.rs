@@ -171,7 +171,7 @@ impl TrajectoryDataset {
         })
     }
 
-    fn from_bytes(bytes: &[u8]) -> std::result::Result<TrajectoryDataset, String> {
+    pub fn from_bytes(bytes: &[u8]) -> std::result::Result<TrajectoryDataset, String> {
         let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| e.to_string())?;
         let meta = header.metadata().clone().ok_or("no metadata")?;
         let get = |key: &str| meta.get(key).cloned().ok_or(format!("no '{key}' in the metadata"));

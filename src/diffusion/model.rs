@@ -13,7 +13,7 @@ use burn::store::ModuleRecord;
 use burn::tensor::{Bytes, Device};
 use serde::{Deserialize, Serialize};
 
-use crate::diffusion::dataset::TrajectoryDataset;
+use crate::diffusion::dataset::{TrajectoryDataset, MAX_HORIZON};
 use crate::diffusion::network::{TemporalUNet, UNetConfig};
 use crate::diffusion::schedule::NoiseSchedule;
 use crate::error::{Error, Result};
@@ -202,11 +202,19 @@ impl DiffusionModel {
         let n = info.joint_names.len();
         let consistent = info.network.dof == n
             && info.normalization.is_consistent(n)
-            && info.horizon >= 2
+            && (2..=MAX_HORIZON).contains(&info.horizon)
             && info.horizon % info.network.horizon_divisor() == 0
             && (1..=1000).contains(&info.diffusion_steps);
         if !consistent {
             return Err("the header's joint count, normalisation, horizon or step count are inconsistent".into());
+        }
+        // Sizes against the weights before anything is allocated: four bytes per value at least.
+        let values = info.network.parameter_count();
+        if weights.len() / 4 < values {
+            return Err(format!(
+                "the header's network has {values} values, the weights hold at most {}",
+                weights.len() / 4
+            ));
         }
         let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(weights.to_vec()))
             .map_err(|e| format!("bad weights: {e}"))?;
@@ -215,6 +223,11 @@ impl DiffusionModel {
             .init(0, device)
             .try_load_record(record)
             .map_err(|e| format!("the weights do not fit the network: {e}"))?;
+        let mut finite = FiniteCheck(true);
+        network.visit(&mut finite);
+        if !finite.0 {
+            return Err("the weights have NaN or infinite values".into());
+        }
         Ok(DiffusionModel { schedule: NoiseSchedule::cosine(info.diffusion_steps), network, info })
     }
 
@@ -229,6 +242,18 @@ impl DiffusionModel {
             )));
         }
         Ok(())
+    }
+}
+
+/// Whether every parameter is finite (a NaN weight would make every sample NaN, reported far from its cause).
+struct FiniteCheck(bool);
+
+impl burn::module::ModuleVisitor for FiniteCheck {
+    fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<burn::tensor::Tensor<D>>) {
+        if self.0 {
+            let values = param.val().into_data();
+            self.0 = values.iter::<f32>().all(f32::is_finite);
+        }
     }
 }
 
@@ -278,6 +303,37 @@ mod tests {
         swapped.extend((header.len() as u64).to_le_bytes());
         swapped.extend(&header);
         swapped.extend(&bytes[weights_at..]);
-        assert!(DiffusionModel::from_bytes(&swapped, &device).unwrap_err().contains("do not fit"));
+        let error = DiffusionModel::from_bytes(&swapped, &device).unwrap_err();
+        assert!(error.contains("the weights hold at most"), "{error}");
+        // Fewer values than the weights: the sizes pass, the record does not fit.
+        other.network.dim = 4;
+        let header = serde_json::to_vec(&other).unwrap();
+        let mut swapped = MAGIC.to_vec();
+        swapped.extend((header.len() as u64).to_le_bytes());
+        swapped.extend(&header);
+        swapped.extend(&bytes[weights_at..]);
+        let error = DiffusionModel::from_bytes(&swapped, &device).unwrap_err();
+        assert!(error.contains("do not fit"), "{error}");
+    }
+
+    /// Turns every weight into NaN.
+    struct Poison;
+
+    impl burn::module::ModuleMapper for Poison {
+        fn map_float<const D: usize>(
+            &mut self,
+            param: burn::module::Param<burn::tensor::Tensor<D>>,
+        ) -> burn::module::Param<burn::tensor::Tensor<D>> {
+            param.map(|t| t.mul_scalar(f32::NAN))
+        }
+    }
+
+    #[test]
+    fn nan_weights_are_refused_on_load() {
+        let device = Device::flex();
+        let mut model = DiffusionModel::new(&tiny_data(4, 16, 3), tiny_network(3), 0, &device).unwrap();
+        model.network = model.network.map(&mut Poison);
+        let error = DiffusionModel::from_bytes(&model.to_bytes().unwrap(), &device).unwrap_err();
+        assert!(error.contains("NaN"), "{error}");
     }
 }

@@ -26,6 +26,14 @@ pub struct UNetConfig {
     pub groups: usize,
 }
 
+/// Bounds on a network's shape, far above any model trained here and low enough that a config within them cannot
+/// overflow a size or allocate more than a few gigabytes.
+pub const MAX_DOF: usize = 64;
+pub const MAX_DIM: usize = 1024;
+pub const MAX_LEVELS: usize = 8;
+pub const MAX_KERNEL: usize = 63;
+pub const MAX_CHANNELS: usize = 8192;
+
 impl UNetConfig {
     /// ~1 M parameters: trains in about an hour on two CPU cores (BENCHMARKS.md).
     pub fn standard(dof: usize) -> UNetConfig {
@@ -37,14 +45,63 @@ impl UNetConfig {
         1 << (self.multipliers.len() - 1)
     }
 
+    /// Checks every field before anything is allocated: a model file's header is untrusted input (a zero group
+    /// count divides by zero, a dimension of 2⁴⁰ overflows burn's shapes, a kernel of 10⁹ allocates terabytes).
     pub fn validate(&self) -> Result<(), String> {
-        if self.dof == 0 || self.dim == 0 || self.multipliers.len() < 2 || self.kernel % 2 == 0 {
-            return Err("network: dof, dim > 0, two levels or more and an odd kernel".into());
+        if !(1..=MAX_DOF).contains(&self.dof) {
+            return Err(format!("network: {} joints, expected 1..{MAX_DOF}", self.dof));
         }
-        if self.multipliers.iter().any(|&m| m == 0 || (self.dim * m) % self.groups != 0) {
-            return Err(format!("network: channel counts must be multiples of {} groups", self.groups));
+        if !(2..=MAX_DIM).contains(&self.dim) || self.dim % 2 != 0 {
+            return Err(format!("network: dim {} must be even, in 2..{MAX_DIM}", self.dim));
+        }
+        if !(2..=MAX_LEVELS).contains(&self.multipliers.len()) {
+            return Err(format!("network: {} levels, expected 2..{MAX_LEVELS}", self.multipliers.len()));
+        }
+        if self.kernel % 2 == 0 || self.kernel > MAX_KERNEL {
+            return Err(format!("network: kernel {} must be odd, at most {MAX_KERNEL}", self.kernel));
+        }
+        if self.groups == 0 {
+            return Err("network: 0 groups".into());
+        }
+        for &m in &self.multipliers {
+            if m == 0 || self.dim.checked_mul(m).is_none_or(|c| c > MAX_CHANNELS) {
+                return Err(format!("network: level multiplier {m} (channels 1..{MAX_CHANNELS})"));
+            }
+            if (self.dim * m) % self.groups != 0 {
+                return Err(format!("network: channel counts must be multiples of {} groups", self.groups));
+            }
         }
         Ok(())
+    }
+
+    /// The number of trainable values of [`TemporalUNet`] for a config that [`UNetConfig::validate`] accepts,
+    /// computed without building it (a model file's weights must hold at least this many).
+    pub fn parameter_count(&self) -> usize {
+        let conv = |cin: usize, cout: usize, k: usize| cin * cout * k + cout;
+        let linear = |cin: usize, cout: usize| cin * cout + cout;
+        let block = |cin: usize, cout: usize| conv(cin, cout, self.kernel) + 2 * cout;
+        let residual = |cin: usize, cout: usize| {
+            block(cin, cout)
+                + block(cout, cout)
+                + linear(self.dim, cout)
+                + if cin != cout { conv(cin, cout, 1) } else { 0 }
+        };
+        let mut channels = vec![2 * self.dof];
+        channels.extend(self.multipliers.iter().map(|m| self.dim * m));
+        let levels = channels.len() - 1;
+        let mut count = linear(self.dim, 4 * self.dim) + linear(4 * self.dim, self.dim);
+        for (k, pair) in channels.windows(2).enumerate() {
+            let (cin, cout) = (pair[0], pair[1]);
+            count += residual(cin, cout) + residual(cout, cout);
+            if k + 1 < levels {
+                count += conv(cout, cout, 3);
+            }
+            if k > 0 {
+                count += residual(2 * cout, cin) + residual(cin, cin) + conv(cin, cin, 4);
+            }
+        }
+        let deepest = channels[levels];
+        count + 2 * residual(deepest, deepest) + block(self.dim, self.dim) + conv(self.dim, self.dof, 1)
     }
 
     /// The network with weights drawn from the backend's generator seeded with `seed`. The generator is
@@ -266,10 +323,36 @@ mod tests {
         assert_eq!(y.dims(), [3, 48, 6]);
         let params = net.num_params();
         assert!((700_000..1_500_000).contains(&params), "{params} parameters");
+        assert_eq!(UNetConfig::standard(6).parameter_count(), params);
         // Another joint count and horizon.
         let net7 = UNetConfig::standard(7).init(0, &device);
         let start = Tensor::<2>::zeros([2, 7], &device);
         assert_eq!(net7.forward(Tensor::<3>::zeros([2, 16, 7], &device), start, &[3, 4]).dims(), [2, 16, 7]);
+    }
+
+    #[test]
+    fn parameter_count_matches_the_built_network_and_bad_configs_are_refused() {
+        let device = Device::flex();
+        for config in [
+            UNetConfig { dof: 7, dim: 8, multipliers: vec![1, 2], kernel: 3, groups: 4 },
+            UNetConfig { dof: 2, dim: 4, multipliers: vec![2, 1, 3], kernel: 1, groups: 2 },
+        ] {
+            config.validate().unwrap();
+            assert_eq!(config.parameter_count(), config.init(0, &device).num_params(), "{config:?}");
+        }
+        let good = UNetConfig::standard(6);
+        let bad = [
+            UNetConfig { groups: 0, ..good.clone() },
+            UNetConfig { dim: 1 << 40, ..good.clone() },
+            UNetConfig { dim: 31, groups: 1, ..good.clone() },
+            UNetConfig { kernel: 1_000_000_001, ..good.clone() },
+            UNetConfig { dof: 0, ..good.clone() },
+            UNetConfig { multipliers: vec![1, usize::MAX], ..good.clone() },
+            UNetConfig { multipliers: vec![1; 100], ..good.clone() },
+        ];
+        for config in bad {
+            assert!(config.validate().is_err(), "{config:?}");
+        }
     }
 
     #[test]

@@ -33,6 +33,16 @@ pub fn stats(values: &[f64]) -> Stats {
     }
 }
 
+/// "mean unit (max)" of `values` with `digits` decimals, or "—" when there are none (a measure that no plan has,
+/// such as the first-solution time of plans that took the line seed): a table never prints NaN or −inf.
+pub fn mean_and_max(values: &[f64], digits: usize, unit: &str) -> String {
+    if values.is_empty() {
+        return "—".into();
+    }
+    let s = stats(values);
+    format!("{:.digits$}{unit} ({:.digits$})", s.mean, s.max)
+}
+
 /// A task that a benchmark plans many times: robot, scene, start, goal, RM sense, budget and payload.
 #[derive(Clone, Debug)]
 pub struct SceneTask {
@@ -92,12 +102,6 @@ pub fn repo_file(path: &str) -> PathBuf {
     } else {
         Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
     }
-}
-
-/// The directory a report writes into, created if missing.
-pub fn create_out_dir(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| Error::Io { path: dir.to_path_buf(), reason: format!("cannot create the directory: {e}") })
 }
 
 /// A progress bar over `plans` plans, its message padded to `message_width` characters.

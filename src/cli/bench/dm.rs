@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use rmplan::output::Outputs;
+use rmplan::planning::planner::diffusion::DiffusionReport;
 use rmplan::planning::{plan, Plan, Planner};
 use rmplan::Result;
 use serde_json::json;
@@ -53,17 +54,19 @@ fn report_planner(runs: &Runs<Planner, Plan>, report: &mut serde_json::Map<Strin
     });
     let waypoint = pick(&|p| p.mean_rm);
     let goal = pick(&|p| p.goal_error_m);
-    let before = pick(&|p| p.diffusion.as_ref().map_or(f64::NAN, |d| d.goal_error_before_correction_m));
+    // The diffusion measures exist for the diffusion planners' plans only.
+    let diffusion: Vec<&DiffusionReport> = plans.iter().filter_map(|p| p.diffusion.as_ref()).collect();
+    let before: Vec<f64> = diffusion.iter().map(|d| d.goal_error_before_correction_m).collect();
     let jerk = pick(&|p| p.summed_squared_jerk);
     let time = pick(&|p| p.diffusion.as_ref().map_or(p.planning_time_s, |d| d.batch_time_s));
-    let sample_rm = pick(&|p| p.diffusion.as_ref().map_or(f64::NAN, |d| d.sample_cumulative_rm));
+    let sample_rm: Vec<f64> = diffusion.iter().map(|d| d.sample_cumulative_rm).collect();
     let free = pick(&|p| p.diffusion.as_ref().map_or(1.0, |d| 1.0 - d.rejected_collision as f64 / d.batch as f64));
     let duration = pick(&|p| p.duration_s);
     let optimal = pick(&|p| p.time_optimal_duration_s());
     let (c, j, t) = (stats(&cumulative), stats(&jerk), stats(&time));
     let max_goal = goal.iter().copied().fold(0.0, f64::max);
     println!(
-        "| {} | {:.2} ± {:.2} ({:.2}, {:.2}) | {:.3} | {:.3} | {:.3} | {:.2} mm ({:.1} mm) | {:.1} ({:.1}) | {:.1}% | {:.3} s ({:.3}) | {:.2} | {:.2} |",
+        "| {} | {:.2} ± {:.2} ({:.2}, {:.2}) | {:.3} | {:.3} | {:.3} | {:.2} mm ({}) | {:.1} ({:.1}) | {:.1}% | {:.3} s ({:.3}) | {:.2} | {:.2} |",
         planner.name(),
         c.mean,
         c.std,
@@ -73,7 +76,7 @@ fn report_planner(runs: &Runs<Planner, Plan>, report: &mut serde_json::Map<Strin
         stats(&last5).mean,
         stats(&others).mean,
         max_goal * 1000.0,
-        if before[0].is_nan() { f64::NAN } else { stats(&before).mean * 1000.0 },
+        if before.is_empty() { "—".to_string() } else { format!("{:.1} mm", stats(&before).mean * 1000.0) },
         j.mean,
         j.max,
         100.0 * stats(&free).mean,
@@ -82,7 +85,7 @@ fn report_planner(runs: &Runs<Planner, Plan>, report: &mut serde_json::Map<Strin
         stats(&duration).mean,
         stats(&optimal).mean
     );
-    if !sample_rm[0].is_nan() {
+    if !sample_rm.is_empty() {
         println!(
             "  {}: the chosen samples' own cumulative RM (48 waypoints, before smoothing and timing): {:.2} ± {:.2}",
             planner.name(),
@@ -90,11 +93,12 @@ fn report_planner(runs: &Runs<Planner, Plan>, report: &mut serde_json::Map<Strin
             stats(&sample_rm).std
         );
     }
-    report.insert(
-        planner.name().into(),
-        json!({"cumulative_rm": cumulative, "last_five_mean_rm": last5, "goal_error_m": goal,
-               "goal_error_before_correction_m": before, "summed_squared_jerk": jerk,
-               "time_s": time, "collision_free_fraction": free, "sample_cumulative_rm": sample_rm,
-               "duration_s": duration, "time_optimal_duration_s": optimal}),
-    );
+    let mut entry = json!({"cumulative_rm": cumulative, "last_five_mean_rm": last5, "goal_error_m": goal,
+                           "summed_squared_jerk": jerk, "time_s": time, "collision_free_fraction": free,
+                           "duration_s": duration, "time_optimal_duration_s": optimal});
+    if !diffusion.is_empty() {
+        entry["goal_error_before_correction_m"] = json!(before);
+        entry["sample_cumulative_rm"] = json!(sample_rm);
+    }
+    report.insert(planner.name().into(), entry);
 }

@@ -17,7 +17,7 @@ use rmplan::planning::{plan_in, speed_limited, Context, Planner};
 use rmplan::{Error, Payload, Result};
 use serde_json::json;
 
-use super::common::{create_out_dir, machine, progress_bar, stage_json, stats, SceneTask};
+use super::common::{machine, progress_bar, stage_json, stats, SceneTask};
 use super::experiment::{Experiment, Outcome, Runs};
 
 #[derive(Args, Debug)]
@@ -69,8 +69,8 @@ pub fn run(args: &IsoBenchArgs) -> Result<()> {
     }
     let payloads =
         args.payloads.0.iter().map(|&m| Payload::point_mass(m, Vector3::zeros())).collect::<Result<Vec<_>>>()?;
-    create_out_dir(&args.out)?;
     let mut outputs = Outputs::new();
+    outputs.declare_directory(&args.out)?;
     for (file, ext) in [("iso.md", "md"), ("iso.json", "json"), ("speed.png", "png")] {
         outputs.declare(&args.out.join(file), ext)?;
     }

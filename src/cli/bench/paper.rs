@@ -23,7 +23,7 @@ use rmplan::planning::{plan, plan_in, refine_plan, Context, ObjectiveKind, Plan,
 use rmplan::{Error, Result};
 use serde_json::json;
 
-use super::common::{create_out_dir, machine, progress_bar, stage_json, stats, SceneTask, Stats};
+use super::common::{machine, mean_and_max, progress_bar, stage_json, stats, SceneTask, Stats};
 use super::experiment::{Experiment, Outcome, Runs};
 
 #[derive(Args, Debug)]
@@ -150,6 +150,7 @@ struct Row {
 pub fn run(args: &PaperArgs) -> Result<()> {
     check_paper_args(args)?;
     let mut outputs = Outputs::new();
+    outputs.declare_directory(&args.out)?;
     for f in FILES {
         let path = args.out.join(f);
         outputs.declare(&path, path.extension().and_then(|e| e.to_str()).unwrap_or(""))?;
@@ -175,7 +176,7 @@ fn check_paper_args(args: &PaperArgs) -> Result<()> {
     if !args.scene.is_file() {
         return Err(Error::Io { path: args.scene.clone(), reason: "no such file".into() });
     }
-    create_out_dir(&args.out)
+    Ok(())
 }
 
 /// Every method on every task for seeds 1..=`runs`, as table rows in the order of the tasks and their methods.
@@ -554,21 +555,33 @@ fn report_planner(runs: &Runs<Planner, Plan>, report: &mut serde_json::Map<Strin
     let waypoint_rm: Vec<f64> = plans.iter().flat_map(|p| p.rm.iter().copied()).collect();
     let goal = pick(&|p| p.goal_error_m);
     let time = pick(&|p| p.planning_time_s);
-    let first = pick(&|p| p.first_solution_time_s.unwrap_or(f64::NAN));
+    // Only plans whose RRT* found a solution itself have a first-solution time.
+    let first: Vec<f64> = plans.iter().filter_map(|p| p.first_solution_time_s).collect();
     let iterations = pick(&|p| p.iterations as f64);
-    let (c, w, t, f, it) = (stats(&cumulative), stats(&waypoint_rm), stats(&time), stats(&first), stats(&iterations));
+    let (c, w, it) = (stats(&cumulative), stats(&waypoint_rm), stats(&iterations));
     let max_goal = goal.iter().copied().fold(0.0, f64::max);
     println!(
-        "| {} | {:.3} ± {:.3} ({:.3}, {:.3}) | {:.2} ± {:.2} ({:.2}, {:.2}) | {:.2} mm | {:.3} s ({:.3}) | {:.3} s ({:.3}) | {:.0} |",
-        planner.name(), w.mean, w.std, w.min, w.max, c.mean, c.std, c.min, c.max, max_goal * 1000.0,
-        t.mean, t.max, f.mean, f.max, it.mean
+        "| {} | {:.3} ± {:.3} ({:.3}, {:.3}) | {:.2} ± {:.2} ({:.2}, {:.2}) | {:.2} mm | {} | {} | {:.0} |",
+        planner.name(),
+        w.mean,
+        w.std,
+        w.min,
+        w.max,
+        c.mean,
+        c.std,
+        c.min,
+        c.max,
+        max_goal * 1000.0,
+        mean_and_max(&time, 3, " s"),
+        mean_and_max(&first, 3, " s"),
+        it.mean
     );
-    report.insert(
-        planner.name().into(),
-        json!({"cumulative_rm": cumulative, "goal_error_m": goal, "planning_time_s": time,
-               "first_solution_time_s": first, "iterations": iterations,
-               "waypoint_rm_mean": w.mean, "waypoint_rm_std": w.std}),
-    );
+    let mut entry = json!({"cumulative_rm": cumulative, "goal_error_m": goal, "planning_time_s": time,
+                           "iterations": iterations, "waypoint_rm_mean": w.mean, "waypoint_rm_std": w.std});
+    if !first.is_empty() {
+        entry["first_solution_time_s"] = json!(first);
+    }
+    report.insert(planner.name().into(), entry);
 }
 
 /// Both planners' seed-1 plans in one figure, like the paper's Fig. 3.
@@ -601,6 +614,7 @@ fn objective_cost(table: &SeedTable, report: &mut serde_json::Map<String, serde_
             let per_iteration: Vec<f64> = runs.results().copied().collect();
             let s = stats(&per_iteration);
             println!("| {name} | {:.1} ({:.1}, {:.1}) |", s.mean, s.min, s.max);
+            debug_assert!(per_iteration.iter().all(|v| v.is_finite()));
             report.insert(format!("us_per_iteration_{name}"), json!(per_iteration));
         })
         .run(|&(_, objective), seed| {
@@ -608,6 +622,11 @@ fn objective_cost(table: &SeedTable, report: &mut serde_json::Map<String, serde_
             spec.options.objective = objective;
             spec.options.iterations = Some(table.objective_iterations);
             let p = plan(&spec)?;
+            if p.iterations == 0 {
+                return Err(Error::Invalid(format!(
+                    "seed {seed}: RRT* ran no iteration, nothing to time per iteration"
+                )));
+            }
             Ok(Ok(1e6 * p.planning_time_s / p.iterations as f64))
         })?;
     Ok(())

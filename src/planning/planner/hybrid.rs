@@ -22,8 +22,12 @@ use crate::trajectory::JointTrajectory;
 pub struct HybridReport {
     /// Cumulative RM of each seed (the DM-RM samples, best first).
     pub seed_cumulative_rm: Vec<f64>,
-    /// RRT*-RM's cost of each seed path (null where a seed did not reach the goal region in its tree).
-    pub seed_path_costs: Vec<Option<f64>>,
+    /// RRT*-RM's cost of each seed path that reached the goal region in its tree, in the seeds' order.
+    pub seed_path_costs: Vec<f64>,
+    /// The seeds (indices into `seed_cumulative_rm`, then the user's seed paths) that did not reach the goal
+    /// region in the tree, so have no cost; absent when every seed did.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub seeds_off_goal: Vec<usize>,
     /// RRT*-RM's cost of its path (never above the cheapest seed's).
     pub rrt_path_cost: f64,
     /// Cumulative RM after smoothing, timing and refinement: of RRT*'s path, and of the best seed on its own
@@ -80,7 +84,8 @@ pub fn solve(
     let mut report = found.report;
     report.hybrid = Some(HybridReport {
         seed_cumulative_rm: samples.iter().map(|s| s.cumulative_rm).collect(),
-        seed_path_costs: found.seed_costs.iter().map(|c| c.is_finite().then_some(*c)).collect(),
+        seed_path_costs: found.seed_costs.iter().copied().filter(|c| c.is_finite()).collect(),
+        seeds_off_goal: (0..found.seed_costs.len()).filter(|&k| !found.seed_costs[k].is_finite()).collect(),
         rrt_path_cost: found.path_cost,
         rrt_cumulative_rm: None,
         best_seed_cumulative_rm: None,

@@ -310,6 +310,10 @@ fn resample_with_speeds(
     Ok((trajectory, profile))
 }
 
+/// The smallest time step between a checked trajectory's waypoints (s): finer steps make finite differences of the
+/// tip positions meaningless (or infinite).
+pub const MIN_TIME_STEP: f64 = 1e-6;
+
 /// One waypoint of a trajectory against the permissible speed.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct WaypointSpeed {
@@ -344,6 +348,14 @@ pub fn check_trajectory(
             k + 1
         )));
     }
+    if let Some(k) = times.windows(2).position(|w| w[1] - w[0] < MIN_TIME_STEP) {
+        return Err(Error::Invalid(format!(
+            "waypoints {k} and {} are {:e} s apart: time steps below {MIN_TIME_STEP:e} s (a thousandth of a 1 kHz \
+             controller's period) are not a trajectory a robot runs",
+            k + 1,
+            times[k + 1] - times[k]
+        )));
+    }
     let mut ws = Workspace::new(model);
     let tip = model.tip_point();
     let mut tips = Vec::with_capacity(positions.len());
@@ -365,6 +377,11 @@ pub fn check_trajectory(
                 (speed, if speed > 1e-12 { velocity / speed } else { Vector3::x() })
             }
         };
+        if !speed.is_finite() {
+            return Err(Error::Invalid(format!(
+                "the tip speed at waypoint {k} is not finite (positions too far apart)"
+            )));
+        }
         let rm = reflected_mass(model, &mut ws, &positions[k], &u, &tip, &options)?.value;
         let v_max = max_transient_speed(&limit.region, rm);
         out.push(WaypointSpeed { time_s: times[k], rm, v_max, tip_speed: speed, ratio: speed / v_max });
