@@ -18,6 +18,7 @@ pub mod collision;
 pub mod crba;
 pub mod diffusion;
 pub mod error;
+pub mod export;
 pub mod ffi;
 pub mod iso15066;
 pub mod iso9283;

@@ -4,6 +4,7 @@
 mod args;
 mod bench;
 mod dataset;
+mod export;
 mod info;
 mod iso;
 mod plan;
@@ -46,6 +47,9 @@ enum Command {
     Dataset(dataset::DatasetArgs),
     /// Train the diffusion planner's model on a data set.
     Train(train::TrainArgs),
+    /// Write a plan (`plan --out`) in a format robot stacks read: ROS 2 JointTrajectory, MoveIt RobotTrajectory,
+    /// URScript, CSV.
+    Export(export::ExportArgs),
 }
 
 /// Parse, run, and turn any error into one line on stderr.
@@ -75,6 +79,7 @@ pub fn run() -> i32 {
         Command::Bench(a) => bench::run(&a),
         Command::Dataset(a) => dataset::run(&a),
         Command::Train(a) => train::run(&a),
+        Command::Export(a) => export::run(&a),
     };
     match result {
         Ok(()) => 0,

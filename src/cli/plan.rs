@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
+use rmplan::export::{export, ExportFormat, ExportTrajectory};
 use rmplan::output::Outputs;
 use rmplan::planning::task::{parse_orientation, parse_point};
 use rmplan::planning::{plan, GoalKind, Plan, PlanOptions, PlanSpec, Start};
@@ -66,6 +67,28 @@ pub struct PlanArgs {
     /// Also draw the Cartesian path and RM over the waypoints (PNG).
     #[arg(long, value_name = "FILE.png")]
     pub plot: Option<PathBuf>,
+    /// Also sample the continuous trajectory at a controller's rate (Hz; UR's servoj: 125 or 500): positions,
+    /// velocities and accelerations every 1/HZ s, written as the plan JSON's `controller` block and used by
+    /// --export.
+    #[arg(long, value_name = "HZ")]
+    pub sample_rate: Option<f64>,
+    /// Also write the trajectory as FORMAT to FILE (repeatable): joint-trajectory (ROS 2
+    /// trajectory_msgs/JointTrajectory YAML), moveit (moveit_msgs/RobotTrajectory YAML), urscript (servoj at the
+    /// --sample-rate), csv. The controller-rate samples when --sample-rate is given, else the waypoints.
+    #[arg(long, num_args = 2, value_names = ["FORMAT", "FILE"], action = clap::ArgAction::Append)]
+    pub export: Vec<String>,
+}
+
+/// `--export FORMAT FILE` pairs, each file declared as an output.
+pub fn declared_exports(pairs: &[String], outputs: &mut Outputs) -> Result<Vec<(ExportFormat, PathBuf)>> {
+    let mut exports = Vec::new();
+    for pair in pairs.chunks_exact(2) {
+        let format = ExportFormat::parse(&pair[0])?;
+        let path = PathBuf::from(&pair[1]);
+        outputs.declare(&path, format.extension())?;
+        exports.push((format, path));
+    }
+    Ok(exports)
 }
 
 pub fn spec_from_args(args: &PlanArgs) -> Result<PlanSpec> {
@@ -179,9 +202,23 @@ fn spec_from_request(args: &PlanArgs, path: &std::path::Path) -> Result<PlanSpec
     Ok(spec)
 }
 
-/// The plan as the JSON text of `--out`.
-pub fn plan_json(plan: &Plan) -> Result<String> {
-    serde_json::to_string_pretty(plan).map(|text| text + "\n").map_err(|e| Error::Invalid(e.to_string()))
+/// The plan as the JSON of `--out`, with its controller-rate samples at `sample_rate` Hz where asked for.
+pub fn plan_value(plan: &Plan, sample_rate: Option<f64>) -> Result<serde_json::Value> {
+    let mut value = serde_json::to_value(plan).map_err(|e| Error::Invalid(e.to_string()))?;
+    if let Some(rate) = sample_rate {
+        let motion = plan.motion.as_ref().ok_or_else(|| {
+            Error::Invalid(
+                "--sample-rate samples the continuous trajectory, which --timing trapezoid does not keep".into(),
+            )
+        })?;
+        let samples = motion.sample_at_rate(rate)?;
+        value["controller"] = serde_json::to_value(samples).map_err(|e| Error::Invalid(e.to_string()))?;
+    }
+    Ok(value)
+}
+
+fn json_text(value: &serde_json::Value) -> Result<String> {
+    serde_json::to_string_pretty(value).map(|text| text + "\n").map_err(|e| Error::Invalid(e.to_string()))
 }
 
 pub fn run(args: &PlanArgs) -> Result<()> {
@@ -194,12 +231,26 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     if let Some(samples) = &args.samples_out {
         outputs.declare(samples, "json")?;
     }
+    let exports = declared_exports(&args.export, &mut outputs)?;
     let spec = spec_from_args(args)?;
+    if let Some(rate) = args.sample_rate {
+        if spec.options.limits.method() == rmplan::planning::options::TimingMethod::Trapezoid {
+            return Err(Error::Invalid(
+                "--sample-rate samples the continuous trajectory, which --timing trapezoid does not keep".into(),
+            ));
+        }
+        rmplan::planning::post::motion::check_sample_rate(rate)?;
+    }
     if args.samples_out.is_some() && !spec.options.planner().samples_diffusion() {
         return Err(Error::Invalid("--samples-out writes the diffusion batch: use it with dm or dm-rm".into()));
     }
     let plan = plan(&spec)?;
-    outputs.stage(&args.out, plan_json(&plan)?.as_bytes())?;
+    let value = plan_value(&plan, args.sample_rate)?;
+    outputs.stage(&args.out, json_text(&value)?.as_bytes())?;
+    for (format, path) in &exports {
+        let trajectory = ExportTrajectory::from_plan_json(&value, true)?;
+        outputs.stage(path, export(&trajectory, *format)?.as_bytes())?;
+    }
     if let (Some(path), Some(report)) = (&args.samples_out, &plan.diffusion) {
         let samples = serde_json::json!({ "joint_names": plan.joint_names, "samples": report.samples });
         let text = serde_json::to_string(&samples).map_err(|e| Error::Invalid(e.to_string()))? + "\n";

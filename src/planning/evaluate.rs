@@ -14,6 +14,7 @@ use crate::planning::planner::diffusion::DiffusionReport;
 use crate::planning::planner::hybrid::HybridReport;
 use crate::planning::planner::rrtstar::LineSeedReport;
 use crate::planning::planner::{PlannerReport, Route};
+use crate::planning::post::motion::Motion;
 use crate::planning::post::refine::RefineReport;
 use crate::planning::post::speed_limit::SpeedProfile;
 use crate::planning::post::time_optimal::TimingReport;
@@ -92,6 +93,15 @@ pub struct Plan {
     /// `--region`: the permissible and the actual tip speed per waypoint, and the durations with and without it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub iso15066: Option<SpeedProfile>,
+    /// Joint velocities and accelerations at the waypoints, from the continuous motion (absent at the
+    /// trapezoid's timing).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub velocities: Option<Vec<Vec<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub accelerations: Option<Vec<Vec<f64>>>,
+    /// The continuous motion the waypoints are samples of: `--sample-rate` samples it at a controller's rate.
+    #[serde(skip)]
+    pub motion: Option<Motion>,
 }
 
 impl Plan {
@@ -162,8 +172,11 @@ pub fn evaluate(ctx: &Context, task: &Task, origin: &Origin, processed: Processe
         line_seed: report.line_seed.clone(),
         iso15066: processed.iso15066,
         timing: processed.timing,
+        velocities: None,
+        accelerations: None,
+        motion: None,
     };
-    set_trajectory(&mut plan, ctx, task, processed.trajectory)?;
+    set_trajectory(&mut plan, ctx, task, processed.trajectory, processed.motion)?;
     check_goal(&plan, task)?;
     Ok(plan)
 }
@@ -191,9 +204,15 @@ fn check_goal(plan: &Plan, task: &Task) -> Result<()> {
     Ok(())
 }
 
-/// Put `trajectory` into `plan` with everything measured along it (RM profile, tip path, goal error, smoothness,
-/// limit ratios).
-pub fn set_trajectory(plan: &mut Plan, ctx: &Context, task: &Task, trajectory: TimedTrajectory) -> Result<()> {
+/// Put `trajectory` (the samples of `motion` where there is one) into `plan` with everything measured along it
+/// (RM profile, tip path, goal error, smoothness, limit ratios, the waypoints' velocities and accelerations).
+pub fn set_trajectory(
+    plan: &mut Plan,
+    ctx: &Context,
+    task: &Task,
+    trajectory: TimedTrajectory,
+    motion: Option<Motion>,
+) -> Result<()> {
     let model = &*ctx.model;
     let mut ws = Workspace::new(model);
     let tip = model.tip_point();
@@ -228,6 +247,14 @@ pub fn set_trajectory(plan: &mut Plan, ctx: &Context, task: &Task, trajectory: T
     plan.cumulative_rm = cumulative_rm;
     plan.rm = rm;
     plan.tip_positions = tip_positions;
+    (plan.velocities, plan.accelerations) = match &motion {
+        Some(m) => {
+            let (v, a) = m.derivatives_at(&trajectory.times);
+            (Some(v), Some(a))
+        }
+        None => (None, None),
+    };
+    plan.motion = motion;
     plan.positions = trajectory.positions;
     plan.times = trajectory.times;
     Ok(())

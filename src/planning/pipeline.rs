@@ -200,7 +200,7 @@ fn finish(ctx: &Context, task: &Task, config: &PlanConfig, solution: Solution) -
 /// The path of `plan` (made in `ctx`) timed again within the permissible speed of `limit`, as `--region` would
 /// time it: for benchmarks that compare regions and payloads on the same plans.
 pub fn speed_limited(ctx: &Context, plan: &Plan, limit: &SpeedLimit) -> Result<(TimedTrajectory, SpeedProfile)> {
-    let (trajectory, profile, _) = post_stages::speed_limited(ctx, &plan.positions, limit)?;
+    let (trajectory, profile, _, _) = post_stages::speed_limited(ctx, &plan.positions, limit)?;
     Ok((trajectory, profile))
 }
 
@@ -216,10 +216,10 @@ pub fn refine_plan(ctx: &Context, spec: &PlanSpec, plan: &Plan) -> Result<Plan> 
     let t0 = Instant::now();
     let trajectory = TimedTrajectory { positions: plan.positions.clone(), times: plan.times.clone() };
     let mut out = plan.clone();
-    let (refined, report, checked) =
-        post_stages::refined_by(ctx, &task, &trajectory, out.timing.take(), config.post.timing)?;
-    (out.refinement, out.timing) = (Some(report), checked);
-    set_trajectory(&mut out, ctx, &task, refined)?;
+    let refined =
+        post_stages::refined_by(ctx, &task, &trajectory, out.timing.take(), out.motion.take(), config.post.timing)?;
+    (out.refinement, out.timing) = (Some(refined.report), refined.timing);
+    set_trajectory(&mut out, ctx, &task, refined.trajectory, refined.motion)?;
     out.planning_time_s += t0.elapsed().as_secs_f64();
     Ok(out)
 }

@@ -1,6 +1,7 @@
 //! Post-processing (MoveIt's response adapters): a chain of stages with one signature, each taking the route
 //! as the stage before left it. The chain is built from the request once ([`chain`]) and run on every route.
 
+pub mod motion;
 pub mod refine;
 pub mod speed_limit;
 pub mod time_optimal;
@@ -10,6 +11,7 @@ use crate::collision::MOTION_RESOLUTION;
 use crate::error::{Error, Result};
 use crate::planning::context::Context;
 use crate::planning::options::{PostConfig, TimingMethod};
+use crate::planning::post::motion::Motion;
 use crate::planning::task::Task;
 
 use self::refine::{RefineReport, RefineSettings};
@@ -41,6 +43,8 @@ pub struct Processed {
     pub iso15066: Option<SpeedProfile>,
     /// How the trajectory was timed last, and its limits checked on the continuous motion.
     pub timing: Option<TimingReport>,
+    /// That continuous motion (absent at the trapezoid's timing, which keeps no time law).
+    pub motion: Option<Motion>,
 }
 
 /// The stages of a request, in order.
@@ -62,19 +66,21 @@ impl Stage {
         match self {
             Stage::SmoothAndTime { waypoints, timing } => {
                 let (curve, shape) = smoothed(ctx, &route.path_nodes)?;
-                let (trajectory, report) = time_curve(ctx, &curve, shape, *timing, *waypoints)?;
-                (route.trajectory, route.shape, route.timing) = (trajectory, shape, Some(report));
+                let (trajectory, report, motion) = time_curve(ctx, &curve, shape, *timing, *waypoints)?;
+                (route.trajectory, route.shape, route.timing, route.motion) = (trajectory, shape, Some(report), motion);
             }
             Stage::Refine { timing } => {
-                let (refined, report, checked) =
-                    refined_by(ctx, task, &route.trajectory, route.timing.take(), *timing)?;
-                (route.trajectory, route.refinement, route.timing) = (refined, Some(report), checked);
+                let refined =
+                    refined_by(ctx, task, &route.trajectory, route.timing.take(), route.motion.take(), *timing)?;
+                (route.trajectory, route.refinement, route.timing, route.motion) =
+                    (refined.trajectory, Some(refined.report), refined.timing, refined.motion);
             }
             Stage::SpeedLimit(limit) => {
-                let (timed, profile, report) = speed_limited(ctx, &route.trajectory.positions, limit)?;
+                let (timed, profile, report, motion) = speed_limited(ctx, &route.trajectory.positions, limit)?;
                 route.trajectory = timed;
                 route.iso15066 = Some(profile);
                 route.timing = Some(report);
+                route.motion = Some(motion);
             }
         }
         Ok(route)
@@ -87,42 +93,62 @@ fn smoothed(ctx: &Context, positions: &[Vec<f64>]) -> Result<(timing::Curve, Sha
     timing::smooth(positions, &ctx.lower, &ctx.upper, MOTION_RESOLUTION, &mut |q: &[f64]| ctx.is_valid(q))
 }
 
-/// `trajectory` (timed by `method`, with the report `checked` of that timing) refined as `--refine` does at that
-/// timing: the refined trajectory, the refinement's report, and the report of its timing — the re-timing's at
-/// time-optimal timing (or `checked` where no round was kept); none at the trapezoid's fixed times, where only
-/// the new waypoints' differences are checked.
+/// What [`refined_by`] gives: the refined trajectory, the refinement's report, and its timing's report and
+/// continuous motion where it has them.
+pub struct Refined {
+    pub trajectory: TimedTrajectory,
+    pub report: RefineReport,
+    pub timing: Option<TimingReport>,
+    pub motion: Option<Motion>,
+}
+
+/// `trajectory` (timed by `method`, with the report `checked` and the motion `motion` of that timing) refined as
+/// `--refine` does at that timing: at time-optimal timing the re-timing's report and motion (or the input's
+/// where no round was kept); none at the trapezoid's fixed times, where only the new waypoints' differences are
+/// checked and no continuous motion is kept.
 pub fn refined_by(
     ctx: &Context,
     task: &Task,
     trajectory: &TimedTrajectory,
     checked: Option<TimingReport>,
+    motion: Option<Motion>,
     method: TimingMethod,
-) -> Result<(TimedTrajectory, RefineReport, Option<TimingReport>)> {
+) -> Result<Refined> {
     match method {
         TimingMethod::Trapezoid => {
             let (refined, report) = refined(ctx, task, trajectory)?;
-            Ok((refined, report, None))
+            Ok(Refined { trajectory: refined, report, timing: None, motion: None })
         }
         TimingMethod::TimeOptimal => {
             let (refined, said, report) = refined_retimed(ctx, task, trajectory)?;
-            Ok((refined, report, said.or(checked)))
+            let (timing, motion) = match said {
+                Some((timing, motion)) => (Some(timing), Some(motion)),
+                None => (checked, motion),
+            };
+            Ok(Refined { trajectory: refined, report, timing, motion })
         }
     }
 }
 
-/// `curve` timed by `method` and resampled at `waypoints` instants uniform in time.
+/// `curve` timed by `method` and resampled at `waypoints` instants uniform in time, with its continuous motion
+/// where the timing keeps one.
 fn time_curve(
     ctx: &Context,
     curve: &timing::Curve,
     shape: Shape,
     method: TimingMethod,
     waypoints: usize,
-) -> Result<(TimedTrajectory, TimingReport)> {
+) -> Result<(TimedTrajectory, TimingReport, Option<Motion>)> {
     match method {
         TimingMethod::TimeOptimal => {
-            time_optimal::time_optimal(curve, shape, &ctx.timing, waypoints, &ctx.lower, &ctx.upper)
+            let (trajectory, report, motion) =
+                time_optimal::time_optimal_motion(curve, shape, &ctx.timing, waypoints, &ctx.lower, &ctx.upper)?;
+            Ok((trajectory, report, Some(motion)))
         }
-        TimingMethod::Trapezoid => Ok(timing::trapezoid(curve, shape, &ctx.timing, waypoints, &ctx.lower, &ctx.upper)),
+        TimingMethod::Trapezoid => {
+            let (trajectory, report) = timing::trapezoid(curve, shape, &ctx.timing, waypoints, &ctx.lower, &ctx.upper);
+            Ok((trajectory, report, None))
+        }
     }
 }
 
@@ -132,16 +158,18 @@ fn refined_retimed(
     ctx: &Context,
     task: &Task,
     trajectory: &TimedTrajectory,
-) -> Result<(TimedTrajectory, Option<TimingReport>, RefineReport)> {
+) -> Result<(TimedTrajectory, Option<(TimingReport, Motion)>, RefineReport)> {
     let settings = refine_settings(task);
     let waypoints = trajectory.positions.len();
-    let mut retime = |positions: &[Vec<f64>]| -> Result<(TimedTrajectory, TimingReport)> {
+    let mut retime = |positions: &[Vec<f64>]| -> Result<(TimedTrajectory, (TimingReport, Motion))> {
         let (curve, shape) = smoothed(ctx, positions)?;
         if shape != Shape::CubicSpline {
             // Stopping at every waypoint is no refinement.
             return Err(Error::Invalid("the refined waypoints' spline failed a check".into()));
         }
-        time_curve(ctx, &curve, shape, TimingMethod::TimeOptimal, waypoints)
+        let (trajectory, report, motion) =
+            time_optimal::time_optimal_motion(&curve, shape, &ctx.timing, waypoints, &ctx.lower, &ctx.upper)?;
+        Ok((trajectory, (report, motion)))
     };
     refine::refine_retimed(
         &ctx.model,
@@ -173,7 +201,7 @@ pub fn speed_limited(
     ctx: &Context,
     positions: &[Vec<f64>],
     limit: &SpeedLimit,
-) -> Result<(TimedTrajectory, SpeedProfile, TimingReport)> {
+) -> Result<(TimedTrajectory, SpeedProfile, TimingReport, Motion)> {
     let (curve, shape) = smoothed(ctx, positions)?;
     time_with_speed_limit(&ctx.model, &curve, shape, &ctx.timing, limit, positions.len())
 }
@@ -188,6 +216,7 @@ pub fn run(ctx: &Context, task: &Task, stages: &[Stage], path_nodes: Vec<Vec<f64
         refinement: None,
         iso15066: None,
         timing: None,
+        motion: None,
     };
     for stage in stages {
         route = stage.apply(ctx, task, route)?;

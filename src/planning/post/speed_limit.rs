@@ -18,6 +18,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::iso15066::{max_transient_speed, BodyRegion, BODY_REGIONS};
 use crate::kinematics::{forward_kinematics, point_jacobian};
+use crate::planning::post::motion::Motion;
 use crate::planning::post::time_optimal::{
     check, fit, resample, speed_caps, uniform_times, Grid, TimeLaw, TimingReport, CHECK_STEP,
 };
@@ -179,7 +180,7 @@ pub fn time_with_speed_limit(
     limits: &TimingLimits,
     limit: &SpeedLimit,
     waypoints: usize,
-) -> Result<(TimedTrajectory, SpeedProfile, TimingReport)> {
+) -> Result<(TimedTrajectory, SpeedProfile, TimingReport, Motion)> {
     let started = std::time::Instant::now();
     let n = model.dof();
     if waypoints < 2 || limits.max_velocity.len() != n || limits.max_acceleration.len() != n {
@@ -212,7 +213,10 @@ pub fn time_with_speed_limit(
             report.method = "time-optimal within the permissible speed";
             report.time_s = profile.time_s;
             report.time_optimal_duration_s = unlimited;
-            return Ok((trajectory, profile, report));
+            let lower: Vec<f64> = model.joints().iter().map(|j| j.lower).collect();
+            let upper: Vec<f64> = model.joints().iter().map(|j| j.upper).collect();
+            let motion = Motion::new(curve.clone(), grid, law, limits, &lower, &upper);
+            return Ok((trajectory, profile, report, motion));
         }
         if passes >= MAX_PASSES {
             return Err(Error::Invalid(format!(
@@ -425,13 +429,14 @@ mod tests {
             ("face", ContactDirection::Motion),
         ] {
             let limit = SpeedLimit { region: body_region(region).unwrap(), contact };
-            let (coarse, profile, _) = time_with_speed_limit(&model, &curve, shape, &limits, &limit, 48).unwrap();
+            let (coarse, profile, _, _) = time_with_speed_limit(&model, &curve, shape, &limits, &limit, 48).unwrap();
             assert!(profile.worst_ratio <= 1.0, "{region}: {}", profile.worst_ratio);
             assert!(profile.ratio.iter().all(|r| *r <= 1.0));
             assert!(profile.checked_samples as f64 >= profile.duration_s / CHECK_STEP);
             // A dense resampling (about 1 ms apart) of the same time law: joint limits by finite differences.
             let dense = ((profile.duration_s / 1e-3).ceil() as usize + 1).max(48);
-            let (fine, fine_profile, _) = time_with_speed_limit(&model, &curve, shape, &limits, &limit, dense).unwrap();
+            let (fine, fine_profile, _, _) =
+                time_with_speed_limit(&model, &curve, shape, &limits, &limit, dense).unwrap();
             assert!((fine_profile.duration_s - profile.duration_s).abs() < 1e-12);
             assert!(fine_profile.ratio.iter().all(|r| *r <= 1.0), "{region}");
             let (v, a) = crate::metrics::limit_ratios(
@@ -471,7 +476,7 @@ mod tests {
         let (curve, shape) = paper_curve(&model);
         let limits = timing_limits(&model);
         let limit = SpeedLimit { region: body_region("face").unwrap(), contact: ContactDirection::Motion };
-        let (traj, profile, report) = time_with_speed_limit(&model, &curve, shape, &limits, &limit, 400).unwrap();
+        let (traj, profile, report, _) = time_with_speed_limit(&model, &curve, shape, &limits, &limit, 400).unwrap();
         // The joint limits hold on the continuous motion too, checked every millisecond.
         assert!(report.max_velocity_ratio <= 1.0 + 1e-9 && report.max_acceleration_ratio <= 1.0 + 1e-9);
         assert_eq!(report.duration_s, profile.duration_s);
@@ -512,7 +517,7 @@ mod tests {
         let (curve, shape) = smooth(&path, &lower, &upper, 0.02, &mut |q: &[f64]| on_polyline(q)).unwrap();
         assert_eq!(shape, Shape::Linear);
         let limit = SpeedLimit { region: body_region("hands").unwrap(), contact: ContactDirection::Motion };
-        let (traj, profile, _) =
+        let (traj, profile, _, _) =
             time_with_speed_limit(&model, &curve, shape, &timing_limits(&model), &limit, 200).unwrap();
         assert!(profile.worst_ratio <= 1.0);
         assert_eq!(traj.positions[199], c);
@@ -555,7 +560,7 @@ mod tests {
             let (curve, shape) = smooth(&nodes, &lower, &upper, 0.02, &mut |_| true).unwrap();
             for region in ["face", "lower legs"] {
                 let limit = SpeedLimit { region: body_region(region).unwrap(), contact: ContactDirection::Motion };
-                let (_, profile, report) = time_with_speed_limit(&model, &curve, shape, &limits, &limit, 48)
+                let (_, profile, report, _) = time_with_speed_limit(&model, &curve, shape, &limits, &limit, 48)
                     .unwrap_or_else(|e| panic!("{name}, {region}: {e}"));
                 assert!(profile.worst_ratio <= 1.0, "{name}, {region}");
                 assert!(report.max_velocity_ratio <= 1.0 + 1e-9 && report.max_acceleration_ratio <= 1.0 + 1e-9);
@@ -580,7 +585,7 @@ mod tests {
             let (lower, upper): (Vec<f64>, Vec<f64>) = model.joints().iter().map(|j| (j.lower, j.upper)).unzip();
             let (curve, shape) = smooth(&positions, &lower, &upper, 0.02, &mut |_| true).unwrap();
             let limit = SpeedLimit { region, contact: ContactDirection::Motion };
-            let (_, profile, report) =
+            let (_, profile, report, _) =
                 time_with_speed_limit(&model, &curve, shape, &timing_limits(&model), &limit, 48).unwrap();
             assert!(profile.worst_ratio <= 1.0);
             assert!(report.max_velocity_ratio <= 1.0 + 1e-9 && report.max_acceleration_ratio <= 1.0 + 1e-9);

@@ -24,6 +24,7 @@
 use serde::Serialize;
 
 use crate::error::{Error, Result};
+use crate::planning::post::motion::Motion;
 use crate::planning::post::timing::{Curve, Shape, TimedTrajectory, TimingLimits};
 
 /// Pieces of the grid (about; each segment of the curve gets at least two).
@@ -551,6 +552,19 @@ pub fn time_optimal(
     lower: &[f64],
     upper: &[f64],
 ) -> Result<(TimedTrajectory, TimingReport)> {
+    time_optimal_motion(curve, shape, limits, waypoints, lower, upper)
+        .map(|(trajectory, report, _)| (trajectory, report))
+}
+
+/// [`time_optimal`], and the continuous motion its waypoints are samples of.
+pub fn time_optimal_motion(
+    curve: &Curve,
+    shape: Shape,
+    limits: &TimingLimits,
+    waypoints: usize,
+    lower: &[f64],
+    upper: &[f64],
+) -> Result<(TimedTrajectory, TimingReport, Motion)> {
     let started = std::time::Instant::now();
     if waypoints < 2 {
         return Err(Error::Invalid(format!("at least 2 waypoints are needed, got {waypoints}")));
@@ -563,7 +577,7 @@ pub fn time_optimal(
     let mut report = check(curve, limits, law.duration, waypoints, &mut |t| law.at(&grid, t));
     report.method = "time-optimal";
     report.time_s = started.elapsed().as_secs_f64();
-    Ok((trajectory, report))
+    Ok((trajectory, report, Motion::new(curve.clone(), grid, law, limits, lower, upper)))
 }
 
 #[cfg(test)]

@@ -215,6 +215,7 @@ fn distance(a: &[f64], b: &[f64]) -> f64 {
 
 /// A joint-space curve through `nodes`, piecewise cubic in the chord-length parameter `s`. With all second
 /// derivatives zero it is exactly the polyline, so the spline and the fallback share one evaluator.
+#[derive(Clone)]
 pub struct Curve {
     /// `knots[i]` = cumulative chord length at node `i`; `knots[0] = 0`.
     knots: Vec<f64>,
