@@ -40,6 +40,9 @@ pub enum Error {
     UnknownOption(String),
     #[error("{path}: {reason}")]
     Io { path: PathBuf, reason: String },
+    /// The diffusion batch had no valid sample (a planner that does not need one plans on without it).
+    #[error("{0}")]
+    NoValidSample(String),
     /// A check found a limit exceeded (not a usage error: the command line exits with 1).
     #[error("{0}")]
     LimitExceeded(String),

@@ -210,3 +210,33 @@ fn bench_paper_writes_the_extended_table_and_figures() {
     assert_eq!(summary["rows"].as_array().unwrap().len(), 40);
     assert_error(&["bench", "paper", "--runs", "0", "--out", out.to_str().unwrap()], "--runs");
 }
+
+#[test]
+fn hybrid_without_a_valid_sample_plans_as_rrtstar_rm_and_says_so() {
+    // Issue 21 item 2: a ball on the paper task's way that every diffusion sample of the batch hits.
+    let mut scene: Value =
+        serde_json::from_str(&std::fs::read_to_string(repo("robots/ur5_paper_scene.json")).unwrap()).unwrap();
+    let ball = serde_json::json!({"name": "ball", "shape": "sphere", "radius": 0.06, "position": [0.3, 0.12, 0.36]});
+    scene["objects"].as_array_mut().unwrap().push(ball);
+    let dir = std::env::temp_dir().join(format!("rmplan-hybrid-fallback-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene_path = dir.join("ball.json");
+    std::fs::write(&scene_path, scene.to_string()).unwrap();
+    let (ur5, s) = (repo("robots/ur5.urdf"), scene_path.display().to_string());
+    let out = dir.join("plan.json").display().to_string();
+    let batch = ["--batch", "16", "--seed", "1"];
+    // dm-rm alone has nothing to plan with here.
+    let args = common::paper_task(&ur5, &s, &out, &[&["--planner", "dm-rm"][..], &batch].concat());
+    common::assert_error(&args, "none of the 16 diffusion samples is valid");
+    let args = common::paper_task(&ur5, &s, &out, &[&["--planner", "hybrid"][..], &batch].concat());
+    let o = rmplan(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let plan: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let hybrid = &plan["hybrid"];
+    let fallback = hybrid["fallback"].as_str().expect("the report says why");
+    assert!(fallback.contains("none of the 16") && fallback.contains("rrtstar-rm"), "{fallback}");
+    assert!(hybrid["seed_cumulative_rm"].as_array().unwrap().is_empty());
+    assert!(plan["iterations"].as_u64().unwrap() > 0, "RRT* ran");
+    assert!(plan["line_seed"].is_object(), "the line seed was tried");
+    assert_eq!(plan["planner"], "hybrid");
+}

@@ -23,6 +23,7 @@ pub(crate) fn to_py_err(error: rmplan::Error) -> PyErr {
             PyFileNotFoundError::new_err(message)
         }
         Error::Invalid(text) if text.starts_with("no solution") => PyRuntimeError::new_err(message),
+        Error::NoValidSample(_) => PyRuntimeError::new_err(message),
         _ => PyValueError::new_err(message),
     }
 }

@@ -306,7 +306,7 @@ pub fn plan_with_diffusion(
         samples.iter().min_by(|a, b| a.goal_error_before_m.total_cmp(&b.goal_error_before_m))
     };
     let Some(best) = best.cloned() else {
-        return Err(Error::Invalid(format!(
+        return Err(Error::NoValidSample(format!(
             "none of the {} diffusion samples is valid ({rejected_collision} in collision, {rejected_limits} outside \
              the joint limits or jumping, {rejected_goal} ending more than {MAX_CORRECTION} m from the goal or not \
              within {} m{} of it after correction)",

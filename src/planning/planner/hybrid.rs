@@ -1,18 +1,19 @@
 //! hybrid: the best DM-RM samples seed RRT*-RM, which refines them for its time budget. Its path and the best
 //! seed on its own are both routes (smoothed, timed and refined by the pipeline), and the one with the better
 //! cumulative RM is the plan: never worse than its best seed, in cumulative RM by that choice, in RRT*'s cost
-//! because the seeds are in its tree from the start.
+//! because the seeds are in its tree from the start. Where no sample is valid (a scene the model was not trained
+//! for), it plans as rrtstar-rm with the line seed, and its report says why.
 
 use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::objective::RmSense;
 use crate::planning::context::Context;
 use crate::planning::options::{DiffusionConfig, RrtConfig};
 use crate::planning::planner::diffusion::{batch, spline_nodes, SPLINE_NODES};
-use crate::planning::planner::rrtstar::solve_rrt;
+use crate::planning::planner::rrtstar::{self, solve_rrt};
 use crate::planning::planner::{Route, Solution};
 use crate::planning::task::Task;
 use crate::trajectory::JointTrajectory;
@@ -36,8 +37,11 @@ pub struct HybridReport {
     pub rrt_cumulative_rm: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub best_seed_cumulative_rm: Option<f64>,
-    /// "rrt" or "seed": the route with the better cumulative RM, which the plan is.
+    /// "rrt" or "seed": the route with the better cumulative RM, which the plan is ("line" in a fallback).
     pub chosen: &'static str,
+    /// Why the plan is RRT*-RM's alone (with the clik-rm line seed): no diffusion sample was valid in this scene.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fallback: Option<String>,
     pub diffusion_time_s: f64,
     pub rrt_time_s: f64,
 }
@@ -51,7 +55,12 @@ pub fn solve(
     waypoints: usize,
 ) -> Result<Solution> {
     let t0 = Instant::now();
-    let (start, outcome) = batch(ctx, task, diffusion, waypoints)?;
+    let (start, outcome) = match batch(ctx, task, diffusion, waypoints) {
+        Ok(batch) => batch,
+        // The RRT* half can still plan: as rrtstar-rm, with the line seed, and the report says so.
+        Err(Error::NoValidSample(why)) => return fallback(ctx, task, rrt, waypoints, why, t0),
+        Err(e) => return Err(e),
+    };
     let diffusion_time_s = t0.elapsed().as_secs_f64();
     let mut samples = outcome.report.samples.clone();
     // Best first; a stable sort keeps the batch's order among equals.
@@ -90,9 +99,38 @@ pub fn solve(
         rrt_cumulative_rm: None,
         best_seed_cumulative_rm: None,
         chosen: "rrt",
+        fallback: None,
         diffusion_time_s,
         rrt_time_s,
     });
     report.diffusion = Some(outcome.report);
     Ok(Solution { routes, report })
+}
+
+/// Hybrid without seeds: RRT*-RM with the line seed within the same budget (the batch's time counted in).
+fn fallback(
+    ctx: &Context,
+    task: &Task,
+    rrt: &RrtConfig,
+    waypoints: usize,
+    why: String,
+    t0: Instant,
+) -> Result<Solution> {
+    let diffusion_time_s = t0.elapsed().as_secs_f64();
+    let t_rrt = Instant::now();
+    let mut solution = rrtstar::solve(ctx, task, rrt, true, waypoints)?;
+    solution.report.planning_time_s += diffusion_time_s;
+    solution.report.hybrid = Some(HybridReport {
+        seed_cumulative_rm: Vec::new(),
+        seed_path_costs: Vec::new(),
+        seeds_off_goal: Vec::new(),
+        rrt_path_cost: solution.routes[0].path_cost,
+        rrt_cumulative_rm: None,
+        best_seed_cumulative_rm: None,
+        chosen: "rrt",
+        fallback: Some(format!("{why}: planned as rrtstar-rm with the line seed")),
+        diffusion_time_s,
+        rrt_time_s: t_rrt.elapsed().as_secs_f64(),
+    });
+    Ok(solution)
 }
