@@ -1,11 +1,14 @@
 #!/usr/bin/env bash
-# Install what rmplan needs on Debian 12 (as root): the C/C++ toolchain, OMPL 1.5 and FCL from Debian.
+# Install what rmplan needs on Debian 12 (as root): the C/C++ toolchain, OMPL 1.5 and FCL from Debian, three.js for
+# the animated view and Chromium for its test.
 # Rust (>= 1.95, with cargo) must already be on PATH: Debian's rustc is too old and rustup's servers may not be
 # reachable, so this script checks for it rather than installing it.
 set -euo pipefail
 
 # python3-venv: the Python package's tests run in a virtual environment (scripts/python_tests.sh).
-packages=(build-essential pkg-config cmake libompl-dev libfcl-dev libeigen3-dev fonts-dejavu-core python3 python3-venv)
+# libjs-three: three.js, which the build bundles into `rmplan view`'s HTML; chromium: its test renders that headless.
+packages=(build-essential pkg-config cmake libompl-dev libfcl-dev libeigen3-dev fonts-dejavu-core python3 python3-venv
+          libjs-three chromium)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -11,6 +11,7 @@ mod plot;
 mod plot_runs;
 mod rm;
 mod train;
+mod view;
 
 use clap::{Parser, Subcommand};
 
@@ -46,6 +47,8 @@ enum Command {
     Dataset(dataset::DatasetArgs),
     /// Train the diffusion planner's model on a data set.
     Train(train::TrainArgs),
+    /// An animated view of plans, side by side: one HTML file that opens offline.
+    View(view::ViewArgs),
 }
 
 /// Parse, run, and turn any error into one line on stderr.
@@ -75,6 +78,7 @@ pub fn run() -> i32 {
         Command::Bench(a) => bench::run(&a),
         Command::Dataset(a) => dataset::run(&a),
         Command::Train(a) => train::run(&a),
+        Command::View(a) => view::run(&a),
     };
     match result {
         Ok(()) => 0,
