@@ -12,6 +12,7 @@ mod plot;
 mod plot_runs;
 mod rm;
 mod train;
+mod view;
 
 use clap::{Parser, Subcommand};
 
@@ -50,6 +51,8 @@ enum Command {
     /// Write a plan (`plan --out`) in a format robot stacks read: ROS 2 JointTrajectory, MoveIt RobotTrajectory,
     /// URScript, CSV.
     Export(export::ExportArgs),
+    /// An animated view of plans, side by side: one HTML file that opens offline.
+    View(view::ViewArgs),
 }
 
 /// Parse, run, and turn any error into one line on stderr.
@@ -80,6 +83,7 @@ pub fn run() -> i32 {
         Command::Dataset(a) => dataset::run(&a),
         Command::Train(a) => train::run(&a),
         Command::Export(a) => export::run(&a),
+        Command::View(a) => view::run(&a),
     };
     match result {
         Ok(()) => 0,
