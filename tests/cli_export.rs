@@ -187,8 +187,12 @@ fn waypoint_exports_and_bad_requests() {
     let o = out.to_str().unwrap();
     let yaml = dir.join("wp.yaml");
     let y = yaml.to_str().unwrap();
-    let args = common::paper_task(&ur5, &scene, o, &["--planner", "clik-rm", "--export", "joint-trajectory", y]);
-    assert!(rmplan(&args).status.success());
+    let view = dir.join("view.html");
+    let extra = ["--planner", "clik-rm", "--export", "joint-trajectory", y, "--view", view.to_str().unwrap()];
+    assert!(rmplan(&common::paper_task(&ur5, &scene, o, &extra)).status.success());
+    // plan --view: the view of tests/cli_view.rs, written beside the plan.
+    let html = std::fs::read_to_string(&view).unwrap();
+    assert!(html.contains("<input") && html.contains("id=\"time\"") && html.len() < 3_000_000);
     // Without --sample-rate: the 48 waypoints, exactly, with their velocities.
     let plan = read_json(&out);
     assert!(plan.get("controller").is_none());

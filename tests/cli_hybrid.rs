@@ -182,8 +182,17 @@ fn bench_paper_writes_the_extended_table_and_figures() {
         &repo("robots/ur5_paper_scene.json"),
         "--out",
         out.to_str().unwrap(),
+        "--view",
+        dir.join("paper.html").to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The three planners side by side in one view (issue 22: < 3 MB, nothing fetched at view time).
+    let html = std::fs::read_to_string(dir.join("paper.html")).unwrap();
+    assert!(html.len() < 3_000_000, "{} bytes", html.len());
+    for planner in ["rrtstar-rm", "dm-rm", "hybrid"] {
+        assert!(html.contains(&format!("\"{planner}\"")), "{planner} missing from the view");
+    }
+    assert!(!html.contains("src=\"http"), "a script fetched at view time");
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
     for method in ["rrtstar", "rrtstar + refine", "rrtstar-rm", "dm", "dm-rm + refine", "clik-rm", "hybrid"] {
         assert!(table.contains(&format!("| {method} |")), "{method} missing:\n{table}");

@@ -77,6 +77,9 @@ pub struct PlanArgs {
     /// --sample-rate), csv. The controller-rate samples when --sample-rate is given, else the waypoints.
     #[arg(long, num_args = 2, value_names = ["FORMAT", "FILE"], action = clap::ArgAction::Append)]
     pub export: Vec<String>,
+    /// Also write an animated view of the plan (one HTML file that opens offline; see `rmplan view`).
+    #[arg(long, value_name = "FILE.html")]
+    pub view: Option<PathBuf>,
 }
 
 /// `--export FORMAT FILE` pairs, each file declared as an output.
@@ -232,6 +235,9 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         outputs.declare(samples, "json")?;
     }
     let exports = declared_exports(&args.export, &mut outputs)?;
+    if let Some(html) = &args.view {
+        outputs.declare(html, "html")?;
+    }
     let spec = spec_from_args(args)?;
     if let Some(rate) = args.sample_rate {
         if spec.options.limits.method() == rmplan::planning::options::TimingMethod::Trapezoid {
@@ -250,6 +256,12 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     for (format, path) in &exports {
         let trajectory = ExportTrajectory::from_plan_json(&value, true)?;
         outputs.stage(path, export(&trajectory, *format)?.as_bytes())?;
+    }
+    if let Some(html) = &args.view {
+        let (scene, collision) = (spec.options.scene.as_deref(), spec.options.collision.as_deref());
+        let world = super::view::ViewWorld::load(&args.robot, scene, collision)?;
+        let page = super::view::view_html(std::slice::from_ref(&value), &world.model, &world.shapes, &world.obstacles)?;
+        outputs.stage(html, page.as_bytes())?;
     }
     if let (Some(path), Some(report)) = (&args.samples_out, &plan.diffusion) {
         let samples = serde_json::json!({ "joint_names": plan.joint_names, "samples": report.samples });

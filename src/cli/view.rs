@@ -103,7 +103,6 @@ impl ViewWorld {
 
 /// The view of `plans` (plan JSON values, e.g. `serde_json::to_value(&plan)`) as one HTML document. An error names
 /// the plan by its place in `plans`.
-#[allow(dead_code, reason = "the entry for `plan --view` and `bench paper --view`; `rmplan view` names files instead")]
 pub fn view_html(
     plans: &[Value],
     model: &RobotModel,

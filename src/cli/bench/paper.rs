@@ -40,6 +40,10 @@ pub struct PaperArgs {
     /// Directory for table.md, table.csv, summary.json and the figures (created if missing).
     #[arg(long, value_name = "DIR", default_value = "docs/paper")]
     pub out: PathBuf,
+    /// Also write an animated view of the paper task's seed-1 plans of RRT*-RM, DM-RM and hybrid side by side,
+    /// as the paper's Figs. 3–4 compare them (one HTML file that opens offline).
+    #[arg(long, value_name = "FILE.html")]
+    pub view: Option<PathBuf>,
 }
 
 const MAX_RUNS: u64 = 10_000;
@@ -155,12 +159,18 @@ pub fn run(args: &PaperArgs) -> Result<()> {
         let path = args.out.join(f);
         outputs.declare(&path, path.extension().and_then(|e| e.to_str()).unwrap_or(""))?;
     }
+    if let Some(html) = &args.view {
+        outputs.declare(html, "html")?;
+    }
     let tasks = tasks()?;
     let t0 = std::time::Instant::now();
     let rows = plan_rows(args, &tasks)?;
     let elapsed = t0.elapsed().as_secs_f64();
     write_tables(args, &rows, elapsed, &mut outputs)?;
     draw_figures(args, tasks[0].name, &rows, &mut outputs)?;
+    if let Some(html) = &args.view {
+        draw_view(args, tasks[0].name, &rows, html, &mut outputs)?;
+    }
     outputs.commit()?;
     println!("wrote {} ({})", args.out.display(), FILES.join(", "));
     Ok(())
@@ -309,6 +319,19 @@ fn draw_figures(args: &PaperArgs, paper: &str, rows: &[Row], outputs: &mut Outpu
         outputs.stage_with(&args.out.join(file), |tmp| plot_runs(tmp, title, &groups, PAPER_GOAL))?;
     }
     Ok(())
+}
+
+/// The view of `bench paper --view`: the paper task's first successful plan of each compared planner.
+fn draw_view(args: &PaperArgs, paper: &str, rows: &[Row], html: &Path, outputs: &mut Outputs) -> Result<()> {
+    let plans = ["rrtstar-rm", "dm-rm", "hybrid"]
+        .iter()
+        .filter_map(|m| rows.iter().find(|r| r.task == paper && r.method == *m)?.plans.first())
+        .map(|p| serde_json::to_value(p).map_err(|e| Error::Invalid(e.to_string())))
+        .collect::<Result<Vec<_>>>()?;
+    let robot = crate::cli::args::RobotArgs { robot: args.robot.clone(), base: None, tip: None };
+    let world = crate::cli::view::ViewWorld::load(&robot, Some(&args.scene), None)?;
+    let page = crate::cli::view::view_html(&plans, &world.model, &world.shapes, &world.obstacles)?;
+    outputs.stage(html, page.as_bytes())
 }
 
 impl Row {
