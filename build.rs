@@ -15,6 +15,7 @@ fn main() {
         "cpp/Robot.cpp",
         "cpp/JointStateSpace.cpp",
         "cpp/ReflectedMassObjective.cpp",
+        "cpp/SafeTimeObjective.cpp",
         "cpp/ClikSolver.cpp",
         "cpp/ClikStateSampler.cpp",
         "cpp/TipPositionGoal.cpp",

@@ -4,6 +4,7 @@
 #include "rmplan/ClikSolver.hpp"
 #include "rmplan/ReflectedMassObjective.hpp"
 #include "rmplan/Robot.hpp"
+#include "rmplan/SafeTimeObjective.hpp"
 #include "rmplan/Scene.hpp"
 #include "rmplan/src/ffi.rs.h"
 
@@ -60,6 +61,29 @@ namespace rmplan
         return ObjectiveOptions{c.direction,          c.beta,      c.maximize, c.joint_weight,
                                 c.auto_normalization, c.rm_offset, c.rm_scale, std::string(c.link),
                                 c.point,              c.rm_resolution};
+    }
+
+    inline ffi::SafeTimeConfig toBridge(const SafeTimeOptions &o)
+    {
+        ffi::SafeTimeConfig c;
+        for (double v : o.velocityLimits)
+            c.velocity_limits.push_back(v);
+        c.region = o.region;
+        c.fixed_contact = o.contactDirection.has_value();
+        c.contact_direction = o.contactDirection.value_or(std::array<double, 3>{{1.0, 0.0, 0.0}});
+        c.resolution = o.resolution;
+        return c;
+    }
+
+    inline SafeTimeOptions fromBridge(const ffi::SafeTimeConfig &c)
+    {
+        SafeTimeOptions o;
+        o.velocityLimits.assign(c.velocity_limits.begin(), c.velocity_limits.end());
+        o.region = std::string(c.region);
+        if (c.fixed_contact)
+            o.contactDirection = c.contact_direction;
+        o.resolution = c.resolution;
+        return o;
     }
 
     inline ffi::ClikConfig toBridge(const ClikOptions &o)

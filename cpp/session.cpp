@@ -7,6 +7,7 @@
 #include "rmplan/JointStateSpace.hpp"
 #include "rmplan/RRTstarRM.hpp"
 #include "rmplan/ReflectedMassObjective.hpp"
+#include "rmplan/SafeTimeObjective.hpp"
 #include "rmplan/Scene.hpp"
 #include "rmplan/TipPoseGoal.hpp"
 #include "rmplan/TipPositionGoal.hpp"
@@ -203,6 +204,9 @@ namespace rmplan
             s.pdef->setGoal(s.goal);
             if (request.path_length_objective)
                 s.pdef->setOptimizationObjective(std::make_shared<ob::PathLengthOptimizationObjective>(s.si));
+            else if (request.cycle_time)
+                s.pdef->setOptimizationObjective(
+                    std::make_shared<SafeTimeObjective>(s.si, s.robot, fromBridge(request.safe_time)));
             else
                 s.pdef->setOptimizationObjective(
                     std::make_shared<ReflectedMassObjective>(s.si, s.robot, fromBridge(request.objective)));

@@ -17,6 +17,7 @@ use crate::kinematics::{forward_kinematics, tip_pose};
 use crate::objective::{ObjectiveSettings, RmNormalization, RmObjective, RmSense};
 use crate::reflected_mass::{reflected_mass, unit_direction, RmOptions};
 use crate::robot::{BodyPoint, RobotModel};
+use crate::safe_time::{SafeTimeObjective, SafeTimeSettings};
 use crate::scene::{robot_shapes, RobotShape, SceneFile, SceneObject, Shape};
 use crate::urdf::ChainSpec;
 use crate::workspace::Workspace;
@@ -37,6 +38,19 @@ pub mod bridge {
         point: [f64; 3],
         /// Joint travel (rad) between RM evaluations along a motion; infinity: the ends only.
         rm_resolution: f64,
+    }
+
+    /// Cycle-time objective settings (see `safe_time`).
+    struct SafeTimeConfig {
+        /// Joint speed limits, one per joint (empty: the URDF's).
+        velocity_limits: Vec<f64>,
+        /// An ISO/TS 15066 body region, by name or a unique start of one.
+        region: String,
+        /// The contact direction when `fixed_contact`; else along the tip's direction of travel.
+        fixed_contact: bool,
+        contact_direction: [f64; 3],
+        /// Joint travel (rad) between evaluations along a motion; infinity: the ends only.
+        resolution: f64,
     }
 
     /// CLIK settings (see `clik`). `orientation` is a row-major rotation, used when `has_orientation`.
@@ -94,6 +108,9 @@ pub mod bridge {
         goal_orientation: [f64; 9],
         orientation_tolerance: f64,
         objective: ObjectiveConfig,
+        /// Plan with the cycle-time objective (`safe_time`) instead of the RM objective.
+        cycle_time: bool,
+        safe_time: SafeTimeConfig,
         clik: ClikConfig,
         /// Seconds; infinite: no time limit.
         time_limit: f64,
@@ -200,6 +217,13 @@ pub mod bridge {
         fn motion_cost_heuristic(self: &ObjectiveHandle, a: &[f64], b: &[f64]) -> f64;
         /// Admissible lower bound on the cost from `q` to the region "tip within `tolerance` of `goal`".
         fn tip_cost_to_go(self: &ObjectiveHandle, q: &[f64], goal: [f64; 3], tolerance: f64) -> f64;
+
+        type SafeTimeHandle;
+        fn new_safe_time_objective(robot: &RobotHandle, config: &SafeTimeConfig) -> Result<Box<SafeTimeHandle>>;
+        /// The least time of the straight motion (s); +inf for states the model cannot evaluate.
+        fn motion_cost(self: &SafeTimeHandle, a: &[f64], b: &[f64]) -> f64;
+        /// The joints' time at their speed limits: admissible.
+        fn motion_cost_heuristic(self: &SafeTimeHandle, a: &[f64], b: &[f64]) -> f64;
 
         type ClikHandle;
         fn new_clik(robot: &RobotHandle, config: &ClikConfig) -> Result<Box<ClikHandle>>;
@@ -594,6 +618,41 @@ impl ObjectiveHandle {
             return 0.0;
         }
         no_panic(|| 0.0, || self.objective.tip_cost_to_go(q, &Vector3::from(goal), tolerance).unwrap_or(0.0))
+    }
+}
+
+pub struct SafeTimeHandle {
+    objective: SafeTimeObjective,
+}
+
+/// Cycle-time objective settings from their bridge form.
+pub fn safe_time_settings(model: &RobotModel, c: &bridge::SafeTimeConfig) -> Result<SafeTimeSettings> {
+    let velocity = if c.velocity_limits.is_empty() {
+        model.joints().iter().map(|j| j.max_velocity).collect()
+    } else {
+        c.velocity_limits.clone()
+    };
+    let mut s = SafeTimeSettings::new(model, velocity, crate::planning::post::speed_limit::body_region(&c.region)?);
+    s.contact_direction = if c.fixed_contact { Some(unit_direction(c.contact_direction)?) } else { None };
+    s.motion_resolution = c.resolution;
+    s.validate(model)?;
+    Ok(s)
+}
+
+fn new_safe_time_objective(robot: &RobotHandle, config: &bridge::SafeTimeConfig) -> Result<Box<SafeTimeHandle>> {
+    no_panic_result(|| {
+        let settings = safe_time_settings(&robot.model, config)?;
+        Ok(Box::new(SafeTimeHandle { objective: SafeTimeObjective::new(robot.model.clone(), settings)? }))
+    })
+}
+
+impl SafeTimeHandle {
+    fn motion_cost(&self, a: &[f64], b: &[f64]) -> f64 {
+        no_panic(|| f64::INFINITY, || self.objective.motion_cost(a, b).unwrap_or(f64::INFINITY))
+    }
+
+    fn motion_cost_heuristic(&self, a: &[f64], b: &[f64]) -> f64 {
+        no_panic(|| 0.0, || self.objective.motion_cost_heuristic(a, b))
     }
 }
 

@@ -31,6 +31,7 @@ pub mod planning;
 pub mod reads;
 pub mod reflected_mass;
 pub mod robot;
+pub mod safe_time;
 pub mod scene;
 pub mod spatial;
 pub mod trajectory;

@@ -7,6 +7,7 @@
 #include "rmplan/RRTstarRM.hpp"
 #include "rmplan/ReflectedMassObjective.hpp"
 #include "rmplan/Robot.hpp"
+#include "rmplan/SafeTimeObjective.hpp"
 #include "rmplan/Scene.hpp"
 #include "rmplan/TipPoseGoal.hpp"
 #include "rmplan/TipPositionGoal.hpp"

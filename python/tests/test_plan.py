@@ -106,6 +106,19 @@ def test_other_planners(ur5):
     assert set(rmplan.planner_names()) >= {"rrtstar", "rrtstar-rm", "dm", "dm-rm", "clik-rm"}
 
 
+def test_cycle_time_objective(ur5):
+    # Issue 20: the objective keyword reaches the planner; its plan is timed within the region's limit.
+    fast = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], scene=PAPER_SCENE, objective="cycle-time",
+                       region="face", payload=3.0, iterations=300, time=30.0)
+    assert 0.0 < fast["iso15066"]["binding_share"] <= 1.0
+    assert fast["duration_s"] >= fast["iso15066"]["duration_without_limit_s"] - 1e-9
+    assert "refinement" not in fast and "line_seed" not in fast
+    with pytest.raises(ValueError, match="needs region"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], objective="cycle-time")
+    with pytest.raises(ValueError, match="unknown objective"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], objective="speed")
+
+
 def test_line_seed_is_rrtstar_rms_default(ur5):
     seeded = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], scene=PAPER_SCENE, iterations=1, time=30.0)
     assert seeded["line_seed"]["used"] is True

@@ -295,24 +295,21 @@ mod tests {
         longer.push(0);
         assert!(DiffusionModel::from_bytes(&longer, &device).unwrap_err().contains("after the weights"));
         // A header that does not fit the weights (another network size).
-        let mut other = model.info.clone();
-        other.network.dim = 16;
-        let header = serde_json::to_vec(&other).unwrap();
         let weights_at = MAGIC.len() + 8 + serde_json::to_vec(&model.info).unwrap().len();
-        let mut swapped = MAGIC.to_vec();
-        swapped.extend((header.len() as u64).to_le_bytes());
-        swapped.extend(&header);
-        swapped.extend(&bytes[weights_at..]);
-        let error = DiffusionModel::from_bytes(&swapped, &device).unwrap_err();
+        let with_dim = |dim: usize| {
+            let mut other = model.info.clone();
+            other.network.dim = dim;
+            let header = serde_json::to_vec(&other).unwrap();
+            let mut swapped = MAGIC.to_vec();
+            swapped.extend((header.len() as u64).to_le_bytes());
+            swapped.extend(&header);
+            swapped.extend(&bytes[weights_at..]);
+            DiffusionModel::from_bytes(&swapped, &device).unwrap_err()
+        };
+        let error = with_dim(16);
         assert!(error.contains("the weights hold at most"), "{error}");
         // Fewer values than the weights: the sizes pass, the record does not fit.
-        other.network.dim = 4;
-        let header = serde_json::to_vec(&other).unwrap();
-        let mut swapped = MAGIC.to_vec();
-        swapped.extend((header.len() as u64).to_le_bytes());
-        swapped.extend(&header);
-        swapped.extend(&bytes[weights_at..]);
-        let error = DiffusionModel::from_bytes(&swapped, &device).unwrap_err();
+        let error = with_dim(4);
         assert!(error.contains("do not fit"), "{error}");
     }
 

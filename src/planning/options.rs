@@ -551,9 +551,14 @@ pub struct PlanOptions {
     #[cfg_attr(feature = "cli", command(flatten))]
     #[serde(flatten)]
     pub limits: TimingOptions,
-    /// What RRT* optimises: bench's objective comparison plans with OMPL's path length objective.
-    #[cfg_attr(feature = "cli", arg(skip))]
-    #[serde(skip)]
+    /// What the RRT* planners optimise: rm (RM along the motion with distance, weighted by --beta), cycle-time
+    /// (the traversal time at the largest speed the joint limits and the --region's transient-contact limit
+    /// allow; needs --region), path-length (OMPL's, in joint space).
+    #[cfg_attr(
+        feature = "cli",
+        arg(long, value_name = "rm|cycle-time|path-length", value_parser = parse_objective, default_value = "rm")
+    )]
+    #[serde(default)]
     pub objective: ObjectiveKind,
 }
 
@@ -607,6 +612,56 @@ pub enum ObjectiveKind {
     ReflectedMass,
     /// OMPL's PathLengthOptimizationObjective in joint space: the reference for objective-cost benchmarks.
     JointPathLength,
+    /// rmplan's SafeTimeObjective: the time at the joint speed limits and the ISO/TS 15066 permissible speed
+    /// of the request's body region (`crate::safe_time`).
+    CycleTime,
+}
+
+impl PlanConfig {
+    /// What the planner's RRT* optimises (the RM objective for the planners without one).
+    pub fn objective(&self) -> ObjectiveKind {
+        match &self.stage {
+            PlannerConfig::Rrt { rrt, .. } | PlannerConfig::Hybrid { rrt, .. } => rrt.objective,
+            _ => ObjectiveKind::ReflectedMass,
+        }
+    }
+}
+
+impl Serialize for ObjectiveKind {
+    fn serialize<S: Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for ObjectiveKind {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        let text = String::deserialize(deserializer)?;
+        ObjectiveKind::parse(&text).map_err(serde::de::Error::custom)
+    }
+}
+
+impl ObjectiveKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            ObjectiveKind::ReflectedMass => "rm",
+            ObjectiveKind::CycleTime => "cycle-time",
+            ObjectiveKind::JointPathLength => "path-length",
+        }
+    }
+
+    pub fn parse(text: &str) -> Result<ObjectiveKind> {
+        match text {
+            "rm" => Ok(ObjectiveKind::ReflectedMass),
+            "cycle-time" => Ok(ObjectiveKind::CycleTime),
+            "path-length" => Ok(ObjectiveKind::JointPathLength),
+            other => Err(Error::Invalid(format!("unknown objective '{other}' (choose rm, cycle-time, path-length)"))),
+        }
+    }
+}
+
+#[cfg(feature = "cli")]
+fn parse_objective(text: &str) -> std::result::Result<ObjectiveKind, String> {
+    ObjectiveKind::parse(text).map_err(|e| e.to_string())
 }
 
 /// RRT*'s settings (rrtstar, rrtstar-rm, and hybrid's RRT*).
@@ -626,6 +681,8 @@ pub struct RrtConfig {
     pub goal_bias: f64,
     pub sampler: Sampler,
     pub objective: ObjectiveKind,
+    /// With the cycle-time objective: the body region and contact direction whose permissible speed it keeps.
+    pub cycle_time_limit: Option<SpeedLimit>,
     /// The RM objective and the CLIK sampler's nullspace term (off: the paper's baseline, plain path length).
     pub rm_aware: bool,
     pub seed: u64,
@@ -802,7 +859,11 @@ impl PlanOptions {
         let stage = match planner {
             Planner::RrtStar | Planner::RrtStarRm => PlannerConfig::Rrt {
                 rrt: self.rrt_config(planner)?,
-                line_seed: self.line_seed && planner == Planner::RrtStarRm && sense == RmSense::Minimize,
+                // The clik-rm line is the low-RM route, not a fast one: the cycle-time objective plans without it.
+                line_seed: self.line_seed
+                    && planner == Planner::RrtStarRm
+                    && sense == RmSense::Minimize
+                    && self.objective != ObjectiveKind::CycleTime,
             },
             Planner::Dm | Planner::DmRm => PlannerConfig::Diffusion(self.diffusion_config(planner == Planner::DmRm)?),
             Planner::ClikRm => PlannerConfig::ClikLine,
@@ -816,6 +877,7 @@ impl PlanOptions {
                 )?,
             },
         };
+        let mut stage = stage;
         let speed_limit = match &self.region {
             None if self.contact_direction.is_some() => {
                 return Err(Error::Invalid("--contact-direction needs --region (an ISO/TS 15066 body region)".into()))
@@ -827,6 +889,11 @@ impl PlanOptions {
                 Some(SpeedLimit { region: body_region(region)?, contact })
             }
         };
+        if let PlannerConfig::Rrt { rrt, .. } | PlannerConfig::Hybrid { rrt, .. } = &mut stage {
+            if rrt.objective == ObjectiveKind::CycleTime {
+                rrt.cycle_time_limit = speed_limit;
+            }
+        }
         Ok(PlanConfig {
             planner,
             stage,
@@ -834,7 +901,8 @@ impl PlanOptions {
             post: PostConfig {
                 waypoints,
                 timing: self.limits.method(),
-                refine: self.refine || planner == Planner::Hybrid,
+                // The refinement lowers RM: a cycle-time plan is not refined.
+                refine: self.refine || (planner == Planner::Hybrid && self.objective != ObjectiveKind::CycleTime),
                 speed_limit,
             },
             goal_tolerance,
@@ -845,6 +913,28 @@ impl PlanOptions {
 
     /// Combinations that cannot act: refused with what to do instead.
     fn check_combinations(&self, planner: Planner) -> Result<()> {
+        if self.objective != ObjectiveKind::ReflectedMass && !planner.runs_rrt() {
+            return Err(Error::Invalid(format!(
+                "--objective is what the RRT* planners optimise (rrtstar, rrtstar-rm, hybrid), not {}",
+                planner.name()
+            )));
+        }
+        if self.objective == ObjectiveKind::CycleTime {
+            if self.region.is_none() {
+                return Err(Error::Invalid(
+                    "--objective cycle-time needs --region: the body region whose permissible speed sets the time"
+                        .into(),
+                ));
+            }
+            if self.refine {
+                return Err(Error::Invalid(
+                    "--refine lowers RM, not the cycle time: leave it out with --objective cycle-time".into(),
+                ));
+            }
+            if self.maximize {
+                return Err(Error::Invalid("--maximize has no effect with --objective cycle-time".into()));
+            }
+        }
         if self.refine && planner == Planner::Hybrid {
             return Err(Error::Invalid("hybrid always refines its trajectory: --refine has no effect on it".into()));
         }
@@ -908,6 +998,7 @@ impl PlanOptions {
             goal_bias: PlanConfig::DEFAULT_GOAL_BIAS,
             sampler: self.sampler.unwrap_or(Sampler::Clik),
             objective: self.objective,
+            cycle_time_limit: None,
             rm_aware,
             seed: self.seed.unwrap_or(1),
         })
@@ -1122,6 +1213,9 @@ mod tests {
         for key in ["planner", "time", "line_seed", "payload", "payload_com", "payload_inertia", "region"] {
             assert!(keys.iter().any(|k| k == key), "{key} missing from {keys:?}");
         }
-        assert!(!keys.iter().any(|k| k == "objective"));
+        let cycle = PlanOptions::from_keywords(map(serde_json::json!({ "objective": "cycle-time", "region": "face" })));
+        assert_eq!(cycle.unwrap().objective, ObjectiveKind::CycleTime);
+        let bad = PlanOptions::from_keywords(map(serde_json::json!({ "objective": "speed" })));
+        assert!(bad.unwrap_err().to_string().contains("unknown objective 'speed'"));
     }
 }

@@ -9,9 +9,10 @@ use nalgebra::Vector3;
 use crate::clik::ClikSettings;
 use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, point_position, tip_pose};
+use crate::objective::RmSense;
 use crate::planning::context::{Context, ContextSpec};
 use crate::planning::evaluate::{evaluate, set_trajectory, Origin, Plan};
-use crate::planning::options::{PlanConfig, PlanOptions};
+use crate::planning::options::{ObjectiveKind, PlanConfig, PlanOptions};
 use crate::planning::planner::{self, Solution};
 use crate::planning::post::speed_limit::{SpeedLimit, SpeedProfile};
 use crate::planning::post::timing::TimedTrajectory;
@@ -185,12 +186,15 @@ fn finish(ctx: &Context, task: &Task, config: &PlanConfig, solution: Solution) -
             evaluate(ctx, task, &origin, processed)
         })
         .collect();
-    let scores: Vec<(&'static str, f64)> = routes
-        .iter()
-        .zip(&outcomes)
-        .map(|(route, plan)| (route.name, plan.as_ref().map_or(f64::NAN, |p| p.cumulative_rm)))
-        .collect();
-    let (chosen, mut plan) = select(outcomes, |p| p.cumulative_rm, task.sense)?;
+    // The routes compete on what the planner optimised: the cumulative RM, or with the cycle-time objective the
+    // duration (timed within the permissible speed).
+    let (score, sense): (fn(&Plan) -> f64, RmSense) = match config.objective() {
+        ObjectiveKind::CycleTime => (|p| p.duration_s, RmSense::Minimize),
+        _ => (|p| p.cumulative_rm, task.sense),
+    };
+    let scores: Vec<(&'static str, f64)> =
+        routes.iter().zip(&outcomes).map(|(route, plan)| (route.name, plan.as_ref().map_or(f64::NAN, score))).collect();
+    let (chosen, mut plan) = select(outcomes, score, sense)?;
     report.record_choice(routes[chosen].name, &scores);
     plan.line_seed = report.line_seed;
     plan.hybrid = report.hybrid;

@@ -13,7 +13,8 @@ function(rmplan_test_program name)
   target_compile_definitions(${name} PRIVATE RMPLAN_ROOT="${RMPLAN_ROOT}")
 endfunction()
 
-foreach(name plugin_checks ompl_rrtstar_with_rm_objective rrtstar_rm_seed_path joint_goal_motion_cost)
+foreach(name plugin_checks ompl_rrtstar_with_rm_objective rrtstar_rm_seed_path joint_goal_motion_cost
+             safe_time_objective)
   rmplan_test_program(${name})
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES TIMEOUT 60)

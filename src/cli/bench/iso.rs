@@ -13,7 +13,7 @@ use nalgebra::Vector3;
 use rmplan::iso15066::BODY_REGIONS;
 use rmplan::output::Outputs;
 use rmplan::planning::post::speed_limit::{ContactDirection, SpeedLimit};
-use rmplan::planning::{plan_in, speed_limited, Context, Planner};
+use rmplan::planning::{plan, plan_in, speed_limited, Context, ObjectiveKind, Planner};
 use rmplan::{Error, Payload, Result};
 use serde_json::json;
 
@@ -54,6 +54,15 @@ struct Timing {
     unlimited_s: f64,
     /// How long each region's timing took to compute.
     compute_s: Vec<f64>,
+    /// Per region, the share of the duration at which its permissible speed binds.
+    binding_share: Vec<f64>,
+}
+
+/// rrtstar-rm with the cycle-time objective, planned for each region in turn (its cost depends on the region):
+/// the ISO-limited durations of the successful runs, per region, and the failures.
+struct CycleTime {
+    durations_s: Vec<Vec<f64>>,
+    failures: usize,
 }
 
 /// The figure's curves: time, permissible speed and tip speed of the first rrtstar-rm plan timed.
@@ -74,7 +83,8 @@ pub fn run(args: &IsoBenchArgs) -> Result<()> {
     for (file, ext) in [("iso.md", "md"), ("iso.json", "json"), ("speed.png", "png")] {
         outputs.declare(&args.out.join(file), ext)?;
     }
-    let bar = progress_bar(payloads.len() as u64 * PLANNERS.len() as u64 * args.runs, 24);
+    let plans_per_payload = (PLANNERS.len() + BODY_REGIONS.len()) as u64 * args.runs;
+    let bar = progress_bar(payloads.len() as u64 * plans_per_payload, 40);
     let t0 = std::time::Instant::now();
     let mut markdown = header(args);
     let mut report = Vec::new();
@@ -83,7 +93,8 @@ pub fn run(args: &IsoBenchArgs) -> Result<()> {
     for payload in &payloads {
         let runs = time_plans(args, payload, &bar, &mut figure)?;
         compute_s.extend(runs.iter().flat_map(|r| r.results().flat_map(|t| t.compute_s.iter().copied())));
-        let (section, payload_report) = payload_section(payload, &runs);
+        let cycle = plan_cycle_time(args, payload, &bar)?;
+        let (section, payload_report) = payload_section(payload, &runs, &cycle);
         markdown += &section;
         report.push(payload_report);
     }
@@ -141,12 +152,14 @@ fn time_plan(
         Ok(planned) => planned,
         Err(e) => return Ok(Err(e.to_string())),
     };
-    let mut timing = Timing { durations_s: Vec::new(), unlimited_s: f64::NAN, compute_s: Vec::new() };
+    let mut timing =
+        Timing { durations_s: Vec::new(), unlimited_s: f64::NAN, compute_s: Vec::new(), binding_share: Vec::new() };
     for (r, region) in BODY_REGIONS.iter().enumerate() {
         let limit = SpeedLimit { region: *region, contact: ContactDirection::Motion };
         let (trajectory, profile) = speed_limited(&ctx, &planned, &limit)?;
         timing.durations_s.push(profile.duration_s);
         timing.compute_s.push(profile.time_s);
+        timing.binding_share.push(profile.binding_share);
         if r == 0 {
             timing.unlimited_s = profile.duration_without_limit_s;
         }
@@ -161,8 +174,32 @@ fn time_plan(
     Ok(Ok(timing))
 }
 
+/// rrtstar-rm `--objective cycle-time --region R` for every region R and seeds 1..=runs.
+fn plan_cycle_time(args: &IsoBenchArgs, payload: &Payload, bar: &ProgressBar) -> Result<CycleTime> {
+    let task = SceneTask { payload: Some(*payload), ..SceneTask::paper(&args.robot, &args.scene) };
+    let mut cycle = CycleTime { durations_s: vec![Vec::new(); BODY_REGIONS.len()], failures: 0 };
+    for (r, region) in BODY_REGIONS.iter().enumerate() {
+        bar.set_message(format!("{} kg: cycle-time, {}", payload.mass, region.name));
+        for seed in 1..=args.runs {
+            let mut spec = task.spec(Planner::RrtStarRm, seed);
+            spec.options.objective = ObjectiveKind::CycleTime;
+            spec.options.region = Some(region.name.to_string());
+            match plan(&spec) {
+                Ok(p) => cycle.durations_s[r].push(p.duration_s),
+                Err(_) => cycle.failures += 1,
+            }
+            bar.inc(1);
+        }
+    }
+    Ok(cycle)
+}
+
 /// The Markdown table of one payload and its JSON report.
-fn payload_section(payload: &Payload, runs: &[Runs<Planner, Timing>]) -> (String, serde_json::Value) {
+fn payload_section(
+    payload: &Payload,
+    runs: &[Runs<Planner, Timing>],
+    cycle: &CycleTime,
+) -> (String, serde_json::Value) {
     let mean = |v: &[f64]| if v.is_empty() { f64::NAN } else { stats(v).mean };
     // durations[planner][region] over the successful runs.
     let durations: Vec<Vec<Vec<f64>>> = runs
@@ -172,12 +209,13 @@ fn payload_section(payload: &Payload, runs: &[Runs<Planner, Timing>]) -> (String
     let free: Vec<f64> = runs.iter().map(|r| mean(&r.results().map(|t| t.unlimited_s).collect::<Vec<_>>())).collect();
     let failures: Vec<usize> = runs.iter().map(|r| r.failures().count()).collect();
     let mut markdown = format!(
-        "\n### payload {} kg\n\n| region | {} | binds for | rrtstar-rm vs rrtstar | hybrid vs rrtstar |\n|---|{}---|---|---|\n",
+        "\n### payload {} kg\n\n| region | {} | cycle-time | binds for | rrtstar's time at the limit | rrtstar-rm vs \
+         rrtstar | hybrid vs rrtstar | cycle-time vs rrtstar | cycle-time vs rrtstar-rm |\n|---|{}---|---|---|---|---|---|---|\n",
         payload.mass,
         PLANNERS.map(|p| p.name()).join(" | "),
         "---|".repeat(PLANNERS.len())
     );
-    markdown += &table_row("joint limits only", &free, "—".into());
+    markdown += &table_row("joint limits only", &free, None, "—".into(), f64::NAN);
     let mut regions_report = Vec::new();
     for (r, region) in BODY_REGIONS.iter().enumerate() {
         let values: Vec<f64> = (0..PLANNERS.len()).map(|p| mean(&durations[p][r])).collect();
@@ -185,9 +223,16 @@ fn payload_section(payload: &Payload, runs: &[Runs<Planner, Timing>]) -> (String
             (0..PLANNERS.len()).filter(|&p| values[p] > free[p] * (1.0 + BINDS)).map(|p| PLANNERS[p].name()).collect();
         let binds = if binding.is_empty() { "none".to_string() } else { binding.join(", ") };
         let note = if region.contact_discouraged { " (avoid contact)" } else { "" };
-        markdown += &table_row(&format!("{}{note}", region.name), &values, binds);
+        let cycle_mean = (!cycle.durations_s[r].is_empty()).then(|| mean(&cycle.durations_s[r]));
+        let binding = mean(&runs[0].results().map(|t| t.binding_share[r]).collect::<Vec<_>>());
+        markdown += &table_row(&format!("{}{note}", region.name), &values, cycle_mean, binds, binding);
         regions_report.push(json!({"region": region.name, "mean_duration_s": values,
-                                   "durations_s": (0..PLANNERS.len()).map(|p| durations[p][r].clone()).collect::<Vec<_>>()}));
+                                   "durations_s": (0..PLANNERS.len()).map(|p| durations[p][r].clone()).collect::<Vec<_>>(),
+                                   "cycle_time_durations_s": cycle.durations_s[r],
+                                   "rrtstar_binding_share": binding}));
+    }
+    if cycle.failures > 0 {
+        markdown += &format!("\nfailed cycle-time plans: {}\n", cycle.failures);
     }
     if failures.iter().any(|f| *f > 0) {
         markdown += &format!(
@@ -200,11 +245,22 @@ fn payload_section(payload: &Payload, runs: &[Runs<Planner, Timing>]) -> (String
     (markdown, report)
 }
 
-/// One row: the mean durations per planner and the savings of rrtstar-rm and hybrid against rrtstar.
-fn table_row(label: &str, values: &[f64], binds: String) -> String {
+/// One row: the mean durations per planner and of the cycle-time objective, the share of rrtstar's duration at
+/// the region's limit, and the changes against rrtstar (and rrtstar-rm).
+fn table_row(label: &str, values: &[f64], cycle: Option<f64>, binds: String, binding: f64) -> String {
     let cells: Vec<String> = values.iter().map(|v| format!("{v:.2} s")).collect();
-    let saving = |k: usize| format!("{:+.1}%", 100.0 * (values[k] / values[0] - 1.0));
-    format!("| {label} | {} | {binds} | {} | {} |\n", cells.join(" | "), saving(1), saving(5))
+    let change = |a: f64, b: f64| format!("{:+.1}%", 100.0 * (a / b - 1.0));
+    let (cycle_cell, against_rrt, against_rm) = match cycle {
+        Some(c) => (format!("{c:.2} s"), change(c, values[0]), change(c, values[1])),
+        None => ("—".into(), "—".into(), "—".into()),
+    };
+    let binding = if binding.is_finite() { format!("{:.0}%", 100.0 * binding) } else { "—".into() };
+    format!(
+        "| {label} | {} | {cycle_cell} | {binds} | {binding} | {} | {} | {against_rrt} | {against_rm} |\n",
+        cells.join(" | "),
+        change(values[1], values[0]),
+        change(values[5], values[0])
+    )
 }
 
 fn footer(compute_s: &[f64], elapsed_s: f64) -> String {

@@ -15,6 +15,7 @@ use crate::objective::{ObjectiveSettings, RmSense};
 use crate::planning::context::Context;
 use crate::planning::options::{ObjectiveKind, RrtConfig, Sampler};
 use crate::planning::planner::{clik_line, PlannerReport, Route, Solution};
+use crate::planning::post::speed_limit::ContactDirection;
 use crate::planning::start::choose_start;
 use crate::planning::task::{GoalKind, Task};
 use crate::trajectory::JointTrajectory;
@@ -121,7 +122,15 @@ fn request(
     let maximize = task.sense == RmSense::Maximize;
     let mut clik = ClikSettings::new(model);
     if rrt.rm_aware {
-        clik = clik.with_nullspace(task.direction, task.sense);
+        // With the cycle-time objective, the RM that slows the motion is along the travel: the sampler lowers RM
+        // along the start-to-goal direction of the tip.
+        let travel = task.goal - start_tip;
+        let direction = match rrt.objective {
+            ObjectiveKind::CycleTime if travel.norm() > 1e-6 => travel.normalize(),
+            _ => task.direction,
+        };
+        let sense = if rrt.objective == ObjectiveKind::CycleTime { RmSense::Minimize } else { task.sense };
+        clik = clik.with_nullspace(direction, sense);
     }
     let array3 = |v: &Vector3<f64>| [v.x, v.y, v.z];
     bridge::PlanRequest {
@@ -145,6 +154,8 @@ fn request(
             point: [0.0; 3],
             rm_resolution: rrt.rm_resolution,
         },
+        cycle_time: rrt.objective == ObjectiveKind::CycleTime,
+        safe_time: safe_time_config(ctx, rrt),
         clik: bridge::ClikConfig {
             nullspace: clik.nullspace.is_some(),
             direction: array3(&task.direction),
@@ -169,6 +180,22 @@ fn request(
         path_length_objective: rrt.objective == ObjectiveKind::JointPathLength,
         uniform_sampler: rrt.sampler == Sampler::Uniform,
         runs: rrt.runs,
+    }
+}
+
+/// The cycle-time objective's settings: the context's speed limits (with the request's scaling) and the
+/// request's body region and contact direction (the region's name only when the objective is cycle-time).
+fn safe_time_config(ctx: &Context, rrt: &RrtConfig) -> bridge::SafeTimeConfig {
+    let fixed = match rrt.cycle_time_limit.map(|l| l.contact) {
+        Some(ContactDirection::Fixed(u)) => Some([u.x, u.y, u.z]),
+        _ => None,
+    };
+    bridge::SafeTimeConfig {
+        velocity_limits: ctx.timing.max_velocity.clone(),
+        region: rrt.cycle_time_limit.map_or(String::new(), |l| l.region.name.to_string()),
+        fixed_contact: fixed.is_some(),
+        contact_direction: fixed.unwrap_or([1.0, 0.0, 0.0]),
+        resolution: rrt.rm_resolution,
     }
 }
 

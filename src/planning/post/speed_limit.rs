@@ -103,6 +103,8 @@ pub struct SpeedProfile {
     pub ratio: Vec<f64>,
     /// The largest tip speed / v_max on the 1 ms resampling (≤ 1).
     pub worst_ratio: f64,
+    /// The share of the duration at which the permissible speed binds (tip speed ≥ 95% of v_max, 1 ms samples).
+    pub binding_share: f64,
     pub duration_s: f64,
     /// The duration of the same path by the same timing with the joint limits alone: what the permissible speed
     /// costs.
@@ -201,10 +203,11 @@ pub fn time_with_speed_limit(
         let mut caps: Vec<f64> = cap.iter().zip(&iso_cap).map(|(a, b)| a.min(*b)).collect();
         let (x, _) = fit(curve, &grid, &mut caps, limits)?;
         let law = TimeLaw::new(&grid, &x)?;
-        let (worst, samples) = worst_contact_ratio(curve, &grid, &law, &mut contact, waypoints)?;
+        let (worst, samples, binding_share) = worst_contact_ratio(curve, &grid, &law, &mut contact, waypoints)?;
         if worst.0 <= 1.0 {
             let (trajectory, mut profile) = resample_with_speeds(curve, &grid, &law, &mut contact, waypoints, limit)?;
             profile.worst_ratio = worst.0;
+            profile.binding_share = binding_share;
             profile.duration_without_limit_s = unlimited;
             profile.time_s = started.elapsed().as_secs_f64();
             profile.checked_samples = samples;
@@ -254,12 +257,12 @@ fn worst_contact_ratio(
     law: &TimeLaw,
     contact: &mut ContactEvaluator,
     waypoints: usize,
-) -> Result<((f64, usize), usize)> {
+) -> Result<((f64, usize), usize, f64)> {
     let mut worst = (0.0_f64, 0usize);
-    let mut samples = 0usize;
+    let (mut samples, mut binding) = (0usize, 0usize);
     let checks = (law.duration / CHECK_STEP).ceil() as usize;
-    let dense = (0..=checks).map(|k| (k as f64 * CHECK_STEP).min(law.duration));
-    for t in dense.chain(uniform_times(law.duration, waypoints)) {
+    let dense = (0..=checks).map(|k| (true, (k as f64 * CHECK_STEP).min(law.duration)));
+    for (is_dense, t) in dense.chain(uniform_times(law.duration, waypoints).map(|t| (false, t))) {
         let (segment, offset, s_dot, _) = law.at(grid, t);
         let (c, _, v) = contact.at(curve, segment, offset)?;
         samples += 1;
@@ -267,9 +270,15 @@ fn worst_contact_ratio(
         if ratio > worst.0 {
             worst = (ratio, law.locate(t).0);
         }
+        if is_dense && ratio >= BINDING_RATIO {
+            binding += 1;
+        }
     }
-    Ok((worst, samples))
+    Ok((worst, samples, binding as f64 / (checks + 1) as f64))
 }
+
+/// The permissible speed binds where the tip reaches this share of it (the limit is imposed with [`MARGIN`]).
+const BINDING_RATIO: f64 = 0.95;
 
 /// The trajectory at `waypoints` instants uniform in time, with the permissible and the actual contact speed at
 /// each.
@@ -305,6 +314,7 @@ fn resample_with_speeds(
         tip_speed,
         ratio,
         worst_ratio: 0.0,
+        binding_share: 0.0,
         duration_s: law.duration,
         duration_without_limit_s: f64::NAN,
         checked_samples: 0,
