@@ -42,6 +42,14 @@ fn cycle_time_plans_keep_the_limits_and_report_where_the_limit_binds() {
     let rm = plan(&["--region", "face"], &out)["duration_s"].as_f64().unwrap();
     assert!(time < rm, "cycle-time {time} s against the RM objective's {rm} s");
     println!("paper task, face, 3 kg: {time:.3} s with the cycle-time objective, {rm:.3} s with the RM objective");
+    // Where the limit hardly binds (hands), the path shortened at the plan's own timing beats rrtstar's shortest
+    // path (tip path length) on the same budget.
+    let time = plan(&["--objective", "cycle-time", "--region", "hands"], &out);
+    let baseline = plan(&["--planner", "rrtstar", "--region", "hands"], &out)["duration_s"].as_f64().unwrap();
+    let nodes = time["path_nodes"].as_array().unwrap().len();
+    let time = time["duration_s"].as_f64().unwrap();
+    assert!(time < baseline, "cycle-time {time} s against rrtstar's {baseline} s");
+    println!("paper task, hands, 3 kg: {time:.3} s with the cycle-time objective ({nodes} path nodes), rrtstar {baseline:.3} s");
 }
 
 #[test]

@@ -725,6 +725,8 @@ pub struct PostConfig {
     pub timing: TimingMethod,
     pub refine: bool,
     pub speed_limit: Option<SpeedLimit>,
+    /// With the cycle-time objective: shorten the planner's path while its duration within this limit drops.
+    pub shortcut: Option<SpeedLimit>,
 }
 
 /// A request's options, checked and typed.
@@ -904,6 +906,7 @@ impl PlanOptions {
                 // The refinement lowers RM: a cycle-time plan is not refined.
                 refine: self.refine || (planner == Planner::Hybrid && self.objective != ObjectiveKind::CycleTime),
                 speed_limit,
+                shortcut: speed_limit.filter(|_| self.objective == ObjectiveKind::CycleTime),
             },
             goal_tolerance,
             sense,
@@ -1128,7 +1131,13 @@ mod tests {
         assert_eq!(config.planner, Planner::RrtStarRm);
         assert_eq!(
             config.post,
-            PostConfig { waypoints: 48, timing: TimingMethod::TimeOptimal, refine: false, speed_limit: None }
+            PostConfig {
+                waypoints: 48,
+                timing: TimingMethod::TimeOptimal,
+                refine: false,
+                speed_limit: None,
+                shortcut: None
+            }
         );
         let PlannerConfig::Rrt { rrt, line_seed } = config.stage else { panic!("not RRT*: {:?}", config.stage) };
         assert!(line_seed);

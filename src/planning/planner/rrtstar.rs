@@ -121,16 +121,10 @@ fn request(
     });
     let maximize = task.sense == RmSense::Maximize;
     let mut clik = ClikSettings::new(model);
-    if rrt.rm_aware {
-        // With the cycle-time objective, the RM that slows the motion is along the travel: the sampler lowers RM
-        // along the start-to-goal direction of the tip.
-        let travel = task.goal - start_tip;
-        let direction = match rrt.objective {
-            ObjectiveKind::CycleTime if travel.norm() > 1e-6 => travel.normalize(),
-            _ => task.direction,
-        };
-        let sense = if rrt.objective == ObjectiveKind::CycleTime { RmSense::Minimize } else { task.sense };
-        clik = clik.with_nullspace(direction, sense);
+    // With the cycle-time objective the sampler has no nullspace RM term: lowering RM along the start-to-goal
+    // direction of the tip gave slower plans on 5 of 6 regions than plain CLIK samples (BENCHMARKS.md, issue 20).
+    if rrt.rm_aware && rrt.objective != ObjectiveKind::CycleTime {
+        clik = clik.with_nullspace(task.direction, task.sense);
     }
     let array3 = |v: &Vector3<f64>| [v.x, v.y, v.z];
     bridge::PlanRequest {

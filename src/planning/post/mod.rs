@@ -3,6 +3,7 @@
 
 pub mod motion;
 pub mod refine;
+pub mod shortcut;
 pub mod speed_limit;
 pub mod time_optimal;
 pub mod timing;
@@ -22,6 +23,10 @@ use self::timing::{Shape, TimedTrajectory};
 /// One post-processing stage.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Stage {
+    /// With the cycle-time objective: the planner's path with nodes dropped while the spline through the rest
+    /// stays collision-free and its duration within the permissible speed of the limit shortens (a shortcut
+    /// judged at the timing the plan runs).
+    Shortcut(SpeedLimit),
     /// The natural cubic spline through the planner's path (the polyline where it fails a check), timed (by
     /// default time-optimally) and resampled at the output's waypoints.
     SmoothAndTime { waypoints: usize, timing: TimingMethod },
@@ -49,7 +54,11 @@ pub struct Processed {
 
 /// The stages of a request, in order.
 pub fn chain(post: &PostConfig) -> Vec<Stage> {
-    let mut stages = vec![Stage::SmoothAndTime { waypoints: post.waypoints, timing: post.timing }];
+    let mut stages = Vec::new();
+    if let Some(limit) = post.shortcut {
+        stages.push(Stage::Shortcut(limit));
+    }
+    stages.push(Stage::SmoothAndTime { waypoints: post.waypoints, timing: post.timing });
     if post.refine {
         stages.push(Stage::Refine { timing: post.timing });
     }
@@ -64,6 +73,9 @@ impl Stage {
     pub fn apply(&self, ctx: &Context, task: &Task, route: Processed) -> Result<Processed> {
         let mut route = route;
         match self {
+            Stage::Shortcut(limit) => {
+                route.path_nodes = shortcut(ctx, &route.path_nodes, limit)?;
+            }
             Stage::SmoothAndTime { waypoints, timing } => {
                 let (curve, shape) = smoothed(ctx, &route.path_nodes)?;
                 let (trajectory, report, motion) = time_curve(ctx, &curve, shape, *timing, *waypoints)?;
@@ -85,6 +97,21 @@ impl Stage {
         }
         Ok(route)
     }
+}
+
+/// `nodes` shortened ([`shortcut::drop_nodes`]) by their duration within `limit`: the spline through them, where it
+/// passes its checks, timed time-optimally within the joint limits and the permissible speed.
+fn shortcut(ctx: &Context, nodes: &[Vec<f64>], limit: &SpeedLimit) -> Result<Vec<Vec<f64>>> {
+    // The waypoints only set the speed check's sampling here.
+    const WAYPOINTS: usize = 48;
+    let mut duration = |nodes: &[Vec<f64>]| -> Option<f64> {
+        let (curve, shape) = smoothed(ctx, nodes).ok()?;
+        if shape != Shape::CubicSpline {
+            return None;
+        }
+        time_with_speed_limit(&ctx.model, &curve, shape, &ctx.timing, limit, WAYPOINTS).ok().map(|t| t.1.duration_s)
+    };
+    Ok(shortcut::drop_nodes(nodes, &mut duration, shortcut::MAX_TRIES))
 }
 
 /// The natural cubic spline through `positions` (the polyline where it fails a check), checked in the context's
@@ -245,14 +272,25 @@ mod tests {
     #[test]
     fn the_chain_smooths_and_times_first_then_refines_then_limits_the_speed() {
         let timing = TimingMethod::TimeOptimal;
-        let plain = PostConfig { waypoints: 48, timing, refine: false, speed_limit: None };
+        let plain = PostConfig { waypoints: 48, timing, refine: false, speed_limit: None, shortcut: None };
         assert_eq!(chain(&plain), [Stage::SmoothAndTime { waypoints: 48, timing }]);
         let limit = SpeedLimit { region: BODY_REGIONS[0], contact: ContactDirection::Motion };
-        let all = PostConfig { waypoints: 20, timing: TimingMethod::Trapezoid, refine: true, speed_limit: Some(limit) };
+        let all = PostConfig {
+            waypoints: 20,
+            timing: TimingMethod::Trapezoid,
+            refine: true,
+            speed_limit: Some(limit),
+            shortcut: Some(limit),
+        };
         let timing = TimingMethod::Trapezoid;
         assert_eq!(
             chain(&all),
-            [Stage::SmoothAndTime { waypoints: 20, timing }, Stage::Refine { timing }, Stage::SpeedLimit(limit)]
+            [
+                Stage::Shortcut(limit),
+                Stage::SmoothAndTime { waypoints: 20, timing },
+                Stage::Refine { timing },
+                Stage::SpeedLimit(limit)
+            ]
         );
     }
 }
