@@ -11,11 +11,13 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::objective::RmSense;
 use crate::planning::context::Context;
-use crate::planning::options::{DiffusionConfig, RrtConfig};
-use crate::planning::planner::diffusion::{batch, spline_nodes, SPLINE_NODES};
+use crate::planning::options::{DiffusionConfig, ObjectiveKind, RrtConfig};
+use crate::planning::planner::diffusion::{batch, spline_nodes, EvaluatedSample, SPLINE_NODES};
 use crate::planning::planner::rrtstar::{self, solve_rrt};
 use crate::planning::planner::{Route, Solution};
+use crate::planning::post::speed_limit::ContactDirection;
 use crate::planning::task::Task;
+use crate::safe_time::{SafeTimeObjective, SafeTimeSettings};
 use crate::trajectory::JointTrajectory;
 
 /// What the hybrid planner did.
@@ -63,14 +65,22 @@ pub fn solve(
     };
     let diffusion_time_s = t0.elapsed().as_secs_f64();
     let mut samples = outcome.report.samples.clone();
-    // Best first; a stable sort keeps the batch's order among equals.
-    samples.sort_by(|a, b| {
-        match task.sense {
-            RmSense::Minimize => a.cumulative_rm.partial_cmp(&b.cumulative_rm),
-            RmSense::Maximize => b.cumulative_rm.partial_cmp(&a.cumulative_rm),
+    // Best first; a stable sort keeps the batch's order among equals. With the cycle-time objective the seeds
+    // are ranked by the time RRT* will cost them at, not by RM.
+    match seed_times(ctx, rrt, &samples)? {
+        Some(times) => {
+            let mut ranked: Vec<(f64, _)> = times.into_iter().zip(samples).collect();
+            ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
+            samples = ranked.into_iter().map(|(_, s)| s).collect();
         }
-        .unwrap_or(std::cmp::Ordering::Equal)
-    });
+        None => samples.sort_by(|a, b| {
+            match task.sense {
+                RmSense::Minimize => a.cumulative_rm.partial_cmp(&b.cumulative_rm),
+                RmSense::Maximize => b.cumulative_rm.partial_cmp(&a.cumulative_rm),
+            }
+            .unwrap_or(std::cmp::Ordering::Equal)
+        }),
+    }
     samples.truncate(seeds);
     let joint_names = ctx.model.joint_names();
     let dm_seeds =
@@ -107,6 +117,24 @@ pub fn solve(
     Ok(Solution { routes, report })
 }
 
+/// With the cycle-time objective, each sample's path cost under it (s); `None` for the other objectives.
+fn seed_times(ctx: &Context, rrt: &RrtConfig, samples: &[EvaluatedSample]) -> Result<Option<Vec<f64>>> {
+    let Some(limit) = rrt.cycle_time_limit.filter(|_| rrt.objective == ObjectiveKind::CycleTime) else {
+        return Ok(None);
+    };
+    let mut settings = SafeTimeSettings::new(&ctx.model, ctx.timing.max_velocity.clone(), limit.region);
+    settings.contact_direction = match limit.contact {
+        ContactDirection::Fixed(u) => Some(u),
+        ContactDirection::Motion => None,
+    };
+    settings.motion_resolution = rrt.rm_resolution;
+    let objective = SafeTimeObjective::new(ctx.model.clone(), settings)?;
+    let path_time = |positions: &[Vec<f64>]| -> Result<f64> {
+        positions.windows(2).map(|w| objective.motion_cost(&w[0], &w[1])).sum()
+    };
+    samples.iter().map(|s| path_time(&s.positions)).collect::<Result<Vec<_>>>().map(Some)
+}
+
 /// Hybrid without seeds: RRT*-RM with the line seed within the same budget (the batch's time counted in).
 fn fallback(
     ctx: &Context,
@@ -118,7 +146,9 @@ fn fallback(
 ) -> Result<Solution> {
     let diffusion_time_s = t0.elapsed().as_secs_f64();
     let t_rrt = Instant::now();
-    let mut solution = rrtstar::solve(ctx, task, rrt, true, waypoints)?;
+    // The line is the low-RM route: the cycle-time objective plans without it (as rrtstar-rm does).
+    let line_seed = rrt.objective != ObjectiveKind::CycleTime;
+    let mut solution = rrtstar::solve(ctx, task, rrt, line_seed, waypoints)?;
     solution.report.planning_time_s += diffusion_time_s;
     solution.report.hybrid = Some(HybridReport {
         seed_cumulative_rm: Vec::new(),
@@ -128,7 +158,7 @@ fn fallback(
         rrt_cumulative_rm: None,
         best_seed_cumulative_rm: None,
         chosen: "rrt",
-        fallback: Some(format!("{why}: planned as rrtstar-rm with the line seed")),
+        fallback: Some(format!("{why}: planned as rrtstar-rm{}", if line_seed { " with the line seed" } else { "" })),
         diffusion_time_s,
         rrt_time_s: t_rrt.elapsed().as_secs_f64(),
     });
