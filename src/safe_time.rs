@@ -101,8 +101,14 @@ pub struct SafeTimeTerms {
 
 struct Evaluator {
     workspace: Workspace,
-    cache: HashMap<Vec<u64>, SafeTimeTerms>,
+    /// Keyed by a hash of the joint values' bits, the values kept to confirm a hit: a lookup allocates nothing.
+    cache: HashMap<u64, (Vec<f64>, SafeTimeTerms)>,
     cut: Vec<f64>,
+}
+
+/// FNV-1a over the joint values' bit patterns.
+fn state_key(q: &[f64]) -> u64 {
+    q.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, v| (h ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3))
 }
 
 /// Cache entries before the cache starts over (as the RM objective's).
@@ -142,15 +148,15 @@ impl SafeTimeObjective {
     }
 
     fn terms(&self, ev: &mut Evaluator, q: &[f64]) -> Result<SafeTimeTerms> {
-        let key: Vec<u64> = q.iter().map(|v| v.to_bits()).collect();
-        if let Some(terms) = ev.cache.get(&key) {
+        let key = state_key(q);
+        if let Some((_, terms)) = ev.cache.get(&key).filter(|(stored, _)| stored.as_slice() == q) {
             return Ok(*terms);
         }
         let terms = self.evaluate(&mut ev.workspace, q)?;
         if ev.cache.len() >= CACHE_CAPACITY {
             ev.cache.clear();
         }
-        ev.cache.insert(key, terms);
+        ev.cache.insert(key, (q.to_vec(), terms));
         Ok(terms)
     }
 
