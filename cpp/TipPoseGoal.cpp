@@ -32,16 +32,10 @@ namespace rmplan
     {
         const double *q = state->as<ompl::base::RealVectorStateSpace::StateType>()->values;
         const auto &robot = *solver()->robot();
-        const auto pose = callRust([&] { return robot.impl().handle->tip_pose(slice(q, robot.dof())); });
-        double d2 = 0.0;
-        for (int a = 0; a < 3; ++a)
-            d2 += (pose[9 + a] - position()[a]) * (pose[9 + a] - position()[a]);
-        // The angle of R_goal R^T from its trace.
-        double trace = 0.0;
-        for (int i = 0; i < 3; ++i)
-            for (int k = 0; k < 3; ++k)
-                trace += orientation_[3 * i + k] * pose[3 * i + k];
-        return {std::sqrt(d2), std::acos(std::clamp((trace - 1.0) / 2.0, -1.0, 1.0))};
+        // The math is Rust's (spatial::rotation_angle, robust near 0 and pi), as everywhere else.
+        const auto e = callRust(
+            [&] { return robot.impl().handle->tip_pose_errors(slice(q, robot.dof()), position(), orientation_); });
+        return {e[0], e[1]};
     }
 
     double TipPoseGoal::distanceGoal(const ompl::base::State *state) const

@@ -197,6 +197,13 @@ pub mod bridge {
         fn tip_position(self: &RobotHandle, q: &[f64]) -> Result<[f64; 3]>;
         /// Tip frame in the world: row-major rotation, then position.
         fn tip_pose(self: &RobotHandle, q: &[f64]) -> Result<[f64; 12]>;
+        /// The tip's distance (m) from `position` and its frame's angle (rad) from `orientation` (row-major).
+        fn tip_pose_errors(
+            self: &RobotHandle,
+            q: &[f64],
+            position: [f64; 3],
+            orientation: [f64; 9],
+        ) -> Result<[f64; 2]>;
         /// 12 values per moving body: row-major rotation, then translation (world frame).
         fn body_poses(self: &RobotHandle, q: &[f64], out: &mut [f64]) -> Result<()>;
         fn reflected_mass(self: &RobotHandle, q: &[f64], direction: [f64; 3]) -> Result<f64>;
@@ -414,6 +421,18 @@ impl RobotHandle {
                 forward_kinematics(&self.model, ws, q);
                 let (r, p) = tip_pose(&self.model, ws);
                 Ok(pose_values(&r, &p))
+            })
+        })
+    }
+
+    fn tip_pose_errors(&self, q: &[f64], position: [f64; 3], orientation: [f64; 9]) -> Result<[f64; 2]> {
+        no_panic_result(|| {
+            self.model.check_configuration(q)?;
+            self.with_workspace(|ws| {
+                forward_kinematics(&self.model, ws, q);
+                let (r, p) = tip_pose(&self.model, ws);
+                let goal = Matrix3::from_row_slice(&orientation);
+                Ok([(p - Vector3::from(position)).norm(), crate::spatial::rotation_angle(&goal, &r)])
             })
         })
     }

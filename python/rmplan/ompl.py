@@ -65,15 +65,7 @@ def _rotation(value) -> np.ndarray:
     """A 3x3 rotation from a rotation matrix or a quaternion (x, y, z, w)."""
     value = np.asarray(value, dtype=float)
     if value.shape == (4,):
-        norm = np.linalg.norm(value)
-        if not (np.isfinite(norm) and norm > 1e-9):
-            raise ValueError(f"orientation quaternion {value.tolist()} has no length")
-        x, y, z, w = value / norm
-        return np.array([
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ])
+        return np.array(_rmplan.rotation_from_quaternion(value.tolist()))
     if value.shape != (3, 3) or not np.all(np.isfinite(value)):
         raise ValueError("orientation must be a 3x3 rotation matrix or a quaternion x, y, z, w")
     if np.abs(value @ value.T - np.eye(3)).max() > 1e-6 or np.linalg.det(value) < 0:

@@ -83,6 +83,18 @@ pub(crate) fn vector3(value: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; 3]
     Ok([values[0], values[1], values[2]])
 }
 
+/// The rotation matrix (rows) of a quaternion `[x, y, z, w]`, normalised: the core's conversion, which
+/// `--goal-orientation`, MoveIt requests and the cells use too.
+#[pyfunction]
+fn rotation_from_quaternion(quaternion: [f64; 4]) -> PyResult<[[f64; 3]; 3]> {
+    if !quaternion.iter().all(|v| v.is_finite()) {
+        return Err(PyValueError::new_err(format!("orientation quaternion {quaternion:?} is not finite")));
+    }
+    let r = rmplan::spatial::rotation_from_quaternion(quaternion)
+        .ok_or_else(|| PyValueError::new_err(format!("orientation quaternion {quaternion:?} has no length")))?;
+    Ok(std::array::from_fn(|i| std::array::from_fn(|k| r[(i, k)])))
+}
+
 #[pymodule]
 fn _rmplan(m: &Bound<'_, PyModule>) -> PyResult<()> {
     // numpy and its C API now, not lazily at the first array: an import that Ctrl-C interrupts inside a call
@@ -95,6 +107,7 @@ fn _rmplan(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<robot::Robot>()?;
     m.add_function(wrap_pyfunction!(plan::plan, m)?)?;
     m.add_function(wrap_pyfunction!(plan::planner_names, m)?)?;
+    m.add_function(wrap_pyfunction!(rotation_from_quaternion, m)?)?;
     iso::register(m)?;
     ompl2::register(m)?;
     Ok(())
