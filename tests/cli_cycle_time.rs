@@ -65,6 +65,8 @@ fn the_cycle_time_objective_is_refused_where_it_cannot_act() {
         (&["--objective", "cycle-time", "--region", "face", "--planner", "dm-rm"][..], "RRT* planners"),
         (&["--objective", "speed"][..], "unknown objective 'speed'"),
         (&["--objective", "cycle-time", "--region", "elbow"][..], "region"),
+        (&["--objective", "cycle-time", "--region", "face", "--beta", "0.5"][..], "--beta weighs the RM objective"),
+        (&["--objective", "path-length", "--rm-normalization", "paper"][..], "--rm-normalization weighs"),
     ] {
         assert_error(&common::paper_task(&ur5, &scene, o, extra), needle);
     }

@@ -861,11 +861,11 @@ impl PlanOptions {
         let stage = match planner {
             Planner::RrtStar | Planner::RrtStarRm => PlannerConfig::Rrt {
                 rrt: self.rrt_config(planner)?,
-                // The clik-rm line is the low-RM route, not a fast one: the cycle-time objective plans without it.
+                // The clik-rm line is the low-RM route: only the RM objective plans with it.
                 line_seed: self.line_seed
                     && planner == Planner::RrtStarRm
                     && sense == RmSense::Minimize
-                    && self.objective != ObjectiveKind::CycleTime,
+                    && self.objective == ObjectiveKind::ReflectedMass,
             },
             Planner::Dm | Planner::DmRm => PlannerConfig::Diffusion(self.diffusion_config(planner == Planner::DmRm)?),
             Planner::ClikRm => PlannerConfig::ClikLine,
@@ -921,6 +921,18 @@ impl PlanOptions {
                 "--objective is what the RRT* planners optimise (rrtstar, rrtstar-rm, hybrid), not {}",
                 planner.name()
             )));
+        }
+        if self.objective != ObjectiveKind::ReflectedMass {
+            for (given, flag) in
+                [(self.beta.is_some(), "--beta"), (self.rm_normalization.is_some(), "--rm-normalization")]
+            {
+                if given {
+                    return Err(Error::Invalid(format!(
+                        "{flag} weighs the RM objective: it has no effect with --objective {}",
+                        self.objective.name()
+                    )));
+                }
+            }
         }
         if self.objective == ObjectiveKind::CycleTime {
             if self.region.is_none() {
