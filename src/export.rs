@@ -321,8 +321,7 @@ pub fn check_urscript(script: &str) -> Result<Vec<Vec<f64>>> {
             }
             let list = arguments.strip_prefix('[').and_then(|a| a.split(']').next());
             let values: Option<Vec<f64>> = list
-                .map(|l| l.split(',').map(|v| v.trim().parse::<f64>().ok().filter(|v| v.is_finite())).collect())
-                .flatten();
+                .and_then(|l| l.split(',').map(|v| v.trim().parse::<f64>().ok().filter(|v| v.is_finite())).collect());
             match values {
                 Some(q) if q.len() == 6 => targets.push(q),
                 _ => return bad(format!("line {}: servoj needs six finite joint values", line_number + 1)),

@@ -51,13 +51,13 @@ impl UNetConfig {
         if !(1..=MAX_DOF).contains(&self.dof) {
             return Err(format!("network: {} joints, expected 1..{MAX_DOF}", self.dof));
         }
-        if !(2..=MAX_DIM).contains(&self.dim) || self.dim % 2 != 0 {
+        if !(2..=MAX_DIM).contains(&self.dim) || !self.dim.is_multiple_of(2) {
             return Err(format!("network: dim {} must be even, in 2..{MAX_DIM}", self.dim));
         }
         if !(2..=MAX_LEVELS).contains(&self.multipliers.len()) {
             return Err(format!("network: {} levels, expected 2..{MAX_LEVELS}", self.multipliers.len()));
         }
-        if self.kernel % 2 == 0 || self.kernel > MAX_KERNEL {
+        if self.kernel.is_multiple_of(2) || self.kernel > MAX_KERNEL {
             return Err(format!("network: kernel {} must be odd, at most {MAX_KERNEL}", self.kernel));
         }
         if self.groups == 0 {
@@ -67,7 +67,7 @@ impl UNetConfig {
             if m == 0 || self.dim.checked_mul(m).is_none_or(|c| c > MAX_CHANNELS) {
                 return Err(format!("network: level multiplier {m} (channels 1..{MAX_CHANNELS})"));
             }
-            if (self.dim * m) % self.groups != 0 {
+            if !(self.dim * m).is_multiple_of(self.groups) {
                 return Err(format!("network: channel counts must be multiples of {} groups", self.groups));
             }
         }
