@@ -228,24 +228,29 @@ impl std::hash::Hasher for KeyHasher {
     }
 }
 
-/// States already evaluated, keyed by the exact bits of their joint values. RRT* asks for the same states
-/// over and over (each new node is compared with most of its neighbourhood).
-struct StateCache {
-    entries: HashMap<u64, (Vec<f64>, StateTerms), std::hash::BuildHasherDefault<KeyHasher>>,
+/// States already evaluated, keyed by the exact bits of their joint values, with what an objective keeps of each
+/// (`T`). RRT* asks for the same states over and over (each new node is compared with most of its
+/// neighbourhood); a lookup allocates nothing.
+pub(crate) struct StateCache<T> {
+    entries: HashMap<u64, (Vec<f64>, T), std::hash::BuildHasherDefault<KeyHasher>>,
     capacity: usize,
 }
 
-impl StateCache {
-    fn key(q: &[f64]) -> u64 {
+impl<T: Copy> StateCache<T> {
+    pub(crate) fn new(capacity: usize) -> StateCache<T> {
+        StateCache { entries: HashMap::default(), capacity }
+    }
+
+    pub(crate) fn key(q: &[f64]) -> u64 {
         // FNV-1a over the bit patterns: cheap and good enough for distinct floating-point vectors.
         q.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, v| (h ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3))
     }
 
-    fn get(&self, key: u64, q: &[f64]) -> Option<StateTerms> {
+    pub(crate) fn get(&self, key: u64, q: &[f64]) -> Option<T> {
         self.entries.get(&key).filter(|(stored, _)| stored.as_slice() == q).map(|(_, t)| *t)
     }
 
-    fn insert(&mut self, key: u64, q: &[f64], terms: StateTerms) {
+    pub(crate) fn insert(&mut self, key: u64, q: &[f64], terms: T) {
         if self.entries.len() >= self.capacity {
             // Planning trees rarely exceed the capacity; starting over is simpler than LRU and stays correct.
             self.entries.clear();
@@ -254,9 +259,48 @@ impl StateCache {
     }
 }
 
+/// RRT* in OMPL costs each new state against most of the tree (k-nearest with OMPL's k is hundreds of
+/// neighbours), many of them far: a long motion gets at most this many pieces, so a 4 rad neighbour costs 7
+/// evaluations, not 19 (the RM integral within 13% for 95% of random UR5 motions, ends only: 246%).
+const MAX_MOTION_PIECES: f64 = 8.0;
+
+/// The equal pieces a straight motion of `joint_distance` is cut into at `resolution` (1 to
+/// [`MAX_MOTION_PIECES`]).
+pub(crate) fn motion_pieces(joint_distance: f64, resolution: f64) -> usize {
+    (joint_distance / resolution).ceil().clamp(1.0, MAX_MOTION_PIECES) as usize
+}
+
+/// The sum of `piece(from, to)` over `pieces` equal pieces of the straight joint motion `a → b`: the ends' terms
+/// given (`first`, `last`, from a cache), those at the cuts from `evaluate`; `cut` holds the configuration at a
+/// cut (no allocation per cut).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn along_motion<T: Copy>(
+    model: &RobotModel,
+    a: &[f64],
+    b: &[f64],
+    pieces: usize,
+    (first, last): (T, T),
+    cut: &mut Vec<f64>,
+    evaluate: &mut dyn FnMut(&[f64]) -> Result<T>,
+    piece: &dyn Fn(&T, &T) -> f64,
+) -> Result<f64> {
+    cut.resize(a.len(), 0.0);
+    let (mut total, mut previous) = (0.0, first);
+    for i in 1..pieces {
+        let t = i as f64 / pieces as f64;
+        for (k, c) in cut.iter_mut().enumerate() {
+            *c = a[k] + t * model.joint_difference(k, a[k], b[k]);
+        }
+        let terms = evaluate(cut)?;
+        total += piece(&previous, &terms);
+        previous = terms;
+    }
+    Ok(total + piece(&previous, &last))
+}
+
 struct Evaluator {
     workspace: Workspace,
-    cache: StateCache,
+    cache: StateCache<StateTerms>,
     /// The two most recently requested states with their terms, and which of them was used last.
     recent: [Option<(Vec<f64>, StateTerms)>; 2],
     most_recent: usize,
@@ -288,7 +332,7 @@ impl RmObjective {
                 Some(RmNormalization::estimate(&model, &s.direction, &s.point, s.sense, &s.rm_options)?);
         }
         let workspace = Workspace::new(&model);
-        let cache = StateCache { entries: HashMap::default(), capacity: Self::DEFAULT_CACHE_CAPACITY };
+        let cache = StateCache::new(Self::DEFAULT_CACHE_CAPACITY);
         Ok(RmObjective {
             model,
             normalization: settings.normalization.unwrap_or(RmNormalization::PAPER),
@@ -336,7 +380,7 @@ impl RmObjective {
             ev.most_recent = i;
             return Ok(ev.recent[i].as_ref().unwrap().1);
         }
-        let key = StateCache::key(q);
+        let key = StateCache::<StateTerms>::key(q);
         let terms = match ev.cache.get(key, q) {
             Some(terms) => {
                 ev.hits += 1;
@@ -377,37 +421,22 @@ impl RmObjective {
 
     /// Additive cost of the straight joint-space motion `a → b`, integrated along it (see the module notes).
     pub fn motion_cost(&self, a: &[f64], b: &[f64]) -> Result<f64> {
-        // RRT* in OMPL costs each new state against most of the tree (k-nearest with OMPL's k is hundreds of
-        // neighbours), many of them far: a long motion gets at most this many pieces, so a 4 rad neighbour costs 7
-        // RM evaluations, not 19 (its integral within 13% for 95% of random UR5 motions, ends only: 246%).
-        const MAX_PIECES: f64 = 8.0;
         let mut ev = self.lock();
         let ta = self.terms(&mut ev, a)?;
         let tb = self.terms(&mut ev, b)?;
         let s = &self.settings;
         let joint_distance = self.model.joint_distance(a, b);
-        let pieces = (joint_distance / s.motion_resolution).ceil().clamp(1.0, MAX_PIECES) as usize;
+        let pieces = motion_pieces(joint_distance, s.motion_resolution);
         let piece_cost = |from: &StateTerms, to: &StateTerms| {
             let distance = (to.position - from.position).norm() + s.joint_weight * joint_distance / pieces as f64;
             distance * (s.beta + (1.0 - s.beta) * 0.5 * (from.rm_term + to.rm_term))
         };
-        if pieces == 1 {
-            return Ok(piece_cost(&ta, &tb));
-        }
-        let ev = &mut *ev;
-        ev.cut.resize(a.len(), 0.0);
-        let (mut total, mut previous) = (0.0, ta);
-        for i in 1..pieces {
-            let t = i as f64 / pieces as f64;
-            for (k, (c, (x, y))) in ev.cut.iter_mut().zip(a.iter().zip(b)).enumerate() {
-                *c = x + t * self.model.joint_difference(k, *x, *y);
-            }
-            ev.cuts += 1;
-            let terms = self.evaluate(&mut ev.workspace, &ev.cut)?;
-            total += piece_cost(&previous, &terms);
-            previous = terms;
-        }
-        Ok(total + piece_cost(&previous, &tb))
+        let Evaluator { workspace, cut, cuts, .. } = &mut *ev;
+        let mut evaluate = |q: &[f64]| {
+            *cuts += 1;
+            self.evaluate(workspace, q)
+        };
+        along_motion(&self.model, a, b, pieces, (ta, tb), cut, &mut evaluate, &piece_cost)
     }
 
     /// An admissible lower bound on the cost of any path `a → b`: `β · (|x_b − x_a| + w_q |q_b − q_a|)`. Every

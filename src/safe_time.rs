@@ -17,7 +17,7 @@
 //! its ends; the plan itself is timed with them (the speed-limited time-optimal timing).
 //!
 //! # Per-state cache
-//! A state's tip position and `Λ_v⁻¹` (3 × 3) are cached, so RM along any direction — the direction of motion
+//! A state's tip position and `Λ_v⁻¹` (3 × 3) are cached (the RM objective's `StateCache`), so RM along any direction — the direction of motion
 //! differs for every neighbour RRT* costs a state against — is `1 / (uᵀ Λ_v⁻¹ u)`, six multiplications.
 //!
 //! # Heuristic
@@ -25,7 +25,6 @@
 //! difference: every edge costs at least its own (the 2-norm is at least the max-norm) and the max-norm obeys the
 //! triangle inequality, so it is admissible.
 
-use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
 use nalgebra::{Matrix3, Vector3};
@@ -33,6 +32,7 @@ use nalgebra::{Matrix3, Vector3};
 use crate::error::{Error, Result};
 use crate::iso15066::{max_transient_speed, BodyRegion};
 use crate::kinematics::point_position;
+use crate::objective::{along_motion, motion_pieces, RmObjective, StateCache};
 use crate::reflected_mass::{inverse_linear_inertia, DEFAULT_RM_CAP_KG};
 use crate::robot::{BodyPoint, RobotModel};
 use crate::workspace::Workspace;
@@ -101,20 +101,9 @@ pub struct SafeTimeTerms {
 
 struct Evaluator {
     workspace: Workspace,
-    /// Keyed by a hash of the joint values' bits, the values kept to confirm a hit: a lookup allocates nothing.
-    cache: HashMap<u64, (Vec<f64>, SafeTimeTerms)>,
+    cache: StateCache<SafeTimeTerms>,
     cut: Vec<f64>,
 }
-
-/// FNV-1a over the joint values' bit patterns.
-fn state_key(q: &[f64]) -> u64 {
-    q.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, v| (h ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3))
-}
-
-/// Cache entries before the cache starts over (as the RM objective's).
-const CACHE_CAPACITY: usize = 1 << 18;
-/// Pieces of one motion at most (as the RM objective's).
-const MAX_PIECES: f64 = 8.0;
 
 /// The cycle-time objective. Safe to share between threads.
 pub struct SafeTimeObjective {
@@ -130,7 +119,11 @@ impl SafeTimeObjective {
         Ok(SafeTimeObjective {
             model,
             settings,
-            evaluator: Mutex::new(Evaluator { workspace, cache: HashMap::new(), cut: Vec::new() }),
+            evaluator: Mutex::new(Evaluator {
+                workspace,
+                cache: StateCache::new(RmObjective::DEFAULT_CACHE_CAPACITY),
+                cut: Vec::new(),
+            }),
         })
     }
 
@@ -148,15 +141,12 @@ impl SafeTimeObjective {
     }
 
     fn terms(&self, ev: &mut Evaluator, q: &[f64]) -> Result<SafeTimeTerms> {
-        let key = state_key(q);
-        if let Some((_, terms)) = ev.cache.get(&key).filter(|(stored, _)| stored.as_slice() == q) {
-            return Ok(*terms);
+        let key = StateCache::<SafeTimeTerms>::key(q);
+        if let Some(terms) = ev.cache.get(key, q) {
+            return Ok(terms);
         }
         let terms = self.evaluate(&mut ev.workspace, q)?;
-        if ev.cache.len() >= CACHE_CAPACITY {
-            ev.cache.clear();
-        }
-        ev.cache.insert(key, (q.to_vec(), terms));
+        ev.cache.insert(key, q, terms);
         Ok(terms)
     }
 
@@ -210,26 +200,13 @@ impl SafeTimeObjective {
         let mut ev = self.lock();
         let ta = self.terms(&mut ev, a)?;
         let tb = self.terms(&mut ev, b)?;
-        let joint_distance = self.model.joint_distance(a, b);
-        let pieces = (joint_distance / self.settings.motion_resolution).ceil().clamp(1.0, MAX_PIECES) as usize;
+        let pieces = motion_pieces(self.model.joint_distance(a, b), self.settings.motion_resolution);
         // Every piece of the straight motion has the same joint time.
         let joint_time = self.joint_length(a, b) / pieces as f64;
-        if pieces == 1 {
-            return Ok(self.piece_time(&ta, &tb, joint_time));
-        }
-        let ev = &mut *ev;
-        ev.cut.resize(a.len(), 0.0);
-        let (mut total, mut previous) = (0.0, ta);
-        for i in 1..pieces {
-            let t = i as f64 / pieces as f64;
-            for (k, c) in ev.cut.iter_mut().enumerate() {
-                *c = a[k] + t * self.model.joint_difference(k, a[k], b[k]);
-            }
-            let terms = self.evaluate(&mut ev.workspace, &ev.cut)?;
-            total += self.piece_time(&previous, &terms, joint_time);
-            previous = terms;
-        }
-        Ok(total + self.piece_time(&previous, &tb, joint_time))
+        let Evaluator { workspace, cut, .. } = &mut *ev;
+        let mut evaluate = |q: &[f64]| self.evaluate(workspace, q);
+        let piece = |from: &SafeTimeTerms, to: &SafeTimeTerms| self.piece_time(from, to, joint_time);
+        along_motion(&self.model, a, b, pieces, (ta, tb), cut, &mut evaluate, &piece)
     }
 
     /// An admissible lower bound on the cost of any path `a → b`: the straight motion's slowest joint's time.

@@ -205,15 +205,15 @@ fn spec_from_request(args: &PlanArgs, path: &std::path::Path) -> Result<PlanSpec
     Ok(spec)
 }
 
+/// Why `--sample-rate` cannot act on a plan timed by the trapezoid.
+const NO_CONTINUOUS_MOTION: &str =
+    "--sample-rate samples the continuous trajectory, which --timing trapezoid does not keep";
+
 /// The plan as the JSON of `--out`, with its controller-rate samples at `sample_rate` Hz where asked for.
 pub fn plan_value(plan: &Plan, sample_rate: Option<f64>) -> Result<serde_json::Value> {
     let mut value = serde_json::to_value(plan).map_err(|e| Error::Invalid(e.to_string()))?;
     if let Some(rate) = sample_rate {
-        let motion = plan.motion.as_ref().ok_or_else(|| {
-            Error::Invalid(
-                "--sample-rate samples the continuous trajectory, which --timing trapezoid does not keep".into(),
-            )
-        })?;
+        let motion = plan.motion.as_ref().ok_or_else(|| Error::Invalid(NO_CONTINUOUS_MOTION.into()))?;
         let samples = motion.sample_at_rate(rate)?;
         value["controller"] = serde_json::to_value(samples).map_err(|e| Error::Invalid(e.to_string()))?;
     }
@@ -241,9 +241,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     let spec = spec_from_args(args)?;
     if let Some(rate) = args.sample_rate {
         if spec.options.limits.method() == rmplan::planning::options::TimingMethod::Trapezoid {
-            return Err(Error::Invalid(
-                "--sample-rate samples the continuous trajectory, which --timing trapezoid does not keep".into(),
-            ));
+            return Err(Error::Invalid(NO_CONTINUOUS_MOTION.into()));
         }
         rmplan::planning::post::motion::check_sample_rate(rate)?;
     }
@@ -253,9 +251,12 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     let plan = plan(&spec)?;
     let value = plan_value(&plan, args.sample_rate)?;
     outputs.stage(&args.out, json_text(&value)?.as_bytes())?;
-    for (format, path) in &exports {
+    if !exports.is_empty() {
+        // One trajectory for every format: the controller samples where there are some, else the waypoints.
         let trajectory = ExportTrajectory::from_plan_json(&value, true)?;
-        outputs.stage(path, export(&trajectory, *format)?.as_bytes())?;
+        for (format, path) in &exports {
+            outputs.stage(path, export(&trajectory, *format)?.as_bytes())?;
+        }
     }
     if let Some(html) = &args.view {
         let (scene, collision) = (spec.options.scene.as_deref(), spec.options.collision.as_deref());

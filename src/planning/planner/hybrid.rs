@@ -15,9 +15,8 @@ use crate::planning::options::{DiffusionConfig, ObjectiveKind, RrtConfig};
 use crate::planning::planner::diffusion::{batch, spline_nodes, EvaluatedSample, SPLINE_NODES};
 use crate::planning::planner::rrtstar::{self, solve_rrt};
 use crate::planning::planner::{Route, Solution};
-use crate::planning::post::speed_limit::ContactDirection;
 use crate::planning::task::Task;
-use crate::safe_time::{SafeTimeObjective, SafeTimeSettings};
+use crate::safe_time::SafeTimeObjective;
 use crate::trajectory::JointTrajectory;
 
 /// What the hybrid planner did.
@@ -119,15 +118,11 @@ pub fn solve(
 
 /// With the cycle-time objective, each sample's path cost under it (s); `None` for the other objectives.
 fn seed_times(ctx: &Context, rrt: &RrtConfig, samples: &[EvaluatedSample]) -> Result<Option<Vec<f64>>> {
-    let Some(limit) = rrt.cycle_time_limit.filter(|_| rrt.objective == ObjectiveKind::CycleTime) else {
+    if rrt.objective != ObjectiveKind::CycleTime {
         return Ok(None);
-    };
-    let mut settings = SafeTimeSettings::new(&ctx.model, ctx.timing.max_velocity.clone(), limit.region);
-    settings.contact_direction = match limit.contact {
-        ContactDirection::Fixed(u) => Some(u),
-        ContactDirection::Motion => None,
-    };
-    settings.motion_resolution = rrt.rm_resolution;
+    }
+    // The settings RRT*'s session gets, converted as the session converts them.
+    let settings = crate::ffi::safe_time_settings(&ctx.model, &rrtstar::safe_time_config(ctx, rrt))?;
     let objective = SafeTimeObjective::new(ctx.model.clone(), settings)?;
     let path_time = |positions: &[Vec<f64>]| -> Result<f64> {
         positions.windows(2).map(|w| objective.motion_cost(&w[0], &w[1])).sum()

@@ -179,7 +179,7 @@ fn request(
 
 /// The cycle-time objective's settings: the context's speed limits (with the request's scaling) and the
 /// request's body region and contact direction (the region's name only when the objective is cycle-time).
-fn safe_time_config(ctx: &Context, rrt: &RrtConfig) -> bridge::SafeTimeConfig {
+pub(crate) fn safe_time_config(ctx: &Context, rrt: &RrtConfig) -> bridge::SafeTimeConfig {
     let fixed = match rrt.cycle_time_limit.map(|l| l.contact) {
         Some(ContactDirection::Fixed(u)) => Some([u.x, u.y, u.z]),
         _ => None,

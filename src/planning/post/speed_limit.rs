@@ -205,7 +205,11 @@ pub fn time_with_speed_limit(
         let law = TimeLaw::new(&grid, &x)?;
         let (worst, samples, binding_share) = worst_contact_ratio(curve, &grid, &law, &mut contact, waypoints)?;
         if worst.0 <= 1.0 {
-            let (trajectory, mut profile) = resample_with_speeds(curve, &grid, &law, &mut contact, waypoints, limit)?;
+            let lower: Vec<f64> = model.joints().iter().map(|j| j.lower).collect();
+            let upper: Vec<f64> = model.joints().iter().map(|j| j.upper).collect();
+            let bounds = (lower.as_slice(), upper.as_slice());
+            let (trajectory, mut profile) =
+                resample_with_speeds(curve, &grid, &law, &mut contact, waypoints, bounds, limit)?;
             profile.worst_ratio = worst.0;
             profile.binding_share = binding_share;
             profile.duration_without_limit_s = unlimited;
@@ -216,8 +220,6 @@ pub fn time_with_speed_limit(
             report.method = "time-optimal within the permissible speed";
             report.time_s = profile.time_s;
             report.time_optimal_duration_s = unlimited;
-            let lower: Vec<f64> = model.joints().iter().map(|j| j.lower).collect();
-            let upper: Vec<f64> = model.joints().iter().map(|j| j.upper).collect();
             let motion = Motion::new(curve.clone(), grid, law, limits, &lower, &upper);
             return Ok((trajectory, profile, report, motion));
         }
@@ -288,12 +290,10 @@ fn resample_with_speeds(
     law: &TimeLaw,
     contact: &mut ContactEvaluator,
     waypoints: usize,
+    (lower, upper): (&[f64], &[f64]),
     limit: &SpeedLimit,
 ) -> Result<(TimedTrajectory, SpeedProfile)> {
-    let joints = contact.model.joints();
-    let lower: Vec<f64> = joints.iter().map(|j| j.lower).collect();
-    let upper: Vec<f64> = joints.iter().map(|j| j.upper).collect();
-    let trajectory = resample(curve, law.duration, waypoints, &lower, &upper, &mut |t| {
+    let trajectory = resample(curve, law.duration, waypoints, lower, upper, &mut |t| {
         let (segment, offset, _, _) = law.at(grid, t);
         (segment, offset)
     });
