@@ -13,6 +13,8 @@
 #include "rmplan/TipPositionGoal.hpp"
 
 #include <ompl/base/goals/GoalState.h>
+#include <ompl/geometric/PathSimplifier.h>
+#include <ompl/geometric/planners/rrt/RRTConnect.h>
 
 #include <ompl/base/PlannerData.h>
 #include <ompl/base/ProblemDefinition.h>
@@ -26,6 +28,7 @@
 #include <chrono>
 #include <cstdint>
 #include <cmath>
+#include <optional>
 #include <sstream>
 
 namespace rmplan
@@ -33,6 +36,11 @@ namespace rmplan
     namespace ffi
     {
         namespace ob = ompl::base;
+
+        namespace
+        {
+            class DistinctIkGoal;
+        }
 
         struct PlanningSession::Impl
         {
@@ -48,7 +56,15 @@ namespace rmplan
             double timeLimit{1.0};
             std::uint64_t maxIterations{0};
             std::uint32_t runs{1};
+            bool seedsInFirstRunOnly{false};
             std::vector<std::vector<std::vector<double>>> seedPaths;
+            /// The space's sampler allocator (the CLIK sampler; empty: OMPL's uniform one), put back after the
+            /// first-solution search, which samples uniformly.
+            ob::StateSamplerAllocator samplerAllocator;
+            /// RRT-Connect's goal: a DistinctIkGoal for a tip goal, the goal itself for a joint goal.
+            std::shared_ptr<ob::GoalSampleableRegion> connectGoal;
+            double range{0.5};
+            std::uint32_t seed{0};
         };
 
         namespace
@@ -96,6 +112,129 @@ namespace rmplan
             /// How much longer than its share of the budget an RRT* run may plan for a first solution.
             constexpr double kFirstSolutionFactor = 10.0;
 
+            /// Uniform joint samples from a local seed (runs repeat exactly), counted: the count is the bidirectional
+            /// search's iteration budget.
+            class CountingUniformSampler : public ob::StateSampler
+            {
+            public:
+                CountingUniformSampler(const ob::StateSpace *space, std::uint32_t seed, std::uint64_t *drawn)
+                  : StateSampler(space), drawn_(drawn)
+                {
+                    rng_.setLocalSeed(seed);
+                }
+                void sampleUniform(ob::State *state) override
+                {
+                    ++*drawn_;
+                    uniformJoints(space_->as<ob::RealVectorStateSpace>()->getBounds(), rng_,
+                                  state->as<ob::RealVectorStateSpace::StateType>()->values);
+                    space_->enforceBounds(state);
+                }
+                void sampleUniformNear(ob::State *state, const ob::State *near, double distance) override
+                {
+                    const std::size_t n = space_->getDimension();
+                    double *q = state->as<ob::RealVectorStateSpace::StateType>()->values;
+                    const double *c = JointStateSpace::values(near);
+                    for (std::size_t k = 0; k < n; ++k)
+                        q[k] = rng_.uniformReal(c[k] - distance, c[k] + distance);
+                    space_->enforceBounds(state);
+                }
+                void sampleGaussian(ob::State *state, const ob::State *mean, double stdDev) override
+                {
+                    const std::size_t n = space_->getDimension();
+                    double *q = state->as<ob::RealVectorStateSpace::StateType>()->values;
+                    const double *c = JointStateSpace::values(mean);
+                    for (std::size_t k = 0; k < n; ++k)
+                        q[k] = rng_.gaussian(c[k], stdDev);
+                    space_->enforceBounds(state);
+                }
+
+            private:
+                std::uint64_t *drawn_;
+            };
+
+            /// RRT-Connect's goal for a tip goal: IK solutions by the goal's own solver from uniform random
+            /// configurations, each at least kDistinctSolution from the others. The goal's sampler restarts near
+            /// its earlier samples, which suits RRT*'s goal bias, but a non-redundant arm has only a few isolated
+            /// solutions per pose, and under a table the UR5's goal tree then grew from copies of one solution from
+            /// which no path led to the start, while another solution had one (BENCHMARKS.md, issue 18). The
+            /// solutions found are kept across RRT-Connect's restarts and given first to each new search
+            /// (rewind()); where no new one is found, an earlier one again.
+            class DistinctIkGoal : public ob::GoalSampleableRegion
+            {
+            public:
+                static constexpr double kDistinctSolution = 0.05;  // rad (or m) in joint space
+                static constexpr unsigned kAttempts = 10;
+
+                DistinctIkGoal(const ob::SpaceInformationPtr &si, std::shared_ptr<TipPositionGoal> goal,
+                               std::uint32_t seed)
+                  : GoalSampleableRegion(si), goal_(std::move(goal))
+                {
+                    setThreshold(goal_->getThreshold());
+                    rng_.setLocalSeed(seed);
+                }
+                ~DistinctIkGoal() override
+                {
+                    for (ob::State *state : found_)
+                        si_->freeState(state);
+                }
+                void rewind()
+                {
+                    next_ = 0;
+                }
+                void sampleGoal(ob::State *state) const override
+                {
+                    if (next_ < found_.size())
+                    {
+                        si_->copyState(state, found_[next_++]);
+                        return;
+                    }
+                    const auto &bounds = si_->getStateSpace()->as<ob::RealVectorStateSpace>()->getBounds();
+                    double *q = state->as<ob::RealVectorStateSpace::StateType>()->values;
+                    std::vector<double> from(si_->getStateDimension());
+                    for (unsigned attempt = 0; attempt < kAttempts; ++attempt)
+                    {
+                        uniformJoints(bounds, rng_, from.data());
+                        if (!goal_->solver()->solve(goal_->position(), from.data(), q, false))
+                            continue;
+                        si_->enforceBounds(state);
+                        if (!goal_->isSatisfied(state) || !si_->isValid(state) || !distinct(state))
+                            continue;
+                        found_.push_back(si_->cloneState(state));
+                        next_ = found_.size();
+                        return;
+                    }
+                    if (!found_.empty())
+                        si_->copyState(state, found_[rng_.uniformInt(0, static_cast<int>(found_.size()) - 1)]);
+                    else
+                        goal_->sampleGoal(state);  // its own sample, or a state outside the bounds
+                }
+                unsigned int maxSampleCount() const override
+                {
+                    return goal_->maxSampleCount();
+                }
+                double distanceGoal(const ob::State *state) const override
+                {
+                    return goal_->distanceGoal(state);
+                }
+                bool isSatisfied(const ob::State *state, double *distance) const override
+                {
+                    return goal_->isSatisfied(state, distance);
+                }
+
+            private:
+                bool distinct(const ob::State *state) const
+                {
+                    return std::all_of(found_.begin(), found_.end(), [&](const ob::State *other) {
+                        return si_->distance(state, other) > kDistinctSolution;
+                    });
+                }
+
+                std::shared_ptr<TipPositionGoal> goal_;
+                mutable ompl::RNG rng_;
+                mutable std::vector<ob::State *> found_;
+                mutable std::size_t next_{0};
+            };
+
             /// "Valid in `si`" for a solver's memory filter.
             std::function<bool(const double *)> validIn(ob::SpaceInformation *si)
             {
@@ -137,6 +276,7 @@ namespace rmplan
             if (request.runs < 1)
                 throw std::runtime_error("the number of RRT* runs must be at least 1");
             s.runs = request.runs;
+            s.seedsInFirstRunOnly = request.seeds_in_first_run_only;
             s.robot = world.robot();
             s.scene = world.scene();
             const std::size_t n = s.robot->dof();
@@ -157,8 +297,13 @@ namespace rmplan
             s.solver->addSeed(JointStateSpace::values(start.get()));
             // Only now: SpaceInformation::setup() draws states, which must not seed CLIK before the start does.
             if (!request.uniform_sampler)
-                s.space->setStateSamplerAllocator(clikStateSamplerAllocator(
-                    s.solver, WorkspaceBox{request.workspace_min, request.workspace_max}, seed + 1));
+            {
+                s.samplerAllocator = clikStateSamplerAllocator(
+                    s.solver, WorkspaceBox{request.workspace_min, request.workspace_max}, seed + 1);
+                s.space->setStateSamplerAllocator(s.samplerAllocator);
+            }
+            s.range = request.range;
+            s.seed = seed;
 
             if (!request.goal_joints.empty())
             {
@@ -202,6 +347,10 @@ namespace rmplan
             s.pdef = std::make_shared<ob::ProblemDefinition>(s.si);
             s.pdef->addStartState(start);
             s.pdef->setGoal(s.goal);
+            if (auto tipGoal = std::dynamic_pointer_cast<TipPositionGoal>(s.goal))
+                s.connectGoal = std::make_shared<DistinctIkGoal>(s.si, tipGoal, seed + 5);
+            else
+                s.connectGoal = s.goal;
             if (request.path_length_objective)
                 s.pdef->setOptimizationObjective(std::make_shared<ob::PathLengthOptimizationObjective>(s.si));
             else if (request.cycle_time)
@@ -235,6 +384,73 @@ namespace rmplan
 
         PlanningSession::~PlanningSession() = default;
 
+        namespace
+        {
+            /// OMPL's RRT-Connect from the start to states sampled from the goal region (IK solutions with the
+            /// goal's orientation): a first solution where RRT*'s single tree found none in its share of the
+            /// budget. A tree grown from the goal's solutions reaches a pose goal deep in a shelf, a bin or a cage
+            /// that RRT*'s tree, steering towards goal samples from the start, reaches only with the wrong
+            /// orientation (BENCHMARKS.md, issue 18). Uniform samples, not the CLIK sampler's box: the way round
+            /// may lie outside it. The path is shortened by OMPL's vertex reduction (validity only; RRT* then
+            /// improves it in its objective) and cut into pieces no longer than the steering range, so that RRT*
+            /// has states along it to rewire.
+            std::optional<std::vector<std::vector<double>>> connectFirstSolution(
+                const ob::ProblemDefinition &problem, const ob::GoalPtr &goal,
+                const ob::StateSamplerAllocator &samplerAllocator, double range,
+                const ob::PlannerTerminationCondition &ptc, std::uint32_t seed, std::uint64_t *drawn)
+            {
+                const ob::SpaceInformationPtr &si = problem.getSpaceInformation();
+                const ob::StateSpacePtr &space = si->getStateSpace();
+                auto pdef = std::make_shared<ob::ProblemDefinition>(si);
+                pdef->addStartState(problem.getStartState(0));
+                if (auto distinct = std::dynamic_pointer_cast<DistinctIkGoal>(goal))
+                    distinct->rewind();
+                pdef->setGoal(goal);
+                space->setStateSamplerAllocator([seed, drawn](const ob::StateSpace *sampled) {
+                    return std::make_shared<CountingUniformSampler>(sampled, seed, drawn);
+                });
+                // The space's own sampler again on every way out (RRT* allocates its sampler after a clear()).
+                struct Restore
+                {
+                    const ob::StateSpacePtr &space;
+                    const ob::StateSamplerAllocator &allocator;
+                    ~Restore()
+                    {
+                        if (allocator)
+                            space->setStateSamplerAllocator(allocator);
+                        else
+                            space->clearStateSamplerAllocator();
+                    }
+                } restore{space, samplerAllocator};
+                ompl::geometric::RRTConnect connect(si);
+                connect.setRange(range);
+                connect.setProblemDefinition(pdef);
+                connect.setup();
+                // OMPL warns of every failed goal sample (TipPositionGoal leaves those outside the bounds).
+                const auto level = ompl::msg::getLogLevel();
+                ompl::msg::setLogLevel(ompl::msg::LOG_ERROR);
+                const ob::PlannerStatus st = connect.solve(ptc);
+                ompl::msg::setLogLevel(level);
+                if (st != ob::PlannerStatus::EXACT_SOLUTION)
+                    return std::nullopt;
+                auto &path = *pdef->getSolutionPath()->as<ompl::geometric::PathGeometric>();
+                ompl::geometric::PathSimplifier(si, goal).reduceVertices(path);
+                std::size_t pieces = 0;
+                for (std::size_t i = 1; i < path.getStateCount(); ++i)
+                    pieces += static_cast<std::size_t>(
+                        std::ceil(si->distance(path.getState(i - 1), path.getState(i)) / range));
+                path.interpolate(pieces + 1);
+                std::vector<std::vector<double>> waypoints;
+                const std::size_t n = si->getStateDimension();
+                for (const ob::State *state : path.getStates())
+                {
+                    const double *q = state->as<ob::RealVectorStateSpace::StateType>()->values;
+                    waypoints.emplace_back(q, q + n);
+                }
+                return waypoints;
+            }
+        }  // namespace
+
         PlanResult PlanningSession::solve()
         {
             auto &s = *impl_;
@@ -263,40 +479,82 @@ namespace rmplan
                 {
                     s.planner->clear();
                     s.pdef->clearSolutionPaths();
-                    for (const auto &seedPath : s.seedPaths)
-                        s.planner->addSeedPath(seedPath);
+                    if (!s.seedsInFirstRunOnly)
+                        for (const auto &seedPath : s.seedPaths)
+                            s.planner->addSeedPath(seedPath);
                 }
-                // An infinite time limit (Rust sends one for very long budgets, whose deadline would overflow
-                // OMPL's clock) leaves only the iteration budget. A time budget is OMPL's usual one: plan until
-                // a first solution, then improve until the budget is spent (a cluttered cell may need more than
-                // the budget for the first one), up to kFirstSolutionFactor times the budget without any.
+                // OMPL's usual budget: plan until a first solution, then improve for the budget (a cluttered cell
+                // may need more than the budget for the first one). RRT* plans its share of the budget; without
+                // a solution by then, RRT-Connect searches for one for up to kFirstSolutionFactor times the
+                // share, and RRT*, its tree seeded with that path, improves it for one more share. An infinite
+                // time limit (Rust sends one for very long budgets, whose deadline would overflow OMPL's clock)
+                // leaves only the iteration budget, which counts the same way.
+                const double share = s.timeLimit / runs;
+                const std::uint64_t limit =
+                    s.maxIterations > 0 ? s.maxIterations / runs + (run < s.maxIterations % runs ? 1 : 0) : 0;
+                auto *planner = s.planner.get();
+                auto budget = [&](double seconds, std::uint64_t iterations) {
+                    ob::PlannerTerminationCondition ptc = ob::plannerNonTerminatingCondition();
+                    if (std::isfinite(s.timeLimit))
+                    {
+                        const auto phaseStart = std::chrono::steady_clock::now();
+                        ptc = ob::PlannerTerminationCondition([phaseStart, seconds] {
+                            return std::chrono::duration<double>(std::chrono::steady_clock::now() - phaseStart)
+                                       .count() >= seconds;
+                        });
+                    }
+                    if (iterations > 0)
+                    {
+                        const std::uint64_t until = planner->numIterations() + iterations;
+                        ptc = ob::plannerOrTerminationCondition(
+                            ptc, ob::PlannerTerminationCondition(
+                                     [planner, until] { return planner->numIterations() >= until; }));
+                    }
+                    return ptc;
+                };
                 solvedThisRun = false;
-                ob::PlannerTerminationCondition ptc = ob::plannerNonTerminatingCondition();
-                if (std::isfinite(s.timeLimit))
-                {
-                    const double share = s.timeLimit / runs;
-                    const auto runStart = std::chrono::steady_clock::now();
-                    auto *planner = s.planner.get();
-                    ptc = ob::PlannerTerminationCondition([&solvedThisRun, planner, share, runStart] {
-                        const double elapsed =
-                            std::chrono::duration<double>(std::chrono::steady_clock::now() - runStart).count();
-                        const bool solved = solvedThisRun || planner->seededGoals() > 0;
-                        return elapsed >= share * (solved ? 1.0 : kFirstSolutionFactor);
-                    });
-                }
-                if (s.maxIterations > 0)
-                {
-                    auto *planner = s.planner.get();
-                    const std::uint64_t limit = s.maxIterations / runs + (run < s.maxIterations % runs ? 1 : 0);
-                    ptc = ob::plannerOrTerminationCondition(
-                        ptc,
-                        ob::PlannerTerminationCondition([planner, limit] { return planner->numIterations() >= limit; }));
-                }
-                const ob::PlannerStatus status = s.planner->solve(ptc);
-                result.iterations += s.planner->numIterations();
+                ob::PlannerStatus status = s.planner->solve(budget(share, limit));
                 if (run == 0)
                     for (double cost : s.planner->seedCosts())
                         result.seed_costs.push_back(cost);
+                if (status != ob::PlannerStatus::EXACT_SOLUTION && !solvedThisRun && planner->seededGoals() == 0)
+                {
+                    // Restarted searches of one share each: RRT-Connect's time to a solution is heavy-tailed
+                    // in a narrow passage (3.7k samples in one run, none in 60k in another), so several short
+                    // searches solve more than one long one.
+                    std::optional<std::vector<std::vector<double>>> found;
+                    const auto connectStart = std::chrono::steady_clock::now();
+                    const auto attempts = static_cast<std::uint32_t>(kFirstSolutionFactor) - 1;
+                    for (std::uint32_t attempt = 0; attempt < attempts && !found; ++attempt)
+                    {
+                        const double left = (kFirstSolutionFactor - 1.0) * share -
+                                            std::chrono::duration<double>(std::chrono::steady_clock::now() -
+                                                                          connectStart).count();
+                        if (std::isfinite(s.timeLimit) && left <= 0.0)
+                            break;
+                        std::uint64_t drawn = 0;
+                        ob::PlannerTerminationCondition ptc = ob::plannerNonTerminatingCondition();
+                        if (std::isfinite(s.timeLimit))
+                            ptc = ob::timedPlannerTerminationCondition(std::min(share, left));
+                        if (limit > 0)
+                            ptc = ob::plannerOrTerminationCondition(
+                                ptc, ob::PlannerTerminationCondition([&drawn, limit] { return drawn >= limit; }));
+                        found = connectFirstSolution(*s.pdef, s.connectGoal, s.samplerAllocator, s.range, ptc,
+                                                     s.seed + 4 + 16 * static_cast<std::uint32_t>(run) + attempt,
+                                                     &drawn);
+                    }
+                    if (found)
+                    {
+                        ++result.connect_runs;
+                        if (firstSolution < 0.0)
+                            firstSolution =
+                                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+                        s.pdef->clearSolutionPaths();
+                        s.planner->addSeedPath(*found);
+                        status = s.planner->solve(budget(share, limit));
+                    }
+                }
+                result.iterations += s.planner->numIterations();
                 const bool solved =
                     status == ob::PlannerStatus::EXACT_SOLUTION || status == ob::PlannerStatus::APPROXIMATE_SOLUTION;
                 if (!solved)
@@ -309,19 +567,32 @@ namespace rmplan
                 const bool better = !result.solved || (exact && !result.exact) ||
                                     (exact == result.exact && (exact ? cost < result.best_cost
                                                                      : goalDistance < result.goal_distance));
-                if (!better)
-                    continue;
-                result.solved = true;
-                result.exact = exact;
-                result.best_cost = cost;
-                result.goal_distance = goalDistance;
-                result.path = rust::Vec<double>();
+                rust::Vec<double> states;
                 for (const ob::State *state : path->getStates())
                 {
                     const double *q = JointStateSpace::values(state);
                     for (std::size_t k = 0; k < n; ++k)
-                        result.path.push_back(q[k]);
+                        states.push_back(q[k]);
                 }
+                // Every exact path but the best is kept as another route.
+                auto keepAsOther = [&](const rust::Vec<double> &other) {
+                    for (double v : other)
+                        result.other_paths.push_back(v);
+                    result.other_path_states.push_back(other.size() / n);
+                };
+                if (!better)
+                {
+                    if (exact)
+                        keepAsOther(states);
+                    continue;
+                }
+                if (result.exact)
+                    keepAsOther(result.path);
+                result.solved = true;
+                result.exact = exact;
+                result.best_cost = cost;
+                result.goal_distance = goalDistance;
+                result.path = std::move(states);
                 ob::PlannerData data(s.si);
                 s.planner->getPlannerData(data);
                 result.tree_size = data.numVertices();

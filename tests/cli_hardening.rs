@@ -129,13 +129,23 @@ fn sizes_and_budgets_are_bounded() {
     }
     assert_error(&paper_plan(&ur5, &scene, o, &["--runs", "0"]), "number of runs");
     assert_error(&paper_plan(&ur5, &scene, o, &["--runs", "1000"]), "number of runs");
-    // "no solution" names the budget that ran out (without the line seed, which solves the paper task at once).
-    let mut args = paper_plan(&ur5, &scene, o, &["--no-line-seed"]);
-    args[12] = "1";
-    assert_error(&args, "no solution within 1 iterations");
-    args[12] = "100000000";
-    args[14] = "0.000001";
-    assert_error(&args, "no solution within 0.000001 s of planning");
+    // "no solution" names the budget that ran out: the UR5's narrow passage, which neither RRT* nor the
+    // RRT-Connect first-solution search solves in so small a budget (the paper task's RRT-Connect does in one
+    // sample).
+    let (passage, gripper) = (repo("robots/cells/ur5_passage.json"), repo("robots/ur5_gripper.collision.json"));
+    let passage_plan = |iterations: &'static str, time: &'static str| -> Vec<&str> {
+        let mut args = vec!["plan", "--robot", &ur5, "--scene", &passage, "--tip", "tool0", "--collision", &gripper];
+        args.extend([
+            "--start=2.278513,-1.725258,1.675869,0.119059,-0.621347,1.477860",
+            "--goal-position=0.319858,0.430744,0.268349",
+            "--goal-orientation=-0.626116,0.379052,0.376287,0.568072",
+            "--direction=0,1,0",
+        ]);
+        args.extend(["--iterations", iterations, "--time", time, "--out", o]);
+        args
+    };
+    assert_error(&passage_plan("1", "30"), "no solution within 1 iterations");
+    assert_error(&passage_plan("100000000", "0.000001"), "no solution within 0.000001 s of planning");
 }
 
 #[test]

@@ -120,11 +120,12 @@ fn rrtstar_rm_starts_its_tree_from_the_clik_rm_path() {
         args.extend_from_slice(extra);
         run_plan(&args, out)
     };
-    // One iteration cannot reach the goal from scratch (plan_errors_are_one_line): the seeded tree starts from a
-    // solution.
+    // One iteration of RRT* cannot reach the goal from scratch: the seeded tree starts from a solution, so no
+    // RRT-Connect search for a first one ran.
     let out = out_file("line-seed.json");
     let v = cube_task("C10", "C14", &["--iterations", "1", "--time", "30"], &out);
     assert_eq!(v["line_seed"]["used"], true, "{}", v["line_seed"]);
+    assert!(v["connect_runs"].is_null(), "{}", v["connect_runs"]);
     let seed_cost = v["line_seed"]["path_cost"].as_f64().unwrap();
     assert!(v["path_cost"].as_f64().unwrap() <= seed_cost + 1e-9, "RRT* returned a path above its seed's cost");
     assert!(v["goal_error_m"].as_f64().unwrap() <= 0.005);
@@ -274,10 +275,6 @@ fn plan_errors_are_one_line() {
     // Values with a leading minus parse after a space as well as after '='.
     check(with("-10,0,0,0,0,0", "-0.3,0.2,0.3", &[]), "outside the joint limits");
     check(with("0,-1,0", "0.55,0,0.234", &[]), "expected 6 joint values");
-    check(
-        with(PAPER_START, "0.55,0,0.234", &["--iterations", "1", "--no-line-seed"]),
-        "no solution within 1 iterations",
-    );
     check(with(PAPER_START, "0.55,0,0.234", &["--planner", "prm"]), "unknown planner 'prm'");
     check(with(PAPER_START, "0.55,0,0.234", &["--beta", "1.5"]), "beta must be in [0, 1], got 1.5");
     check(with(PAPER_START, "0.55,0,0.234", &["--time", "-1"]), "planning time must be a positive number");

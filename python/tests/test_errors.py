@@ -151,9 +151,22 @@ def test_bad_plan_inputs(ur5, tmp_path):
 def test_planning_failures(ur5):
     with pytest.raises(ValueError, match="unreachable"):
         rmplan.plan(ur5, PAPER_START, [3.0, 0.0, 0.2], X, iterations=20, seed=1)
-    # Reachable, but not in one iteration: the planner found nothing, a RuntimeError.
+    # Reachable, but not in one iteration: the planner found nothing, a RuntimeError. The UR5's narrow passage
+    # (robots/cells/), which the RRT-Connect first-solution search does not solve in one sample either, where it
+    # solves the paper task.
     with pytest.raises(RuntimeError, match="no solution within 1 iterations"):
-        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, X, iterations=1, runs=1, seed=1, line_seed=False)
+        rmplan.plan(
+            ur5,
+            [2.278513, -1.725258, 1.675869, 0.119059, -0.621347, 1.477860],
+            [0.319858, 0.430744, 0.268349],
+            [0.0, 1.0, 0.0],
+            goal_orientation=[-0.626116, 0.379052, 0.376287, 0.568072],
+            scene=ROOT / "robots" / "cells" / "ur5_passage.json",
+            collision=ROOT / "robots" / "ur5_gripper.collision.json",
+            iterations=1,
+            runs=1,
+            seed=1,
+        )
 
 
 def test_wrong_state_space_dimension(ur5):

@@ -71,6 +71,10 @@ pub struct Plan {
     pub path_nodes: Vec<Vec<f64>>,
     pub iterations: u64,
     pub tree_size: u64,
+    /// RRT* runs whose first solution came from the RRT-Connect search, RRT* having found none in its share of
+    /// the budget (absent where none did).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub connect_runs: u32,
     /// RRT*'s cost of its path; absent for the planners without RRT*.
     #[serde(skip_serializing_if = "not_finite")]
     pub path_cost: f64,
@@ -122,6 +126,10 @@ fn not_finite(value: &f64) -> bool {
     !value.is_finite()
 }
 
+fn is_zero(value: &u32) -> bool {
+    *value == 0
+}
+
 /// Who made the plan, for its record.
 pub struct Origin<'a> {
     pub planner: &'static str,
@@ -165,6 +173,7 @@ pub fn evaluate(ctx: &Context, task: &Task, origin: &Origin, processed: Processe
         path_nodes: processed.path_nodes,
         iterations: report.iterations,
         tree_size: report.tree_size,
+        connect_runs: report.connect_runs,
         path_cost: origin.route.path_cost,
         diffusion: report.diffusion.clone(),
         refinement: processed.refinement,

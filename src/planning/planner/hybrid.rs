@@ -86,7 +86,7 @@ pub fn solve(
         samples.iter().map(|s| JointTrajectory { joint_names: joint_names.clone(), positions: s.positions.clone() });
     let seed_paths: Vec<JointTrajectory> = dm_seeds.chain(task.seed_paths.iter().cloned()).collect();
     let t_rrt = Instant::now();
-    let found = solve_rrt(ctx, task, rrt, &start, &seed_paths)?;
+    let found = solve_rrt(ctx, task, rrt, &start, &seed_paths, false)?;
     let rrt_time_s = t_rrt.elapsed().as_secs_f64();
     let best = &samples[0];
     let seed_cost = found.seed_costs.first().copied().unwrap_or(f64::INFINITY);

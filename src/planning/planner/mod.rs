@@ -38,6 +38,8 @@ pub struct PlannerReport {
     pub beta: f64,
     pub iterations: u64,
     pub tree_size: u64,
+    /// RRT* runs whose first solution came from the RRT-Connect search (none in RRT*'s share of the budget).
+    pub connect_runs: u32,
     pub diffusion: Option<DiffusionReport>,
     pub line_seed: Option<LineSeedReport>,
     pub hybrid: Option<HybridReport>,

@@ -33,7 +33,7 @@ pub struct LineSeedReport {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub skipped_because: Option<String>,
     /// Cumulative RM of RRT*'s path and of the line, each post-processed (absent where that failed or the line
-    /// was skipped), and "rrt" or "line": the lower, which the plan is.
+    /// was skipped), and "rrt", "rrt-run" (another run's path) or "line": the lowest, which the plan is.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub chosen: Option<&'static str>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -62,6 +62,8 @@ pub struct RrtOutcome {
     pub path_cost: f64,
     /// RRT*'s cost of each seed path (infinite where a seed did not reach the goal region in its tree).
     pub seed_costs: Vec<f64>,
+    /// The other runs' exact paths (unwrapped as `path`), cheapest first is not implied.
+    pub other_paths: Vec<Vec<Vec<f64>>>,
     pub report: PlannerReport,
 }
 
@@ -84,9 +86,21 @@ pub fn solve(ctx: &Context, task: &Task, rrt: &RrtConfig, line_seed: bool, waypo
         Some(Err(e)) => Some(LineSeedReport::new(Some(e.to_string()))),
     };
     let seeding_time_s = t0.elapsed().as_secs_f64();
-    let mut outcome = solve_rrt(ctx, task, rrt, &start, &seed_paths)?;
+    // With the line, the second run explores without it: in a cage the line crosses the shoulder singularity
+    // (14 kg along y), a tree seeded with it keeps it for the whole budget, and a tree of its own finds a route
+    // that costs half as much (BENCHMARKS.md, issue 18).
+    let line_used = matches!(line, Some(Ok(_)));
+    let mut outcome = solve_rrt(ctx, task, rrt, &start, &seed_paths, line_used)?;
     outcome.report.planning_time_s += seeding_time_s;
     let mut routes = vec![Route { name: "rrt", paths: vec![outcome.path], path_cost: outcome.path_cost }];
+    // rrtstar-rm: the other runs' paths compete too. The choice is by the cumulative RM of the timed plan, which
+    // RRT*'s cost (RM per metre of tip travel) ranks differently where the arm turns its joints far for little tip
+    // travel; in the cells a run that RRT*'s cost ranked second was the better plan (BENCHMARKS.md, issue 18).
+    if rrt.rm_aware {
+        for path in std::mem::take(&mut outcome.other_paths) {
+            routes.push(Route { name: "rrt-run", paths: vec![path], path_cost: f64::NAN });
+        }
+    }
     let mut report = outcome.report;
     if let (Some(Ok(positions)), Some(mut line_report)) = (line, line_report.clone()) {
         // The line is the last seed path.
@@ -103,13 +117,15 @@ pub fn solve(ctx: &Context, task: &Task, rrt: &RrtConfig, line_seed: bool, waypo
     Ok(Solution { routes, report })
 }
 
-/// The request of one RRT* session from `start`, with `seed_paths` in the tree.
+/// The request of one RRT* session from `start`, with `seed_paths` in the tree (of the first run only where
+/// `seeds_in_first_run_only`).
 fn request(
     ctx: &Context,
     task: &Task,
     rrt: &RrtConfig,
     start: &[f64],
     seed_paths: &[JointTrajectory],
+    seeds_in_first_run_only: bool,
 ) -> bridge::PlanRequest {
     let model = &*ctx.model;
     let mut ws = Workspace::new(model);
@@ -174,6 +190,7 @@ fn request(
         path_length_objective: rrt.objective == ObjectiveKind::JointPathLength,
         uniform_sampler: rrt.sampler == Sampler::Uniform,
         runs: rrt.runs,
+        seeds_in_first_run_only,
     }
 }
 
@@ -199,19 +216,20 @@ pub fn row_major(r: &nalgebra::Matrix3<f64>) -> [f64; 9] {
 }
 
 /// One RRT* session in the context's world from `start`: its path (continuous joints unwrapped to continue from
-/// the start) or the budget that ran out.
+/// the start) or the budget that ran out. `seed_paths` go into every run's tree, or only the first run's.
 pub fn solve_rrt(
     ctx: &Context,
     task: &Task,
     rrt: &RrtConfig,
     start: &[f64],
     seed_paths: &[JointTrajectory],
+    seeds_in_first_run_only: bool,
 ) -> Result<RrtOutcome> {
     let joint_names = ctx.model.joint_names();
     for seed_path in seed_paths {
         seed_path.check_joints(&joint_names).map_err(|e| Error::Invalid(format!("seed path: {e}")))?;
     }
-    let request = request(ctx, task, rrt, start, seed_paths);
+    let request = request(ctx, task, rrt, start, seed_paths, seeds_in_first_run_only);
     let bridge_error = |e: cxx::Exception| Error::Invalid(e.what().to_string());
     let mut session = bridge::new_planning_session(ctx.world.world(), &request).map_err(bridge_error)?;
     let result = session.pin_mut().solve().map_err(bridge_error)?;
@@ -230,19 +248,33 @@ pub fn solve_rrt(
         };
         return Err(Error::Invalid(format!("no solution within {budget}{closest}")));
     }
-    let mut path: Vec<Vec<f64>> = result.path.chunks(ctx.model.dof()).map(<[f64]>::to_vec).collect();
-    // OMPL wraps continuous joints into [-π, π]; the trajectory continues from the start as given.
-    ctx.model.unwrap_path(start, &mut path);
+    let dof = ctx.model.dof();
+    let unwrapped = |flat: &[f64]| {
+        let mut path: Vec<Vec<f64>> = flat.chunks(dof).map(<[f64]>::to_vec).collect();
+        // OMPL wraps continuous joints into [-π, π]; the trajectory continues from the start as given.
+        ctx.model.unwrap_path(start, &mut path);
+        path
+    };
+    let path = unwrapped(&result.path);
+    let mut other_paths = Vec::new();
+    let mut offset = 0;
+    for &states in &result.other_path_states {
+        let end = offset + states as usize * dof;
+        other_paths.push(unwrapped(&result.other_paths[offset..end]));
+        offset = end;
+    }
     Ok(RrtOutcome {
         path,
         path_cost: result.best_cost,
         seed_costs: result.seed_costs.iter().copied().collect(),
+        other_paths,
         report: PlannerReport {
             planning_time_s: result.planning_time,
             first_solution_time_s: (result.first_solution_time >= 0.0).then_some(result.first_solution_time),
             beta: rrt.beta,
             iterations: result.iterations,
             tree_size: result.tree_size,
+            connect_runs: result.connect_runs,
             ..PlannerReport::default()
         },
     })
