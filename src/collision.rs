@@ -10,7 +10,7 @@ use cxx::UniquePtr;
 use crate::error::{Error, Result};
 use crate::ffi::{bridge, scene_spec, RobotHandle};
 use crate::robot::RobotModel;
-use crate::scene::{robot_shapes, SceneFile, SceneObject};
+use crate::scene::{robot_shapes, RobotShape, SceneFile, SceneObject};
 
 /// Joint travel (rad) between checked states of a motion, in every check of a plan: the RRT* session's motion
 /// validator, the Rust-side planners and post-processing.
@@ -49,9 +49,21 @@ impl CollisionChecker {
         source: &str,
         self_collision: Option<Vec<f64>>,
     ) -> Result<CollisionChecker> {
-        let spec =
-            scene_spec(&model, objects, &robot_shapes(shapes.urdf, shapes.parsed, shapes.collision, &model)?, source)?;
-        let handle = Box::new(RobotHandle::new(Arc::clone(&model), shapes.urdf.to_path_buf()));
+        let robot = robot_shapes(shapes.urdf, shapes.parsed, shapes.collision, &model)?;
+        Self::from_shapes(model, shapes.urdf, &robot, objects, source, self_collision)
+    }
+
+    /// The world of `model`, whose collision shapes are `robot` (from [`robot_shapes`]), among `objects`.
+    pub fn from_shapes(
+        model: Arc<RobotModel>,
+        urdf: &Path,
+        robot: &[RobotShape],
+        objects: &[SceneObject],
+        source: &str,
+        self_collision: Option<Vec<f64>>,
+    ) -> Result<CollisionChecker> {
+        let spec = scene_spec(&model, objects, robot, source)?;
+        let handle = Box::new(RobotHandle::new(Arc::clone(&model), urdf.to_path_buf()));
         let reference = self_collision.unwrap_or_default();
         let inner =
             bridge::new_collision_world(handle, &spec, &reference).map_err(|e| Error::Invalid(e.what().to_string()))?;

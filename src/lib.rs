@@ -13,6 +13,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod batch;
+pub mod clearance;
 pub mod clik;
 pub mod collision;
 pub mod crba;

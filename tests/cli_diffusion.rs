@@ -175,3 +175,42 @@ fn bad_models_and_flags_that_cannot_act_are_refused() {
     assert_error(&paper_dm("rrtstar", &out, &["--model", "x.dm"]), "--model");
     assert_error(&paper_dm("rrtstar", &out, &["--samples-out", "x.json"]), "--samples-out");
 }
+
+#[test]
+fn obstacle_guidance_keeps_samples_clear_of_an_unseen_post() {
+    // The paper scene plus a post the model never saw, on the straight tip path C11 → C12 at 60% of the way
+    // (python/bench/obstacle_guidance.py): without the obstacle guidance no sample of the batch is valid; with it
+    // (the default in a scene with obstacles) dm-rm plans, collision-free (the pipeline checks every 0.02 rad).
+    let dir = temp_dir("post");
+    let mut scene: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(repo("robots/ur5_paper_scene.json")).unwrap()).unwrap();
+    scene["objects"].as_array_mut().unwrap().push(serde_json::json!({
+        "name": "post", "shape": "cylinder", "radius": 0.04, "length": 0.3, "position": [0.40, 0.13, 0.30]
+    }));
+    let scene_file = dir.join("post.json");
+    std::fs::write(&scene_file, scene.to_string()).unwrap();
+    let (ur5, scene) = (repo("robots/ur5.urdf"), scene_file.display().to_string());
+    let out = dir.join("plan.json").display().to_string();
+    let task = |extra: &[&'static str]| -> Vec<String> {
+        let mut args: Vec<String> = ["plan", "--robot", &ur5, "--scene", &scene, "--from", "C11", "--to", "C12"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        args.extend(["--direction", "1,0,0", "--planner", "dm-rm", "--out", &out].iter().map(|s| s.to_string()));
+        args.extend(extra.iter().map(|s| s.to_string()));
+        args
+    };
+    fn strs(v: &[String]) -> Vec<&str> {
+        v.iter().map(String::as_str).collect()
+    }
+    assert_error(&strs(&task(&["--collision-guidance", "0"])), "none of the 64 diffusion samples is valid");
+    ok(&strs(&task(&[])));
+    let plan: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert!(plan["diffusion"]["valid_samples"].as_u64().unwrap() > 0);
+    assert_eq!(plan["diffusion"]["collision_guidance"], 4.0);
+    assert!(plan["goal_error_m"].as_f64().unwrap() <= 0.005);
+    assert_error(&strs(&task(&["--collision-guidance=-1"])), "--collision-guidance must be a number >= 0");
+    let rrt: Vec<String> =
+        task(&["--collision-guidance", "4"]).into_iter().map(|a| if a == "dm-rm" { "rrtstar".into() } else { a }).collect();
+    assert_error(&strs(&rrt), "--collision-guidance");
+}

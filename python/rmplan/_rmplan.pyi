@@ -100,6 +100,7 @@ def plan(
     batch: int | None = None,
     rm_guidance: float | None = None,
     goal_guidance: float | None = None,
+    collision_guidance: float | None = None,
     refine: bool = False,
     hybrid_seeds: int | None = None,
     line_seed: bool = True,

@@ -1,11 +1,15 @@
 //! Guided denoising (the source paper's Algorithm 1): a batch of noise trajectories, the start configuration
-//! imposed at every step, and the reverse mean shifted by `g = −λ₁ ∇J_RM − λ₂ ∇J_goal`.
+//! imposed at every step, and the reverse mean shifted by `g = −λ₁ ∇J_RM − λ₂ ∇J_goal − λ₃ ∇J_coll`.
 //!
 //! * `J_RM = Σ_i m_u(θ_i)` over the waypoints after the start (minus that for maximising), its gradient from the
 //!   core's closed-form `∂m_u/∂θ`.
 //! * `J_goal = Σ_{i ≥ H−h} γ₁ ρ(‖x_goal − f(θ_i)‖) (+ γ₂ ‖Log(R_i R_goalᵀ)‖ with a goal orientation)`, its gradient
 //!   from the kinematic Jacobian; ρ is the distance, made quadratic within [`GOAL_SMOOTHING`] of the goal (a
 //!   Huber norm) so the pull does not chatter once the goal is reached.
+//! * `J_coll = Σ_i ½ Σ max(0, margin − d)²` over the robot's collision spheres and the scene's obstacles at
+//!   every waypoint after the start ([`crate::clearance`]), its gradient through the Jacobians of the spheres'
+//!   centres: obstacle guidance as in Motion Planning Diffusion (Carvalho et al. 2023), so that the model, trained
+//!   in one scene, keeps clear of obstacles it never saw; the model itself stays scene-agnostic.
 //! * On the last h waypoints the RM gradient is projected onto the nullspace of the tip's position Jacobian:
 //!   RM keeps improving there without pulling the tip off the goal (the paper's DM-RM loses its RM gains near the
 //!   goal, where its goal term dominates).
@@ -25,6 +29,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 
+use crate::clearance::Clearance;
 use crate::diffusion::model::DiffusionModel;
 use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, point_jacobian, point_position, tip_pose};
@@ -50,10 +55,27 @@ pub struct RmGuidance {
     pub near_goal_nullspace: bool,
 }
 
+/// Obstacle guidance.
+#[derive(Clone, Debug)]
+pub struct CollisionGuidance {
+    pub clearance: std::sync::Arc<Clearance>,
+    /// λ₃ (joint-space shift per unit of the hinge's gradient, m·rad⁻¹ · m), before the shift's clip.
+    pub weight: f64,
+    /// Clearance (m) below which the hinge pushes.
+    pub margin: f64,
+}
+
+impl CollisionGuidance {
+    pub const DEFAULT_WEIGHT: f64 = 4.0;
+    pub const DEFAULT_MARGIN: f64 = 0.03;
+}
+
 #[derive(Clone, Debug)]
 pub struct GuidanceSettings {
     /// `None`: start and goal guidance only (the paper's unguided DM).
     pub rm: Option<RmGuidance>,
+    /// `None`: no obstacle guidance.
+    pub collision: Option<CollisionGuidance>,
     /// λ₂: the fraction of the goal error (through its Gauss-Newton step) removed per denoising step.
     pub goal_weight: f64,
     /// γ₂ / γ₁ (m per rad), with a goal orientation.
@@ -77,6 +99,7 @@ impl GuidanceSettings {
     pub fn new(rm: Option<RmGuidance>) -> GuidanceSettings {
         GuidanceSettings {
             rm,
+            collision: None,
             goal_weight: Self::DEFAULT_GOAL_WEIGHT,
             orientation_weight: 0.1,
             goal_orientation: None,
@@ -109,6 +132,7 @@ struct GuidanceBuffers {
     q: Vec<f64>,
     g: Vec<f64>,
     step: Vec<f64>,
+    clearance: Vec<f64>,
 }
 
 /// Guidance shift for one trajectory `x0` (model units, `horizon × dof`), written into `shift`.
@@ -169,7 +193,14 @@ fn guidance_shift(
                 project_out_position(&buffers.jacobian, &mut g);
             }
         }
-        // Joint-space RM gradient → model units (q = q₀ + scale·x, so ∂/∂x = scale · ∂/∂q).
+        if let Some(collision) = &settings.collision {
+            buffers.clearance.iter_mut().for_each(|v| *v = 0.0);
+            collision.clearance.hinge_cost(robot, &buffers.ws, collision.margin, &mut buffers.clearance);
+            for k in 0..n {
+                g[k] -= collision.weight * buffers.clearance[k];
+            }
+        }
+        // Joint-space RM and clearance gradients → model units (q = q₀ + scale·x, so ∂/∂x = scale · ∂/∂q).
         for k in 0..n {
             g[k] *= norm.motion_scale[k];
         }
@@ -337,6 +368,7 @@ pub fn sample(
                 q: vec![0.0; n],
                 g: vec![0.0; n],
                 step: vec![0.0; n],
+                clearance: vec![0.0; n],
             },
             |buffers, (trajectory, out)| {
                 guidance_shift(robot, model, request.guidance, &request.goal, request.start, trajectory, out, buffers)

@@ -5,14 +5,15 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use crate::collision::{CollisionChecker, ShapeSource};
+use crate::clearance::Clearance;
+use crate::collision::CollisionChecker;
 use crate::error::Result;
 /// The default joint limits of a model (the URDF's speed limits, accelerations of twice those per second).
 pub use crate::planning::options::default_timing_limits as timing_limits;
 use crate::planning::options::TimingOptions;
 use crate::planning::post::timing::TimingLimits;
 use crate::robot::{Payload, RobotModel};
-use crate::scene::SceneFile;
+use crate::scene::{robot_shapes, SceneFile};
 use crate::urdf::{parse_urdf_file, ChainSpec};
 
 /// Where a request's robot and scene come from.
@@ -39,6 +40,8 @@ pub struct Context {
     pub model: Arc<RobotModel>,
     pub urdf: PathBuf,
     pub world: CollisionChecker,
+    /// The same robot shapes and obstacles as smooth clearances (the diffusion planners' obstacle guidance).
+    pub clearance: Arc<Clearance>,
     pub timing: TimingLimits,
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
@@ -67,14 +70,16 @@ impl Context {
             None => Vec::new(),
         };
         let model = Arc::new(model);
-        let shapes = ShapeSource { urdf: &spec.urdf, parsed: Some(parsed), collision: spec.collision.as_deref() };
+        let shapes = robot_shapes(&spec.urdf, Some(parsed), spec.collision.as_deref(), &model)?;
         let source = spec.scene.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
         let reference = spec.self_collision.then(|| model.neutral_configuration());
-        let world = CollisionChecker::from_objects(Arc::clone(&model), &shapes, &objects, &source, reference)?;
+        let world =
+            CollisionChecker::from_shapes(Arc::clone(&model), &spec.urdf, &shapes, &objects, &source, reference)?;
+        let clearance = Arc::new(Clearance::new(&shapes, &objects)?);
         let lower = model.joints().iter().map(|j| j.lower).collect();
         let upper = model.joints().iter().map(|j| j.upper).collect();
         let timing = spec.limits.limits(&model)?;
-        Ok(Context { timing, model, urdf: spec.urdf.clone(), world, lower, upper })
+        Ok(Context { timing, model, urdf: spec.urdf.clone(), world, clearance, lower, upper })
     }
 
     /// Within the joint limits and collision-free: the validity check of every Rust-side stage.

@@ -518,6 +518,11 @@ pub struct PlanOptions {
     #[cfg_attr(feature = "cli", arg(long, value_name = "L2"))]
     #[serde(default)]
     pub goal_guidance: Option<f64>,
+    /// The obstacle guidance weight λ₃ of dm, dm-rm and hybrid's batch (joint-space shift per unit of the
+    /// clearance hinge's gradient); 0 turns it off [default: 4 whenever the scene has obstacles].
+    #[cfg_attr(feature = "cli", arg(long, value_name = "L3"))]
+    #[serde(default)]
+    pub collision_guidance: Option<f64>,
     /// hybrid: how many of the best valid DM-RM samples seed RRT*-RM [default: 3].
     #[cfg_attr(feature = "cli", arg(long, value_name = "K"))]
     #[serde(default)]
@@ -698,6 +703,8 @@ pub struct DiffusionConfig {
     pub rm_guided: bool,
     pub rm_guidance: Option<f64>,
     pub goal_guidance: Option<f64>,
+    /// `None`: the default weight (where the scene has obstacles); `Some(0)`: off.
+    pub collision_guidance: Option<f64>,
     pub seed: u64,
 }
 
@@ -810,6 +817,7 @@ impl PlanOptions {
             (self.batch.is_some(), "--batch"),
             (self.rm_guidance.is_some(), "--rm-guidance"),
             (self.goal_guidance.is_some(), "--goal-guidance"),
+            (self.collision_guidance.is_some(), "--collision-guidance"),
         ];
         let found = |flags: &[(bool, &'static str)]| flags.iter().find(|(given, _)| *given).map(|(_, f)| *f);
         if !rrt {
@@ -1022,6 +1030,7 @@ impl PlanOptions {
     fn diffusion_config(&self, rm_guided: bool) -> Result<DiffusionConfig> {
         check_weight(self.rm_guidance, "--rm-guidance")?;
         check_weight(self.goal_guidance, "--goal-guidance")?;
+        check_weight(self.collision_guidance, "--collision-guidance")?;
         let batch = check_count(
             self.batch.unwrap_or(crate::planning::planner::diffusion::DEFAULT_BATCH),
             (1, crate::diffusion::sampling::MAX_BATCH),
@@ -1033,6 +1042,7 @@ impl PlanOptions {
             rm_guided,
             rm_guidance: self.rm_guidance,
             goal_guidance: self.goal_guidance,
+            collision_guidance: self.collision_guidance,
             seed: self.seed.unwrap_or(1),
         })
     }

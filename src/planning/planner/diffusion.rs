@@ -25,7 +25,7 @@ use serde::Serialize;
 use crate::clik::{self, ClikSettings, ClikWorkspace};
 use crate::collision::CollisionChecker;
 use crate::diffusion::model::DiffusionModel;
-use crate::diffusion::sampling::{sample, GuidanceSettings, RmGuidance, SampleRequest};
+use crate::diffusion::sampling::{sample, CollisionGuidance, GuidanceSettings, RmGuidance, SampleRequest};
 use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, point_position};
 use crate::metrics::max_joint_step;
@@ -131,6 +131,9 @@ pub struct DiffusionReport {
     pub sample_cumulative_rm: f64,
     /// Time of the guided batch (network and gradients), s.
     pub batch_time_s: f64,
+    /// The obstacle guidance's weight λ₃ (absent where it was off: no obstacles, or `--collision-guidance 0`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub collision_guidance: Option<f64>,
     #[serde(skip)]
     pub samples: Vec<EvaluatedSample>,
 }
@@ -330,6 +333,7 @@ pub fn plan_with_diffusion(
         goal_error_after_correction_m: best.goal_error_m,
         sample_cumulative_rm: best.cumulative_rm,
         batch_time_s: batch.seconds,
+        collision_guidance: settings.guidance.collision.as_ref().map(|c| c.weight),
         samples,
     };
     Ok(DiffusionOutcome { spline_nodes: spline_nodes(&best.positions, SPLINE_NODES), path: best.positions, report })
@@ -372,6 +376,15 @@ pub fn batch(
     }
     if let Some(weight) = config.goal_guidance {
         settings.guidance.goal_weight = weight;
+    }
+    // Obstacle guidance whenever the scene has obstacles (and is not turned off).
+    let collision_weight = config.collision_guidance.unwrap_or(CollisionGuidance::DEFAULT_WEIGHT);
+    if collision_weight > 0.0 && !ctx.clearance.is_empty() {
+        settings.guidance.collision = Some(CollisionGuidance {
+            clearance: std::sync::Arc::clone(&ctx.clearance),
+            weight: collision_weight,
+            margin: CollisionGuidance::DEFAULT_MARGIN,
+        });
     }
     if let Some((orientation, tolerance)) = task.goal_orientation {
         settings.guidance.goal_orientation = Some(orientation);
