@@ -177,12 +177,17 @@ namespace rmplan
                     for (ob::State *state : found_)
                         si_->freeState(state);
                 }
-                void rewind()
+                /// Replay from the first known solution again (a new search), counting every goal sample into
+                /// `drawn` (the search's budget: its first goal sample is awaited until the budget ends).
+                void rewind(std::uint64_t *drawn)
                 {
                     next_ = 0;
+                    drawn_ = drawn;
                 }
                 void sampleGoal(ob::State *state) const override
                 {
+                    if (drawn_ != nullptr)
+                        ++*drawn_;
                     if (next_ < found_.size())
                     {
                         si_->copyState(state, found_[next_++]);
@@ -233,6 +238,7 @@ namespace rmplan
                 mutable ompl::RNG rng_;
                 mutable std::vector<ob::State *> found_;
                 mutable std::size_t next_{0};
+                std::uint64_t *drawn_{nullptr};
             };
 
             /// "Valid in `si`" for a solver's memory filter.
@@ -403,8 +409,9 @@ namespace rmplan
                 const ob::StateSpacePtr &space = si->getStateSpace();
                 auto pdef = std::make_shared<ob::ProblemDefinition>(si);
                 pdef->addStartState(problem.getStartState(0));
-                if (auto distinct = std::dynamic_pointer_cast<DistinctIkGoal>(goal))
-                    distinct->rewind();
+                const auto distinct = std::dynamic_pointer_cast<DistinctIkGoal>(goal);
+                if (distinct)
+                    distinct->rewind(drawn);
                 pdef->setGoal(goal);
                 space->setStateSamplerAllocator([seed, drawn](const ob::StateSpace *sampled) {
                     return std::make_shared<CountingUniformSampler>(sampled, seed, drawn);
@@ -431,6 +438,8 @@ namespace rmplan
                 ompl::msg::setLogLevel(ompl::msg::LOG_ERROR);
                 const ob::PlannerStatus st = connect.solve(ptc);
                 ompl::msg::setLogLevel(level);
+                if (distinct)
+                    distinct->rewind(nullptr);  // `drawn` is this search's
                 if (st != ob::PlannerStatus::EXACT_SOLUTION)
                     return std::nullopt;
                 auto &path = *pdef->getSolutionPath()->as<ompl::geometric::PathGeometric>();

@@ -214,3 +214,24 @@ fn obstacle_guidance_keeps_samples_clear_of_an_unseen_post() {
         task(&["--collision-guidance", "4"]).into_iter().map(|a| if a == "dm-rm" { "rrtstar".into() } else { a }).collect();
     assert_error(&strs(&rrt), "--collision-guidance");
 }
+
+#[test]
+fn the_shipped_panda_model_plans_with_dm_and_dm_rm() {
+    // robots/panda_diffusion.dm, found beside robots/panda_collision.urdf; the held-out set's C10 → C14 along y.
+    let dir = temp_dir("panda");
+    let (panda, scene) = (repo("robots/panda_collision.urdf"), repo("robots/panda_scene.json"));
+    let mut rm = Vec::new();
+    for planner in ["dm", "dm-rm"] {
+        let out = dir.join(format!("{planner}.json")).display().to_string();
+        ok(&[
+            "plan", "--robot", &panda, "--tip", "panda_hand_tcp", "--scene", &scene, "--from", "C10", "--to", "C14",
+            "--direction", "0,1,0", "--planner", planner, "--out", &out,
+        ]);
+        let plan: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        assert!(plan["goal_error_m"].as_f64().unwrap() <= 0.001, "{planner}: {}", plan["goal_error_m"]);
+        assert!(plan["diffusion"]["model"].as_str().unwrap().ends_with("panda_diffusion.dm"));
+        rm.push(plan["cumulative_rm"].as_f64().unwrap());
+    }
+    // Measured: 61.25 kg and 47.00 kg (seed 1), −23%; over seeds 1–5 −25% (BENCHMARKS.md, issue 21).
+    assert!(rm[1] < 0.85 * rm[0], "dm-rm {} against dm {}", rm[1], rm[0]);
+}

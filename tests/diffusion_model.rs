@@ -1,4 +1,5 @@
-//! The shipped UR5 diffusion model (`robots/ur5_diffusion.dm`): its samples against the data it was trained on.
+//! The shipped diffusion models (`robots/ur5_diffusion.dm`, `robots/panda_diffusion.dm`): their samples against
+//! the data they were trained on.
 
 use std::path::Path;
 
@@ -25,33 +26,65 @@ fn percentile(values: &mut [f64], p: f64) -> f64 {
     values[((values.len() - 1) as f64 * p).round() as usize]
 }
 
-fn setup() -> (RobotModel, DiffusionModel, burn::tensor::Device) {
-    let robot = RobotModel::from_urdf_file(repo("robots/ur5.urdf"), &ChainSpec::default()).unwrap();
+/// A shipped robot with its model, and the generator settings its data set was made with.
+struct Shipped {
+    robot: RobotModel,
+    model: DiffusionModel,
+    device: burn::tensor::Device,
+    data: DatasetSpec,
+}
+
+fn setup(urdf: &str, tip: Option<&str>, model: &str, scene: &str) -> Shipped {
+    let chain = ChainSpec::new(None, tip);
+    let robot = RobotModel::from_urdf_file(repo(urdf), &chain).unwrap();
     let device = burn::tensor::Device::flex();
-    let model = DiffusionModel::read(&repo("robots/ur5_diffusion.dm"), &device).unwrap();
-    (robot, model, device)
+    let model = DiffusionModel::read(&repo(model), &device).unwrap();
+    // Held-out trajectories from the same generator (another seed than the training data's 0).
+    let data = DatasetSpec {
+        urdf: repo(urdf),
+        base: None,
+        tip: tip.map(str::to_string),
+        count: 400,
+        horizon: 48,
+        seed: 12345,
+        scene: Some(repo(scene)),
+        filter: ObstacleFilter::Named(vec!["table".into()]),
+        collision: None,
+    };
+    Shipped { robot, model, device, data }
+}
+
+fn ur5() -> Shipped {
+    setup("robots/ur5.urdf", None, "robots/ur5_diffusion.dm", "robots/ur5_paper_scene.json")
+}
+
+fn panda() -> Shipped {
+    setup("robots/panda_collision.urdf", Some("panda_hand_tcp"), "robots/panda_diffusion.dm", "robots/panda_scene.json")
 }
 
 #[test]
 fn unguided_samples_are_within_limits_and_as_smooth_as_the_data() {
-    let (robot, model, device) = setup();
+    check_unguided(ur5(), 1.0);
+}
+
+#[test]
+fn the_panda_models_unguided_samples_are_within_limits_and_as_smooth_as_the_data() {
+    // Measured: the dimensionless jerk's 95th percentile 1.024 × the data's (BENCHMARKS.md, issue 21).
+    check_unguided(panda(), 1.05);
+}
+
+/// `shape_slack`: how much above the data's the samples' dimensionless jerk may be (95th percentiles).
+fn check_unguided(shipped: Shipped, shape_slack: f64) {
+    let Shipped { robot, model, device, data: spec } = shipped;
     assert_eq!(model.info.horizon, 48);
     assert_eq!(model.info.joint_names, robot.joint_names());
-    // Held-out trajectories from the same generator (another seed than the training data's 0).
-    let spec = DatasetSpec {
-        urdf: repo("robots/ur5.urdf"),
-        base: None,
-        tip: None,
-        count: 400,
-        horizon: 48,
-        seed: 12345,
-        scene: Some(repo("robots/ur5_paper_scene.json")),
-        filter: ObstacleFilter::Named(vec!["table".into()]),
-        collision: None,
-    };
     let (data, _) = generate(&spec, &|| {}).unwrap();
     let n = robot.dof();
-    let to_path = |t: &[f32]| -> Vec<Vec<f64>> { t.chunks(n).map(|w| w.iter().map(|&v| v as f64).collect()).collect() };
+    // float32 storage can put a waypoint generated at a joint limit a few ulps past it (the Panda's 2.8973).
+    let (low, high): (Vec<f64>, Vec<f64>) = robot.joints().iter().map(|j| (j.lower, j.upper)).unzip();
+    let to_path = |t: &[f32]| -> Vec<Vec<f64>> {
+        t.chunks(n).map(|w| w.iter().enumerate().map(|(k, &v)| (v as f64).clamp(low[k], high[k])).collect()).collect()
+    };
     let data_paths: Vec<Vec<Vec<f64>>> = (0..data.count()).map(|i| to_path(data.trajectory(i))).collect();
     let mut data_step: Vec<f64> = data_paths.iter().map(|p| max_joint_step(p)).collect();
     let mut data_raw_jerk: Vec<f64> = data_paths.iter().map(|p| index_jerk(p)).collect();
@@ -100,7 +133,7 @@ fn unguided_samples_are_within_limits_and_as_smooth_as_the_data() {
     );
     assert!(s95 <= d95, "max joint step: samples {s95:.4} vs data {d95:.4}");
     // As smooth as the data: the dimensionless squared jerk (independent of the motion's duration and size).
-    assert!(x95 <= dx95, "dimensionless jerk: samples {x95:.0} vs data {dx95:.0}");
+    assert!(x95 <= shape_slack * dx95, "dimensionless jerk: samples {x95:.0} vs data {dx95:.0}");
     // The summed squared jerk grows as L² / T⁵: unguided samples (no goal) make shorter motions than the data's
     // cube-to-cube ones, and timed at the same limits those carry more of it. Measured with the shipped model:
     // 1.11× the data's at the 95th percentile (1.18× on 512 samples, BENCHMARKS.md); this guards that level.
@@ -109,9 +142,39 @@ fn unguided_samples_are_within_limits_and_as_smooth_as_the_data() {
 
 #[test]
 fn guided_samples_reach_the_goal_and_rm_guidance_lowers_rm() {
-    let (robot, model, device) = setup();
-    let goal = Vector3::from(PAPER_GOAL);
-    let u = Vector3::x();
+    let summary = check_guided(&ur5(), &PAPER_START, Vector3::from(PAPER_GOAL), Vector3::x());
+    assert!(summary[0].0 >= 16 && summary[1].0 >= 16, "half the samples end within 5 cm: {summary:?}");
+    assert!(summary[1].1 < 0.8 * summary[0].1, "RM guidance lowers the batch's mean cumulative RM: {summary:?}");
+}
+
+#[test]
+fn the_panda_models_guided_samples_reach_the_goal_and_rm_guidance_lowers_rm() {
+    // The held-out set's Panda task C10 → C14 along y, from a held-out trajectory's start near C10.
+    let shipped = panda();
+    let (data, _) = generate(&DatasetSpec { count: 40, ..shipped.data.clone() }, &|| {}).unwrap();
+    let n = shipped.robot.dof();
+    let c10 = Vector3::new(0.25, 0.10, 0.30);
+    let mut ws = Workspace::new(&shipped.robot);
+    let start: Vec<f64> = (0..data.count())
+        .map(|i| data.trajectory(i)[..n].iter().map(|&v| v as f64).collect::<Vec<f64>>())
+        .min_by(|a, b| {
+            let mut d = |q: &[f64]| {
+                forward_kinematics(&shipped.robot, &mut ws, q);
+                (point_position(&ws, &shipped.robot.tip_point()) - c10).norm()
+            };
+            d(a).total_cmp(&d(b))
+        })
+        .unwrap();
+    let summary = check_guided(&shipped, &start, Vector3::new(0.55, 0.10, 0.30), Vector3::y());
+    assert!(summary[0].0 >= 16 && summary[1].0 >= 16, "half the samples end within 5 cm: {summary:?}");
+    // Measured: 32 of 32 reach it either way, and RM guidance lowers the mean by 17% (BENCHMARKS.md, issue 21).
+    assert!(summary[1].1 < 0.9 * summary[0].1, "RM guidance lowers the batch's mean cumulative RM: {summary:?}");
+}
+
+/// For goal guidance alone and with RM guidance: (samples ending within 5 cm of `goal`, mean cumulative RM along
+/// `u`) of a batch of 32 from `start`.
+fn check_guided(shipped: &Shipped, start: &[f64], goal: Vector3<f64>, u: Vector3<f64>) -> Vec<(usize, f64)> {
+    let Shipped { robot, model, device, .. } = shipped;
     let mut ws = Workspace::new(&robot);
     let tip = robot.tip_point();
     let mut summary = Vec::new();
@@ -125,8 +188,8 @@ fn guided_samples_reach_the_goal_and_rm_guidance_lowers_rm() {
         }),
     ] {
         let guidance = GuidanceSettings::new(rm);
-        let request = SampleRequest { start: &PAPER_START, goal, batch: 32, seed: 7, guidance: &guidance };
-        let batch = sample(&model, &robot, &request, &device).unwrap();
+        let request = SampleRequest { start, goal, batch: 32, seed: 7, guidance: &guidance };
+        let batch = sample(model, robot, &request, device).unwrap();
         let mut reached = 0;
         let mut rm_sum = 0.0;
         for path in &batch.trajectories {
@@ -141,6 +204,5 @@ fn guided_samples_reach_the_goal_and_rm_guidance_lowers_rm() {
         summary.push((reached, rm_sum / batch.trajectories.len() as f64));
     }
     eprintln!("goal-guided: {:?}, with RM guidance: {:?}", summary[0], summary[1]);
-    assert!(summary[0].0 >= 16 && summary[1].0 >= 16, "half the samples end within 5 cm: {summary:?}");
-    assert!(summary[1].1 < 0.8 * summary[0].1, "RM guidance lowers the batch's mean cumulative RM: {summary:?}");
+    summary
 }

@@ -29,6 +29,9 @@ pub struct TrainArgs {
     /// Adam learning rate.
     #[arg(long, default_value_t = TrainSettings::DEFAULT_LEARNING_RATE)]
     pub lr: f64,
+    /// The learning rate falls by a cosine from --lr to this fraction of it at the last step (1: constant).
+    #[arg(long, default_value_t = TrainSettings::DEFAULT_LR_FLOOR, value_name = "F")]
+    pub lr_floor: f64,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Continue training this model (its weights and normalisation; Adam's moments start afresh).
@@ -63,6 +66,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         steps: args.steps,
         batch: args.batch,
         learning_rate: args.lr,
+        lr_floor: args.lr_floor,
         seed: args.seed,
         ..TrainSettings::new(args.steps)
     };

@@ -2,8 +2,9 @@
 //! `‖ε − ε_θ(√ᾱ_t τ_0 + √(1 − ᾱ_t) ε, t)‖²`, t uniform in 1..=T.
 //!
 //! The first waypoint of the noisy trajectory is set to its clean value and left out of the loss, exactly as
-//! sampling imposes the start configuration (inpainting). Adam, constant learning rate, and an exponential
-//! moving average (EMA) of the weights, which is what is saved. Deterministic per seed: batches, steps and noise
+//! sampling imposes the start configuration (inpainting). Adam, a learning rate that is constant or falls by a
+//! cosine to a floor (`lr_floor`) over the run, and an exponential moving average (EMA) of the weights, which is
+//! what is saved. Deterministic per seed: batches, steps and noise
 //! come from one ChaCha stream, the initial weights from the backend's seeded generator.
 
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
@@ -24,6 +25,8 @@ pub struct TrainSettings {
     pub steps: u64,
     pub batch: usize,
     pub learning_rate: f64,
+    /// The learning rate at the last step, as a fraction of `learning_rate` (a cosine between them; 1: constant).
+    pub lr_floor: f64,
     pub seed: u64,
     pub ema_decay: f64,
     /// EMA updates every this many steps, with the decay warmed up as `min(decay, (1 + u) / (10 + u))` after u
@@ -32,7 +35,11 @@ pub struct TrainSettings {
 }
 
 impl TrainSettings {
+    /// The shipped UR5 model's recipe (10,000 steps at a constant rate). 4,000 steps with the cosine decay to
+    /// 0.1 (`--steps 4000 --lr-floor 0.1`, the Panda model's) took 15.4 min and came within 4% of its loss, but its
+    /// samples were 8.5% rougher than the data where the shipped model's are not (BENCHMARKS.md, issue 21).
     pub const DEFAULT_STEPS: u64 = 10_000;
+    pub const DEFAULT_LR_FLOOR: f64 = 1.0;
     pub const DEFAULT_BATCH: usize = 64;
     /// Higher than Diffuser's 2e-4: with a CPU budget of ~10,000 steps, 1e-3 reaches a loss at step 100 that 2e-4 reaches
     /// only after several hundred (measured in BENCHMARKS.md).
@@ -45,10 +52,19 @@ impl TrainSettings {
             steps,
             batch: Self::DEFAULT_BATCH,
             learning_rate: Self::DEFAULT_LEARNING_RATE,
+            lr_floor: Self::DEFAULT_LR_FLOOR,
             seed: 0,
             ema_decay: 0.995,
             ema_every: 10,
         }
+    }
+
+    /// The learning rate of step `k` (1..=steps) of this run: a cosine from `learning_rate` to
+    /// `lr_floor × learning_rate` at the last step.
+    pub fn learning_rate_at(&self, k: u64) -> f64 {
+        let progress = if self.steps <= 1 { 1.0 } else { (k.saturating_sub(1)) as f64 / (self.steps - 1) as f64 };
+        let cosine = 0.5 * (1.0 + (std::f64::consts::PI * progress.min(1.0)).cos());
+        self.learning_rate * (self.lr_floor + (1.0 - self.lr_floor) * cosine)
     }
 
     pub fn validate(&self) -> Result<()> {
@@ -60,6 +76,9 @@ impl TrainSettings {
         }
         if !(self.learning_rate.is_finite() && self.learning_rate > 0.0 && self.learning_rate < 1.0) {
             return Err(Error::Invalid(format!("--lr must be in (0, 1), got {}", self.learning_rate)));
+        }
+        if !(self.lr_floor.is_finite() && self.lr_floor > 0.0 && self.lr_floor <= 1.0) {
+            return Err(Error::Invalid(format!("--lr-floor must be in (0, 1], got {}", self.lr_floor)));
         }
         if !(0.0..1.0).contains(&self.ema_decay) || self.ema_every == 0 {
             return Err(Error::Invalid("the EMA decay must be in [0, 1) and its period positive".into()));
@@ -194,7 +213,7 @@ pub fn train(
             return Err(Error::Invalid(format!("training diverged at step {step} (loss {loss_value})")));
         }
         let grads = GradientsParams::from_grads(loss.backward(), &network);
-        network = optimizer.step(settings.learning_rate, network, grads);
+        network = optimizer.step(settings.learning_rate_at(step - first_step), network, grads);
         if step % settings.ema_every == 0 {
             let updates = ((step - first_step) / settings.ema_every) as f64;
             let decay = settings.ema_decay.min((1.0 + updates) / (10.0 + updates));
@@ -288,6 +307,21 @@ pub(crate) mod tests {
         })
         .unwrap();
         (losses, model)
+    }
+
+    #[test]
+    fn the_learning_rate_falls_by_a_cosine_to_its_floor() {
+        let settings = TrainSettings { learning_rate: 1e-3, lr_floor: 0.1, ..TrainSettings::new(101) };
+        assert!((settings.learning_rate_at(1) - 1e-3).abs() < 1e-15);
+        assert!((settings.learning_rate_at(51) - 0.55e-3).abs() < 1e-15);
+        assert!((settings.learning_rate_at(101) - 1e-4).abs() < 1e-15);
+        assert!((1..101).all(|k| settings.learning_rate_at(k + 1) < settings.learning_rate_at(k)));
+        let constant = TrainSettings { lr_floor: 1.0, ..settings.clone() };
+        assert!((1..=101).all(|k| constant.learning_rate_at(k) == 1e-3));
+        for bad in [0.0, 1.5, f64::NAN] {
+            let e = TrainSettings { lr_floor: bad, ..settings.clone() }.validate().unwrap_err().to_string();
+            assert!(e.contains("--lr-floor"), "{e}");
+        }
     }
 
     #[test]

@@ -62,10 +62,17 @@ pub fn spline_nodes(path: &[Vec<f64>], count: usize) -> Vec<Vec<f64>> {
 /// Largest goal error (m) the correction may remove: a sample ending farther away did not plan the motion.
 pub const MAX_CORRECTION: f64 = 0.05;
 
-/// The shipped model beside a URDF: `NAME_diffusion.dm` beside `NAME.urdf`.
+/// The shipped model beside a URDF: `NAME_diffusion.dm` beside `NAME.urdf` (or `NAME_collision.urdf`).
 pub fn default_model_path(urdf: &Path) -> Option<PathBuf> {
     let path = model_path_beside(urdf);
-    path.is_file().then_some(path)
+    if path.is_file() {
+        return Some(path);
+    }
+    // NAME_collision.urdf, the robot NAME with primitive collision shapes, shares NAME's model (the model knows
+    // joints, not shapes; `DiffusionModel::check_robot` compares the joints).
+    let stem = urdf.file_stem()?.to_str()?.strip_suffix("_collision")?;
+    let shared = urdf.with_file_name(format!("{stem}_diffusion.dm"));
+    shared.is_file().then_some(shared)
 }
 
 /// Where [`default_model_path`] looks.
