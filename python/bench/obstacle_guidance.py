@@ -43,11 +43,14 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--out", type=Path, default=None, help="write the results as JSON here")
     parser.add_argument("--collision-guidance", default=None, help="λ3 for the guided runs (default: rmplan's)")
+    parser.add_argument("--only", default=None, help="plan only this variant (e.g. dm-rm)")
     args = parser.parse_args()
     paper = json.loads((ROOT / "robots" / "ur5_paper_scene.json").read_text())
     guided = [] if args.collision_guidance is None else ["--collision-guidance", args.collision_guidance]
     variants = [("rrtstar-rm", "rrtstar-rm", []), ("dm-rm unguided", "dm-rm", ["--collision-guidance", "0"]),
                 ("dm-rm", "dm-rm", guided), ("hybrid", "hybrid", guided)]
+    if args.only:
+        variants = [v for v in variants if v[0] == args.only]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for start, goal in TASKS:
@@ -73,6 +76,9 @@ def main():
     for r in rows:
         cells = ["–" if r[n] is None else f"{r[n]:.2f}" for n in names]
         print(f"| {r['task']} | {r['fraction']:.1f} | " + " | ".join(cells) + " |")
+    if args.only:
+        print(f"{args.only}: valid on {sum(r[args.only] is not None for r in rows)} of {len(rows)}")
+        return
     solved = [r for r in rows if r["rrtstar-rm"] is not None]
     count = lambda name: sum(r[name] is not None for r in solved)  # noqa: E731
     print(f"\nrrtstar-rm solved {len(solved)} of {len(rows)}; of those: "

@@ -67,7 +67,7 @@ pub struct CollisionGuidance {
 
 impl CollisionGuidance {
     pub const DEFAULT_WEIGHT: f64 = 4.0;
-    pub const DEFAULT_MARGIN: f64 = 0.03;
+    pub const DEFAULT_MARGIN: f64 = 0.06;
 }
 
 #[derive(Clone, Debug)]
