@@ -103,6 +103,13 @@ def test_other_planners(ur5):
     assert line["planner"] == "clik-rm" and line["goal_error_m"] < 0.005
     diffusion = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="dm-rm", scene=PAPER_SCENE, batch=8)
     assert diffusion["planner"] == "dm-rm" and diffusion["diffusion"]["batch"] == 8
+    # Issue 21: obstacle guidance is on by default in a scene with obstacles, off with 0, refused below 0.
+    assert diffusion["diffusion"]["collision_guidance"] == 4.0
+    off = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="dm-rm", scene=PAPER_SCENE, batch=8,
+                      collision_guidance=0.0)
+    assert "collision_guidance" not in off["diffusion"]
+    with pytest.raises(ValueError, match="collision_guidance must be a number >= 0"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="dm-rm", collision_guidance=-1.0)
     assert set(rmplan.planner_names()) >= {"rrtstar", "rrtstar-rm", "dm", "dm-rm", "clik-rm"}
 
 
