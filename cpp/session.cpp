@@ -521,16 +521,10 @@ namespace rmplan
                     }
                     return ptc;
                 };
-                solvedThisRun = false;
-                ob::PlannerStatus status = s.planner->solve(budget(share, limit));
-                if (run == 0)
-                    for (double cost : s.planner->seedCosts())
-                        result.seed_costs.push_back(cost);
-                if (status != ob::PlannerStatus::EXACT_SOLUTION && !solvedThisRun && planner->seededGoals() == 0)
-                {
-                    // Restarted searches of one share each: RRT-Connect's time to a solution is heavy-tailed
-                    // in a narrow passage (3.7k samples in one run, none in 60k in another), so several short
-                    // searches solve more than one long one.
+                // Restarted searches of one share each: RRT-Connect's time to a solution is heavy-tailed in a
+                // narrow passage (3.7k samples in one run, none in 60k in another), so several short searches
+                // solve more than one long one.
+                auto connectSearch = [&]() {
                     std::optional<std::vector<std::vector<double>>> found;
                     const auto connectStart = std::chrono::steady_clock::now();
                     const auto attempts = static_cast<std::uint32_t>(kFirstSolutionFactor) - 1;
@@ -552,6 +546,25 @@ namespace rmplan
                                                      s.seed + 4 + 16 * static_cast<std::uint32_t>(run) + attempt,
                                                      &drawn);
                     }
+                    return found;
+                };
+                // The runs that explore without the seeds start from an RRT-Connect path: a tree of its own
+                // otherwise often stays near the seeds' route (UR5 cage 18: 106 kg; seeded with rrtstar's path,
+                // whose first solution came from RRT-Connect, rrtstar-rm found 41 kg).
+                if (run > 0 && s.seedsInFirstRunOnly)
+                    if (const auto found = connectSearch())
+                    {
+                        ++result.connect_runs;
+                        s.planner->addSeedPath(*found);
+                    }
+                solvedThisRun = false;
+                ob::PlannerStatus status = s.planner->solve(budget(share, limit));
+                if (run == 0)
+                    for (double cost : s.planner->seedCosts())
+                        result.seed_costs.push_back(cost);
+                if (status != ob::PlannerStatus::EXACT_SOLUTION && !solvedThisRun && planner->seededGoals() == 0)
+                {
+                    const auto found = connectSearch();
                     if (found)
                     {
                         ++result.connect_runs;

@@ -131,8 +131,9 @@ pub mod bridge {
         uniform_sampler: bool,
         /// Independent RRT* runs that share the budget (time and iterations); the cheapest path is kept.
         runs: u32,
-        /// Only the first run starts from the seed paths; the others explore without them (another route than
-        /// the seeds' may be cheaper, and a seeded tree seldom leaves the seeds' route within the budget).
+        /// Only the first run starts from the seed paths; the others explore without them, from an RRT-Connect
+        /// path (another route than the seeds' may be cheaper, and a seeded tree seldom leaves the seeds' route
+        /// within the budget).
         seeds_in_first_run_only: bool,
     }
 
@@ -151,7 +152,8 @@ pub mod bridge {
         /// The planner's cost of each seed path (the first run's tree; infinite where a seed did not reach the
         /// goal region).
         seed_costs: Vec<f64>,
-        /// Runs whose first solution came from RRT-Connect (RRT* found none in its share of the budget).
+        /// Runs whose tree was seeded with an RRT-Connect path: RRT* found no solution in its share of the budget,
+        /// or the run explores without the seed paths.
         connect_runs: u32,
         /// The exact solution of every run but the best (flattened states, and the number of states of each):
         /// routes of their own where the objective is not the metric the plan is chosen by.

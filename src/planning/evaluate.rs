@@ -71,8 +71,8 @@ pub struct Plan {
     pub path_nodes: Vec<Vec<f64>>,
     pub iterations: u64,
     pub tree_size: u64,
-    /// RRT* runs whose first solution came from the RRT-Connect search, RRT* having found none in its share of
-    /// the budget (absent where none did).
+    /// RRT* runs whose tree was seeded with an RRT-Connect path: RRT* had found no solution in its share of the
+    /// budget, or (rrtstar-rm's second run) the run explores without the line seed (absent where none was).
     #[serde(skip_serializing_if = "is_zero")]
     pub connect_runs: u32,
     /// RRT*'s cost of its path; absent for the planners without RRT*.

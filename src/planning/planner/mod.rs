@@ -38,7 +38,7 @@ pub struct PlannerReport {
     pub beta: f64,
     pub iterations: u64,
     pub tree_size: u64,
-    /// RRT* runs whose first solution came from the RRT-Connect search (none in RRT*'s share of the budget).
+    /// RRT* runs whose tree was seeded with an RRT-Connect path (see `Plan::connect_runs`).
     pub connect_runs: u32,
     pub diffusion: Option<DiffusionReport>,
     pub line_seed: Option<LineSeedReport>,

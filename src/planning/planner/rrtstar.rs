@@ -86,9 +86,9 @@ pub fn solve(ctx: &Context, task: &Task, rrt: &RrtConfig, line_seed: bool, waypo
         Some(Err(e)) => Some(LineSeedReport::new(Some(e.to_string()))),
     };
     let seeding_time_s = t0.elapsed().as_secs_f64();
-    // With the line, the second run explores without it: in a cage the line crosses the shoulder singularity
-    // (14 kg along y), a tree seeded with it keeps it for the whole budget, and a tree of its own finds a route
-    // that costs half as much (BENCHMARKS.md, issue 18).
+    // With the line, the second run explores without it, from an RRT-Connect path (the session's): in a cage the
+    // line crosses the shoulder singularity (14 kg along y), a tree seeded with it keeps it for the whole budget,
+    // and a tree of its own finds a route that costs half as much (BENCHMARKS.md, issue 18).
     let line_used = matches!(line, Some(Ok(_)));
     let mut outcome = solve_rrt(ctx, task, rrt, &start, &seed_paths, line_used)?;
     outcome.report.planning_time_s += seeding_time_s;
