@@ -551,18 +551,26 @@ namespace rmplan
                 // The runs that explore without the seeds start from an RRT-Connect path: a tree of its own
                 // otherwise often stays near the seeds' route (UR5 cage 18: 106 kg; seeded with rrtstar's path,
                 // whose first solution came from RRT-Connect, rrtstar-rm found 41 kg).
+                // A search that found nothing here is not run again below: a run plans at most ten shares
+                // without a solution.
+                bool connectFailed = false;
                 if (run > 0 && s.seedsInFirstRunOnly)
+                {
                     if (const auto found = connectSearch())
                     {
                         ++result.connect_runs;
                         s.planner->addSeedPath(*found);
                     }
+                    else
+                        connectFailed = true;
+                }
                 solvedThisRun = false;
                 ob::PlannerStatus status = s.planner->solve(budget(share, limit));
                 if (run == 0)
                     for (double cost : s.planner->seedCosts())
                         result.seed_costs.push_back(cost);
-                if (status != ob::PlannerStatus::EXACT_SOLUTION && !solvedThisRun && planner->seededGoals() == 0)
+                if (status != ob::PlannerStatus::EXACT_SOLUTION && !solvedThisRun && planner->seededGoals() == 0 &&
+                    !connectFailed)
                 {
                     const auto found = connectSearch();
                     if (found)
