@@ -11,8 +11,6 @@ namespace rmplan
 {
     namespace
     {
-        using Values = ompl::base::RealVectorStateSpace::StateType;
-
         const ompl::base::RealVectorBounds &boundsOf(const ompl::base::StateSpace *space)
         {
             return space->as<ompl::base::RealVectorStateSpace>()->getBounds();
@@ -31,7 +29,7 @@ namespace rmplan
 
     void ClikStateSampler::sampleUniform(ompl::base::State *state)
     {
-        double *q = state->as<ompl::base::RealVectorStateSpace::StateType>()->values;
+        double *q = stateValues(state);
         for (unsigned i = 0; i < attempts_; ++i)
         {
             std::array<double, 3> target;
@@ -52,32 +50,14 @@ namespace rmplan
         uniformJoints(boundsOf(space_), rng_, q);
     }
 
-    // Both perturb the joints within the limits; continuous joints of a rmplan::JointStateSpace wrap around.
     void ClikStateSampler::sampleUniformNear(ompl::base::State *state, const ompl::base::State *near, double distance)
     {
-        const auto &bounds = boundsOf(space_);
-        double *q = state->as<Values>()->values;
-        const double *c = near->as<Values>()->values;
-        for (std::size_t k = 0; k < bounds.low.size(); ++k)
-            q[k] = wraps(k) ? rng_.uniformReal(c[k] - distance, c[k] + distance)
-                            : rng_.uniformReal(std::max(bounds.low[k], c[k] - distance),
-                                               std::min(bounds.high[k], c[k] + distance));
-        space_->enforceBounds(state);
+        uniformJointsNear(space_, rng_, state, near, distance);
     }
 
     void ClikStateSampler::sampleGaussian(ompl::base::State *state, const ompl::base::State *mean, double stdDev)
     {
-        double *q = state->as<Values>()->values;
-        const double *c = mean->as<Values>()->values;
-        for (std::size_t k = 0; k < space_->getDimension(); ++k)
-            q[k] = rng_.gaussian(c[k], stdDev);
-        space_->enforceBounds(state);
-    }
-
-    bool ClikStateSampler::wraps(std::size_t k) const
-    {
-        const auto *joints = dynamic_cast<const JointStateSpace *>(space_);
-        return joints != nullptr && joints->isContinuous(k);
+        gaussianJoints(space_, rng_, state, mean, stdDev);
     }
 
     ompl::base::StateSamplerAllocator clikStateSamplerAllocator(ClikSolverPtr solver, WorkspaceBox box,

@@ -16,11 +16,6 @@ namespace rmplan
 
     namespace
     {
-        const double *values(const ompl::base::State *s)
-        {
-            return s->as<ompl::base::RealVectorStateSpace::StateType>()->values;
-        }
-
         /// OMPL's RejectionInfSampler, but drawing from the space's own sampler (the CLIK sampler, when its
         /// allocator is set) where OMPL's draws uniform joint values.
         class SpaceRejectionSampler : public ompl::base::InformedSampler
@@ -84,7 +79,7 @@ namespace rmplan
             if (tip == nullptr || tip->solver()->robot() != robot_)
                 return identityCost();  // the trivial bound
             return ompl::base::Cost(
-                impl_->handle->tip_cost_to_go(slice(values(s), robot_->dof()), tip->position(), tip->tolerance()));
+                impl_->handle->tip_cost_to_go(slice(stateValues(s), robot_->dof()), tip->position(), tip->tolerance()));
         });
     }
 
@@ -92,13 +87,13 @@ namespace rmplan
 
     ompl::base::Cost ReflectedMassObjective::stateCost(const ompl::base::State *s) const
     {
-        return ompl::base::Cost(impl_->handle->state_cost(slice(values(s), robot_->dof())));
+        return ompl::base::Cost(impl_->handle->state_cost(slice(stateValues(s), robot_->dof())));
     }
 
     ompl::base::Cost ReflectedMassObjective::motionCost(const ompl::base::State *s1, const ompl::base::State *s2) const
     {
         const std::size_t n = robot_->dof();
-        return ompl::base::Cost(impl_->handle->motion_cost(slice(values(s1), n), slice(values(s2), n)));
+        return ompl::base::Cost(impl_->handle->motion_cost(slice(stateValues(s1), n), slice(stateValues(s2), n)));
     }
 
     ompl::base::InformedSamplerPtr ReflectedMassObjective::allocInformedStateSampler(
@@ -111,6 +106,6 @@ namespace rmplan
                                                                  const ompl::base::State *s2) const
     {
         const std::size_t n = robot_->dof();
-        return ompl::base::Cost(impl_->handle->motion_cost_heuristic(slice(values(s1), n), slice(values(s2), n)));
+        return ompl::base::Cost(impl_->handle->motion_cost_heuristic(slice(stateValues(s1), n), slice(stateValues(s2), n)));
     }
 }  // namespace rmplan

@@ -11,14 +11,6 @@ namespace rmplan
         rust::Box<ffi::SafeTimeHandle> handle;
     };
 
-    namespace
-    {
-        const double *values(const ompl::base::State *s)
-        {
-            return s->as<ompl::base::RealVectorStateSpace::StateType>()->values;
-        }
-    }  // namespace
-
     SafeTimeObjective::SafeTimeObjective(const ompl::base::SpaceInformationPtr &si, RobotPtr robot,
                                          SafeTimeOptions options)
       : OptimizationObjective(si), robot_(std::move(robot)), options_(std::move(options))
@@ -41,13 +33,13 @@ namespace rmplan
     ompl::base::Cost SafeTimeObjective::motionCost(const ompl::base::State *s1, const ompl::base::State *s2) const
     {
         const std::size_t n = robot_->dof();
-        return ompl::base::Cost(impl_->handle->motion_cost(slice(values(s1), n), slice(values(s2), n)));
+        return ompl::base::Cost(impl_->handle->motion_cost(slice(stateValues(s1), n), slice(stateValues(s2), n)));
     }
 
     ompl::base::Cost SafeTimeObjective::motionCostHeuristic(const ompl::base::State *s1,
                                                             const ompl::base::State *s2) const
     {
         const std::size_t n = robot_->dof();
-        return ompl::base::Cost(impl_->handle->motion_cost_heuristic(slice(values(s1), n), slice(values(s2), n)));
+        return ompl::base::Cost(impl_->handle->motion_cost_heuristic(slice(stateValues(s1), n), slice(stateValues(s2), n)));
     }
 }  // namespace rmplan

@@ -9,14 +9,6 @@
 
 namespace rmplan
 {
-    namespace
-    {
-        double *values(ompl::base::State *state)
-        {
-            return state->as<ompl::base::RealVectorStateSpace::StateType>()->values;
-        }
-    }  // namespace
-
     struct TipPositionGoal::Memory
     {
         rust::Box<ffi::GoalMemoryHandle> handle;
@@ -67,10 +59,10 @@ namespace rmplan
         std::lock_guard<std::mutex> lock(mutex_);
         const auto &bounds = si_->getStateSpace()->as<ompl::base::RealVectorStateSpace>()->getBounds();
         const std::size_t n = bounds.low.size();
-        double *q = values(state);
+        double *q = stateValues(state);
         auto &memory = *memory_->handle;
         ompl::base::State *seed = si_->allocState();
-        double *r = values(seed);
+        double *r = stateValues(seed);
         std::vector<double> offsets(n);
         bool found = false;
         for (unsigned i = 0; i < attempts_ && !found; ++i)

@@ -8,8 +8,12 @@
 #include "rmplan/Scene.hpp"
 #include "rmplan/src/ffi.rs.h"
 
-#include <ompl/base/spaces/RealVectorBounds.h>
+#include "rmplan/JointStateSpace.hpp"
+
+#include <ompl/base/spaces/RealVectorStateSpace.h>
 #include <ompl/util/RandomNumbers.h>
+
+#include <algorithm>
 
 #include <stdexcept>
 
@@ -40,6 +44,42 @@ namespace rmplan
         {
             throw std::runtime_error(e.what());
         }
+    }
+
+    /// The joint values of a state of a real-vector space (rmplan::JointStateSpace or OMPL's RealVectorStateSpace).
+    inline const double *stateValues(const ompl::base::State *state)
+    {
+        return state->as<ompl::base::RealVectorStateSpace::StateType>()->values;
+    }
+    inline double *stateValues(ompl::base::State *state)
+    {
+        return state->as<ompl::base::RealVectorStateSpace::StateType>()->values;
+    }
+
+    /// Samplers' perturbations: each joint uniform within `distance` of `near` (gaussian with `stdDev` about
+    /// `mean`), within the limits; continuous joints of a rmplan::JointStateSpace wrap around.
+    inline void uniformJointsNear(const ompl::base::StateSpace *space, ompl::RNG &rng, ompl::base::State *state,
+                                  const ompl::base::State *near, double distance)
+    {
+        const auto &bounds = space->as<ompl::base::RealVectorStateSpace>()->getBounds();
+        const auto *joints = dynamic_cast<const JointStateSpace *>(space);
+        double *q = stateValues(state);
+        const double *c = stateValues(near);
+        for (std::size_t k = 0; k < bounds.low.size(); ++k)
+            q[k] = joints != nullptr && joints->isContinuous(k)
+                       ? rng.uniformReal(c[k] - distance, c[k] + distance)
+                       : rng.uniformReal(std::max(bounds.low[k], c[k] - distance),
+                                         std::min(bounds.high[k], c[k] + distance));
+        space->enforceBounds(state);
+    }
+    inline void gaussianJoints(const ompl::base::StateSpace *space, ompl::RNG &rng, ompl::base::State *state,
+                               const ompl::base::State *mean, double stdDev)
+    {
+        double *q = stateValues(state);
+        const double *c = stateValues(mean);
+        for (std::size_t k = 0; k < space->getDimension(); ++k)
+            q[k] = rng.gaussian(c[k], stdDev);
+        space->enforceBounds(state);
     }
 
     /// A configuration drawn uniformly within the space bounds.

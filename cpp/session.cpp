@@ -126,26 +126,16 @@ namespace rmplan
                 {
                     ++*drawn_;
                     uniformJoints(space_->as<ob::RealVectorStateSpace>()->getBounds(), rng_,
-                                  state->as<ob::RealVectorStateSpace::StateType>()->values);
+                                  stateValues(state));
                     space_->enforceBounds(state);
                 }
                 void sampleUniformNear(ob::State *state, const ob::State *near, double distance) override
                 {
-                    const std::size_t n = space_->getDimension();
-                    double *q = state->as<ob::RealVectorStateSpace::StateType>()->values;
-                    const double *c = JointStateSpace::values(near);
-                    for (std::size_t k = 0; k < n; ++k)
-                        q[k] = rng_.uniformReal(c[k] - distance, c[k] + distance);
-                    space_->enforceBounds(state);
+                    uniformJointsNear(space_, rng_, state, near, distance);
                 }
                 void sampleGaussian(ob::State *state, const ob::State *mean, double stdDev) override
                 {
-                    const std::size_t n = space_->getDimension();
-                    double *q = state->as<ob::RealVectorStateSpace::StateType>()->values;
-                    const double *c = JointStateSpace::values(mean);
-                    for (std::size_t k = 0; k < n; ++k)
-                        q[k] = rng_.gaussian(c[k], stdDev);
-                    space_->enforceBounds(state);
+                    gaussianJoints(space_, rng_, state, mean, stdDev);
                 }
 
             private:
@@ -194,7 +184,7 @@ namespace rmplan
                         return;
                     }
                     const auto &bounds = si_->getStateSpace()->as<ob::RealVectorStateSpace>()->getBounds();
-                    double *q = state->as<ob::RealVectorStateSpace::StateType>()->values;
+                    double *q = stateValues(state);
                     std::vector<double> from(si_->getStateDimension());
                     for (unsigned attempt = 0; attempt < kAttempts; ++attempt)
                     {
@@ -246,7 +236,7 @@ namespace rmplan
             {
                 return [si](const double *q) {
                     ob::State *state = si->allocState();
-                    std::copy(q, q + si->getStateDimension(), state->as<ob::RealVectorStateSpace::StateType>()->values);
+                    std::copy(q, q + si->getStateDimension(), stateValues(state));
                     si->enforceBounds(state);
                     const bool valid = si->isValid(state);
                     si->freeState(state);
@@ -453,7 +443,7 @@ namespace rmplan
                 const std::size_t n = si->getStateDimension();
                 for (const ob::State *state : path.getStates())
                 {
-                    const double *q = state->as<ob::RealVectorStateSpace::StateType>()->values;
+                    const double *q = stateValues(state);
                     waypoints.emplace_back(q, q + n);
                 }
                 return waypoints;
@@ -600,7 +590,7 @@ namespace rmplan
                 rust::Vec<double> states;
                 for (const ob::State *state : path->getStates())
                 {
-                    const double *q = JointStateSpace::values(state);
+                    const double *q = stateValues(state);
                     for (std::size_t k = 0; k < n; ++k)
                         states.push_back(q[k]);
                 }

@@ -125,9 +125,8 @@ fn cover(shape: &RobotShape, out: &mut Vec<BodySphere>) {
     };
     match shape.shape {
         Shape::Sphere => out.push(BodySphere { centre: place(Vector3::zeros()), radius: shape.dims[0] }),
-        Shape::Capsule => along(shape.dims[1] / 2.0, shape.dims[0], Vector3::z(), out),
-        // The cylinder's end rims stand out of the end spheres by less than (1 − 1/√2) of its radius.
-        Shape::Cylinder => along(shape.dims[1] / 2.0, shape.dims[0], Vector3::z(), out),
+        // A cylinder's end rims stand out of the end spheres by less than (1 − 1/√2) of its radius.
+        Shape::Capsule | Shape::Cylinder => along(shape.dims[1] / 2.0, shape.dims[0], Vector3::z(), out),
         Shape::Box => {
             let d = shape.dims;
             let longest = (0..3).max_by(|&a, &b| d[a].total_cmp(&d[b])).unwrap_or(0);
@@ -198,7 +197,13 @@ mod tests {
     use super::*;
     use crate::kinematics::forward_kinematics;
 
-    fn object(shape: Shape, size: Option<[f64; 3]>, radius: Option<f64>, length: Option<f64>, position: [f64; 3]) -> SceneObject {
+    fn object(
+        shape: Shape,
+        size: Option<[f64; 3]>,
+        radius: Option<f64>,
+        length: Option<f64>,
+        position: [f64; 3],
+    ) -> SceneObject {
         SceneObject { name: "o".into(), shape, size, radius, length, position, rpy: [0.3, -0.2, 0.5] }
     }
 
@@ -224,7 +229,8 @@ mod tests {
         assert!((d - 0.06).abs() < 1e-12);
         let (d, _) = signed_distance(&cylinder, &(cylinder.position + cylinder.rotation * Vector3::new(0.0, 0.0, 0.2)));
         assert!((d - 0.05).abs() < 1e-12);
-        let (d, _) = signed_distance(&cylinder, &(cylinder.position + cylinder.rotation * Vector3::new(0.01, 0.0, 0.0)));
+        let (d, _) =
+            signed_distance(&cylinder, &(cylinder.position + cylinder.rotation * Vector3::new(0.01, 0.0, 0.0)));
         assert!((d + 0.03).abs() < 1e-12);
         let capsule = at(&object(Shape::Capsule, None, Some(0.05), Some(0.2), [0.0, 0.0, 1.0]));
         let (d, _) = signed_distance(&capsule, &(capsule.position + capsule.rotation * Vector3::new(0.0, 0.0, 0.25)));
@@ -258,7 +264,11 @@ mod tests {
             up[k] += h;
             down[k] -= h;
             let numeric = (cost_at(&up, &mut ws).0 - cost_at(&down, &mut ws).0) / (2.0 * h);
-            assert!((numeric - gradient[k]).abs() <= 1e-5 * (1.0 + numeric.abs()), "joint {k}: {numeric} vs {}", gradient[k]);
+            assert!(
+                (numeric - gradient[k]).abs() <= 1e-5 * (1.0 + numeric.abs()),
+                "joint {k}: {numeric} vs {}",
+                gradient[k]
+            );
         }
     }
 

@@ -63,7 +63,8 @@ fn cell_problems_beyond_one_tree_are_solved_through_the_bidirectional_first_solu
         assert!(plan.max_velocity_ratio <= 1.0 + 1e-9 && plan.max_acceleration_ratio <= 1.0 + 1e-9, "{name}");
         // Collision-free on the continuous motion: at 1 kHz no joint moves 5 mrad between samples.
         let ctx = context(&task);
-        let samples = plan.motion.as_ref().expect("a time-optimal plan keeps its motion").sample_at_rate(1000.0).unwrap();
+        let samples =
+            plan.motion.as_ref().expect("a time-optimal plan keeps its motion").sample_at_rate(1000.0).unwrap();
         let mut previous: Option<&Vec<f64>> = None;
         for q in &samples.positions {
             if let Some(p) = previous {

@@ -191,28 +191,20 @@ fn obstacle_guidance_keeps_samples_clear_of_an_unseen_post() {
     std::fs::write(&scene_file, scene.to_string()).unwrap();
     let (ur5, scene) = (repo("robots/ur5.urdf"), scene_file.display().to_string());
     let out = dir.join("plan.json").display().to_string();
-    let task = |extra: &[&'static str]| -> Vec<String> {
-        let mut args: Vec<String> = ["plan", "--robot", &ur5, "--scene", &scene, "--from", "C11", "--to", "C12"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-        args.extend(["--direction", "1,0,0", "--planner", "dm-rm", "--out", &out].iter().map(|s| s.to_string()));
-        args.extend(extra.iter().map(|s| s.to_string()));
+    let task = |planner: &'static str, extra: &[&'static str]| -> Vec<&str> {
+        let mut args = vec!["plan", "--robot", &ur5, "--scene", &scene, "--from", "C11", "--to", "C12"];
+        args.extend(["--direction", "1,0,0", "--planner", planner, "--out", &out]);
+        args.extend(extra);
         args
     };
-    fn strs(v: &[String]) -> Vec<&str> {
-        v.iter().map(String::as_str).collect()
-    }
-    assert_error(&strs(&task(&["--collision-guidance", "0"])), "none of the 64 diffusion samples is valid");
-    ok(&strs(&task(&[])));
+    assert_error(&task("dm-rm", &["--collision-guidance", "0"]), "none of the 64 diffusion samples is valid");
+    ok(&task("dm-rm", &[]));
     let plan: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert!(plan["diffusion"]["valid_samples"].as_u64().unwrap() > 0);
     assert_eq!(plan["diffusion"]["collision_guidance"], 4.0);
     assert!(plan["goal_error_m"].as_f64().unwrap() <= 0.005);
-    assert_error(&strs(&task(&["--collision-guidance=-1"])), "--collision-guidance must be a number >= 0");
-    let rrt: Vec<String> =
-        task(&["--collision-guidance", "4"]).into_iter().map(|a| if a == "dm-rm" { "rrtstar".into() } else { a }).collect();
-    assert_error(&strs(&rrt), "--collision-guidance");
+    assert_error(&task("dm-rm", &["--collision-guidance=-1"]), "--collision-guidance must be a number >= 0");
+    assert_error(&task("rrtstar", &["--collision-guidance", "4"]), "--collision-guidance");
 }
 
 #[test]
@@ -224,8 +216,23 @@ fn the_shipped_panda_model_plans_with_dm_and_dm_rm() {
     for planner in ["dm", "dm-rm"] {
         let out = dir.join(format!("{planner}.json")).display().to_string();
         ok(&[
-            "plan", "--robot", &panda, "--tip", "panda_hand_tcp", "--scene", &scene, "--from", "C10", "--to", "C14",
-            "--direction", "0,1,0", "--planner", planner, "--out", &out,
+            "plan",
+            "--robot",
+            &panda,
+            "--tip",
+            "panda_hand_tcp",
+            "--scene",
+            &scene,
+            "--from",
+            "C10",
+            "--to",
+            "C14",
+            "--direction",
+            "0,1,0",
+            "--planner",
+            planner,
+            "--out",
+            &out,
         ]);
         let plan: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
         assert!(plan["goal_error_m"].as_f64().unwrap() <= 0.001, "{planner}: {}", plan["goal_error_m"]);

@@ -46,8 +46,6 @@ namespace rmplan
 
 
     private:
-        bool wraps(std::size_t k) const;  // joint k is continuous in a rmplan::JointStateSpace
-
         ClikSolverPtr solver_;
         WorkspaceBox box_;
         unsigned attempts_;
