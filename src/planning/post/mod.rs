@@ -198,6 +198,11 @@ fn refined_retimed(
             time_optimal::time_optimal_motion(&curve, shape, &ctx.timing, waypoints, &ctx.lower, &ctx.upper)?;
         Ok((trajectory, (report, motion)))
     };
+    // The polish's probes: the same spline and time law, without the collision and limit checks.
+    let mut estimate = |positions: &[Vec<f64>]| -> Result<TimedTrajectory> {
+        let (curve, shape) = timing::smooth(positions, &ctx.lower, &ctx.upper, MOTION_RESOLUTION, &mut |_| true)?;
+        time_optimal::time_optimal_estimate(&curve, shape, &ctx.timing, waypoints, &ctx.lower, &ctx.upper)
+    };
     refine::refine_retimed(
         &ctx.model,
         trajectory,
@@ -205,6 +210,7 @@ fn refined_retimed(
         &settings,
         &mut |q: &[f64]| ctx.is_valid(q),
         &mut retime,
+        &mut estimate,
     )
 }
 

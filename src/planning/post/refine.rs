@@ -200,8 +200,10 @@ const ROUND_ITERATIONS: usize = 20;
 /// A refined path may take this much longer (relative) than the input at time-optimal timing: RM is not to be
 /// bought with cycle time.
 const RETIMED_SLOWDOWN: f64 = 0.25;
-/// At time-optimal timing the jerk term starts at no more than this share of the RM term.
-const RETIMED_JERK_SHARE: f64 = 0.005;
+/// At time-optimal timing the jerk term starts at no more than this share of the RM term. Measured on the
+/// paper task and two cube pairs (BENCHMARKS.md, issue 17's second round): 0.0005 lowers the re-timed RM of
+/// hybrid and dm-rm more than 0.005 did; 0.0002 and less let the rounds stall on rejected re-timings.
+const RETIMED_JERK_SHARE: f64 = 0.0005;
 
 /// Refinement of a time-optimally timed trajectory, so that what it gains survives the timing: rounds of the
 /// descent on the path's shape (steps normal to the path, the timing limits left out), each followed by
@@ -209,7 +211,8 @@ const RETIMED_JERK_SHARE: f64 = 0.005;
 /// the re-timed trajectory's cumulative RM (the paper's metric, measured at the new timing) is better and it takes
 /// at most [`RETIMED_SLOWDOWN`] longer than the input. The jerk term only steers the descent: the bang-bang
 /// accelerations of a time-optimal timing give any re-timed trajectory a jerk of their own. A rejected round is
-/// tried again with a quarter of the iterations. Returns the best re-timed
+/// tried again with a quarter of the iterations. Minimising, the rounds are followed by [`polish`], a descent on
+/// the re-timed metric itself, whose probes `estimate` times without checks. Returns the best re-timed
 /// trajectory, what `retime` said of it (`None`: the input was kept), and the report (RM at the new timing).
 pub fn refine_retimed<T: Clone>(
     model: &RobotModel,
@@ -218,6 +221,7 @@ pub fn refine_retimed<T: Clone>(
     settings: &RefineSettings,
     is_valid: &mut dyn FnMut(&[f64]) -> bool,
     retime: &mut dyn FnMut(&[Vec<f64>]) -> Result<(TimedTrajectory, T)>,
+    estimate: &mut dyn FnMut(&[Vec<f64>]) -> Result<TimedTrajectory>,
 ) -> Result<(TimedTrajectory, Option<T>, RefineReport)> {
     let t0 = std::time::Instant::now();
     let duration = trajectory.times[trajectory.times.len() - 1];
@@ -274,6 +278,12 @@ pub fn refine_retimed<T: Clone>(
             None => budget /= 4,
         }
     }
+    if settings.sense == RmSense::Minimize {
+        let steps;
+        (best, steps) = polish(&mut scorer, &score_of, &fits, retime, estimate, best)?;
+        iterations += steps;
+        accepted += steps;
+    }
     let (refined, said, after) = best;
     let report = RefineReport {
         iterations,
@@ -287,6 +297,102 @@ pub fn refine_retimed<T: Clone>(
         time_s: t0.elapsed().as_secs_f64(),
     };
     Ok((refined, said, report))
+}
+
+/// Interior bumps of [`polish`]: hat functions over the waypoints, zero at the start and the goal.
+const POLISH_BUMPS: usize = 6;
+/// Gradient steps of [`polish`] at most.
+const POLISH_ITERATIONS: usize = 6;
+/// The finite-difference probe (rad) and the first step (rad, the largest entry) of [`polish`].
+const POLISH_PROBE: f64 = 1e-3;
+const POLISH_STEP: f64 = 0.02;
+/// Halvings of a rejected step before [`polish`] stops.
+const POLISH_HALVINGS: usize = 3;
+
+/// The last part of [`refine_retimed`]: descent on the metric itself as the robot runs it. The descent's
+/// gradient is taken at fixed times and the re-timing changes how long the arm stays where; here the gradient
+/// is one of the re-timed cumulative RM, by finite differences in a few smooth bumps per joint (hat functions
+/// over the waypoints), each probe re-timed time-optimally by `retime`. A step is kept where the re-timed
+/// trajectory `fits` (lower RM, within the slowdown) against the best so far. Returns the best and the steps kept.
+fn polish<T: Clone>(
+    scorer: &mut Refiner,
+    score_of: &dyn Fn(&mut Refiner, &TimedTrajectory) -> Result<Score>,
+    fits: &dyn Fn(&Score, &TimedTrajectory, &Score) -> bool,
+    retime: &mut dyn FnMut(&[Vec<f64>]) -> Result<(TimedTrajectory, T)>,
+    estimate: &mut dyn FnMut(&[Vec<f64>]) -> Result<TimedTrajectory>,
+    mut best: (TimedTrajectory, Option<T>, Score),
+) -> Result<((TimedTrajectory, Option<T>, Score), usize)> {
+    let count = best.0.positions.len();
+    if count < 3 {
+        return Ok((best, 0));
+    }
+    let n = best.0.positions[0].len();
+    let bump = |c: usize, k: usize| {
+        let u = k as f64 / (count - 1) as f64;
+        let width = 1.0 / (POLISH_BUMPS + 1) as f64;
+        (1.0 - (u - (c + 1) as f64 * width).abs() / width).max(0.0)
+    };
+    let moved = |base: &[Vec<f64>], direction: &[Vec<f64>], scale: f64| -> Vec<Vec<f64>> {
+        let mut q = base.to_vec();
+        for (k, qk) in q.iter_mut().enumerate().take(count - 1).skip(1) {
+            for c in 0..POLISH_BUMPS {
+                let w = bump(c, k);
+                if w > 0.0 {
+                    for j in 0..n {
+                        qk[j] += scale * w * direction[c][j];
+                    }
+                }
+            }
+        }
+        q
+    };
+    let mut estimated_rm = |scorer: &mut Refiner, q: &[Vec<f64>]| -> Option<f64> {
+        let timed = estimate(q).ok()?;
+        score_of(scorer, &timed).ok().map(|score| score.rm)
+    };
+    let mut base = best.0.positions.clone();
+    let (mut step, mut kept) = (POLISH_STEP, 0);
+    for _ in 0..POLISH_ITERATIONS {
+        let Some(at_base) = estimated_rm(scorer, &base) else { break };
+        let mut gradient = vec![vec![0.0; n]; POLISH_BUMPS];
+        for c in 0..POLISH_BUMPS {
+            for j in 0..n {
+                let mut unit = vec![vec![0.0; n]; POLISH_BUMPS];
+                unit[c][j] = 1.0;
+                let probe = moved(&base, &unit, POLISH_PROBE);
+                // A probe that fails a check counts as no change along its bump.
+                if let Some(rm) = estimated_rm(scorer, &probe) {
+                    gradient[c][j] = (rm - at_base) / POLISH_PROBE;
+                }
+            }
+        }
+        let largest = gradient.iter().flatten().fold(0.0_f64, |m, g| m.max(g.abs()));
+        if !(largest > 0.0 && largest.is_finite()) {
+            break;
+        }
+        let direction: Vec<Vec<f64>> = gradient.iter().map(|row| row.iter().map(|g| -g / largest).collect()).collect();
+        let mut accepted = false;
+        for _ in 0..=POLISH_HALVINGS {
+            let candidate = moved(&base, &direction, step);
+            let checked =
+                retime(&candidate).ok().and_then(|(timed, said)| Some((score_of(scorer, &timed).ok()?, timed, said)));
+            if let Some((score, timed, said)) = checked {
+                if fits(&score, &timed, &best.2) {
+                    best = (timed, Some(said), score);
+                    base = candidate;
+                    accepted = true;
+                    break;
+                }
+            }
+            step *= 0.5;
+        }
+        if !accepted {
+            break;
+        }
+        kept += 1;
+        step *= 1.5;
+    }
+    Ok((best, kept))
 }
 
 fn scorer_sign(settings: &RefineSettings) -> f64 {
@@ -942,13 +1048,15 @@ mod tests {
         let middle: Vec<f64> = START.iter().zip(&END).map(|(a, b)| 0.5 * (a + b) + 0.2).collect();
         let (traj, duration) = timed_optimally(&model, &[START.to_vec(), middle, END.to_vec()]).unwrap();
         let settings = RefineSettings::new(Vector3::x(), RmSense::Minimize, tip(&model, &END), 0.005);
+        let mut estimate = |q: &[Vec<f64>]| timed_optimally(&model, q).map(|(t, _)| t);
         let mut retimed = 0;
         let mut retime = |q: &[Vec<f64>]| {
             retimed += 1;
             timed_optimally(&model, q)
         };
         let (refined, said, report) =
-            refine_retimed(&model, &traj, &timing_limits(&model), &settings, &mut |_| true, &mut retime).unwrap();
+            refine_retimed(&model, &traj, &timing_limits(&model), &settings, &mut |_| true, &mut retime, &mut estimate)
+                .unwrap();
         assert!(retimed >= 2);
         // Lower RM, measured at the timing the output has: the output is a re-timing, not the input's times.
         let new_duration = said.expect("a round was kept");
@@ -966,9 +1074,46 @@ mod tests {
             Ok((TimedTrajectory { times: t.times.iter().map(|x| 2.0 * x).collect(), ..t }, d))
         };
         let (kept, said, _) =
-            refine_retimed(&model, &traj, &timing_limits(&model), &settings, &mut |_| true, &mut worse).unwrap();
+            refine_retimed(&model, &traj, &timing_limits(&model), &settings, &mut |_| true, &mut worse, &mut estimate)
+                .unwrap();
         assert!(said.is_none(), "a round twice as slow was kept");
         assert_eq!(kept, traj);
+    }
+
+    #[test]
+    fn the_polish_lowers_the_re_timed_rm() {
+        let model = ur5();
+        let middle: Vec<f64> = START.iter().zip(&END).map(|(a, b)| 0.5 * (a + b) + 0.2).collect();
+        let (traj, duration) = timed_optimally(&model, &[START.to_vec(), middle, END.to_vec()]).unwrap();
+        let settings = RefineSettings::new(Vector3::x(), RmSense::Minimize, tip(&model, &END), 0.005);
+        let limits = timing_limits(&model);
+        let mut scorer = Refiner::new(&model, &traj, &limits, &settings).unwrap();
+        let score_of = |scorer: &mut Refiner, t: &TimedTrajectory| -> Result<Score> {
+            scorer.positions = t.positions.clone();
+            scorer.dt = t.times[t.times.len() - 1] / (t.times.len() - 1) as f64;
+            scorer.evaluate_start()
+        };
+        let before = score_of(&mut scorer, &traj).unwrap();
+        let fits = |score: &Score, timed: &TimedTrajectory, than: &Score| {
+            score.rm < than.rm && timed.times[timed.times.len() - 1] <= 1.25 * duration
+        };
+        let mut estimate = |q: &[Vec<f64>]| timed_optimally(&model, q).map(|(t, _)| t);
+        let mut retime = |q: &[Vec<f64>]| timed_optimally(&model, q);
+        let ((polished, said, score), steps) =
+            polish(&mut scorer, &score_of, &fits, &mut retime, &mut estimate, (traj.clone(), None, before)).unwrap();
+        assert!(steps > 0);
+        // The output is a re-timing, and its score the metric at that timing.
+        assert_eq!(polished.times.last().copied(), said);
+        assert!(polished.times[47] <= 1.25 * duration);
+        assert_eq!(score.rm, cumulative_rm(&model, &polished.positions, &Vector3::x()));
+        assert!(score.rm < before.rm - 1e-3, "{} -> {}", before.rm, score.rm);
+        assert_eq!(polished.positions[0], traj.positions[0]);
+        assert_eq!(polished.positions[47], traj.positions[47]);
+        // A re-timing that fails every check leaves the best as it was.
+        let mut failing = |_: &[Vec<f64>]| -> Result<(TimedTrajectory, f64)> { Err(Error::Invalid("collides".into())) };
+        let ((kept, said, _), steps) =
+            polish(&mut scorer, &score_of, &fits, &mut failing, &mut estimate, (traj.clone(), None, before)).unwrap();
+        assert_eq!((kept, said, steps), (traj, None, 0));
     }
 
     #[test]

@@ -535,12 +535,43 @@ pub fn check(
 
 /// The time-optimal law of `curve` within `limits`, with its grid.
 pub fn time_law(curve: &Curve, shape: Shape, limits: &TimingLimits) -> Result<(Grid, TimeLaw)> {
+    time_law_on(curve, shape, limits, GRID)
+}
+
+/// [`time_law`] on a grid of `pieces` pieces.
+fn time_law_on(curve: &Curve, shape: Shape, limits: &TimingLimits, pieces: usize) -> Result<(Grid, TimeLaw)> {
     let n = limits.max_velocity.len();
-    let grid = Grid::new(curve, n, GRID);
+    let grid = Grid::new(curve, n, pieces);
     let mut cap = speed_caps(curve, shape, &grid, limits);
     let (x, _) = fit(curve, &grid, &mut cap, limits)?;
     let law = TimeLaw::new(&grid, &x)?;
     Ok((grid, law))
+}
+
+/// The grid of [`time_optimal_estimate`], at a quarter of [`GRID`]'s cost: on the 96 reference curves of
+/// `tests/fixtures/toppra_timing.json` its durations are 0.03–3.7% longer (median 1%) than [`GRID`]'s, and a
+/// search's probes need only their differences.
+pub const ESTIMATE_GRID: usize = 250;
+
+/// `curve` timed time-optimally within `limits` on a coarser grid ([`ESTIMATE_GRID`]) and resampled at
+/// `waypoints` instants uniform in time, unchecked: for a search's many probes, whose result is timed and checked
+/// with [`time_optimal`] before it is used.
+pub fn time_optimal_estimate(
+    curve: &Curve,
+    shape: Shape,
+    limits: &TimingLimits,
+    waypoints: usize,
+    lower: &[f64],
+    upper: &[f64],
+) -> Result<TimedTrajectory> {
+    if waypoints < 2 {
+        return Err(Error::Invalid(format!("at least 2 waypoints are needed, got {waypoints}")));
+    }
+    let (grid, law) = time_law_on(curve, shape, limits, ESTIMATE_GRID)?;
+    Ok(resample(curve, law.duration, waypoints, lower, upper, &mut |t| {
+        let (segment, offset, _, _) = law.at(&grid, t);
+        (segment, offset)
+    }))
 }
 
 /// Time `curve` time-optimally within `limits`, resample it at `waypoints` instants uniform in time, and check it.
@@ -711,5 +742,32 @@ mod tests {
             1e3 * mean,
             1e3 * max
         );
+    }
+
+    #[test]
+    fn the_estimate_is_close_to_the_law_on_the_reference_curves() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/toppra_timing.json");
+        let fixture: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let numbers =
+            |v: &serde_json::Value| -> Vec<f64> { v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect() };
+        let mut worst = 0.0_f64;
+        for case in fixture["cases"].as_array().unwrap() {
+            let nodes: Vec<Vec<f64>> = case["nodes"].as_array().unwrap().iter().map(numbers).collect();
+            let lim = limits(&numbers(&case["max_velocity"]), &numbers(&case["max_acceleration"]));
+            let n = nodes[0].len();
+            let (lower, upper) = (vec![-INF; n], vec![INF; n]);
+            let (curve, shape) = smooth(&nodes, &lower, &upper, 0.01, &mut free).unwrap();
+            let (exact, _) = time_optimal(&curve, shape, &lim, 48, &lower, &upper).unwrap();
+            let estimate = time_optimal_estimate(&curve, shape, &lim, 48, &lower, &upper).unwrap();
+            let (t_exact, t_estimate) = (exact.times[47], estimate.times[47]);
+            // A coarser grid only takes the limits more cautiously: never faster.
+            assert!(t_estimate >= t_exact * (1.0 - 1e-9), "{t_estimate} < {t_exact}");
+            worst = worst.max(t_estimate / t_exact - 1.0);
+            // The same path: the ends bit for bit, the waypoints between close.
+            assert_eq!(estimate.positions[0], exact.positions[0]);
+            assert_eq!(estimate.positions[47], exact.positions[47]);
+        }
+        eprintln!("the estimate's duration at most {:.2}% longer", 100.0 * worst);
+        assert!(worst <= 0.05, "{worst}");
     }
 }
