@@ -64,7 +64,18 @@ fn train_smoke_run_writes_model_log_and_curve_and_refuses_bad_input() {
     let data = small_dataset(&dir, &ur5, None, "1");
     let model = dir.join("m.dm").display().to_string();
     let stdout = ok(&["train", "--data", &data, "--out", &model, "--steps", "3", "--batch", "4"]);
-    assert!(stdout.contains("trained 3 steps"), "{stdout}");
+    assert!(stdout.contains("trained 3 steps") && stdout.contains("on flex"), "{stdout}");
+    // The GPU backends are cargo features: a build without one refuses it in one line, before any output.
+    let gpu = dir.join("gpu.dm").display().to_string();
+    for device in ["cuda", "wgpu"] {
+        if !rmplan::diffusion::device::ComputeDevice::parse(device).unwrap().built() {
+            let args = ["train", "--data", data.as_str(), "--out", gpu.as_str(), "--steps", "1", "--device", device];
+            assert_error(&args, &format!("--features {device}"));
+            assert!(!dir.join("gpu.dm").exists());
+        }
+    }
+    assert_error(&["train", "--data", &data, "--out", &gpu, "--steps", "1", "--device", "tpu"], "unknown device");
+    assert_error(&["train", "--data", &data, "--out", &gpu, "--steps", "1", "--ema-decay", "1"], "EMA decay");
     let csv = std::fs::read_to_string(dir.join("m.loss.csv")).unwrap();
     assert!(csv.starts_with("step,loss,seconds\n") && csv.lines().count() == 2, "{csv}");
     assert!(std::fs::metadata(dir.join("m.loss.png")).unwrap().len() > 1000);

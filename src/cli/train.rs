@@ -8,6 +8,7 @@ use super::plot::{plot_lines, Curve};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rmplan::diffusion::dataset::TrajectoryDataset;
+use rmplan::diffusion::device::ComputeDevice;
 use rmplan::diffusion::model::DiffusionModel;
 use rmplan::diffusion::network::UNetConfig;
 use rmplan::diffusion::training::{self, TrainSettings};
@@ -32,6 +33,9 @@ pub struct TrainArgs {
     /// The learning rate falls by a cosine from --lr to this fraction of it at the last step (1: constant).
     #[arg(long, default_value_t = TrainSettings::DEFAULT_LR_FLOOR, value_name = "F")]
     pub lr_floor: f64,
+    /// Decay of the weights' moving average (updated every 10 steps), which is what is saved: in [0, 1).
+    #[arg(long, default_value_t = TrainSettings::DEFAULT_EMA_DECAY, value_name = "D")]
+    pub ema_decay: f64,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Continue training this model (its weights and normalisation; Adam's moments start afresh).
@@ -40,6 +44,10 @@ pub struct TrainArgs {
     /// Write the model so far to OUT's stem + `.checkpoint.dm` every N steps (0: never).
     #[arg(long, default_value_t = 1000, value_name = "N")]
     pub checkpoint_every: u64,
+    /// Compute device: flex (burn's CPU backend, both cores), cuda or wgpu (builds with `--features cuda` or
+    /// `--features wgpu` only).
+    #[arg(long, default_value = "flex", value_name = "flex|cuda|wgpu")]
+    pub device: String,
     /// Loss log (CSV: step, mean loss over the last 10 steps, seconds); default: OUT's stem + `.loss.csv`.
     #[arg(long, value_name = "FILE")]
     pub log: Option<PathBuf>,
@@ -67,12 +75,13 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         batch: args.batch,
         learning_rate: args.lr,
         lr_floor: args.lr_floor,
+        ema_decay: args.ema_decay,
         seed: args.seed,
         ..TrainSettings::new(args.steps)
     };
     settings.validate()?;
+    let device = ComputeDevice::parse(&args.device)?.device()?;
     let data = TrajectoryDataset::read(&args.data)?;
-    let device = burn::tensor::Device::flex();
     let model = match &args.resume {
         Some(path) => DiffusionModel::read(path, &device)?,
         None => DiffusionModel::new(&data, UNetConfig::standard(data.info.dof()), args.seed, &device)?,
@@ -126,10 +135,11 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let mut stdout = std::io::stdout();
     writeln!(
         stdout,
-        "trained {} steps (batch {}) in {:.0} s, final loss {:.4} -> {}",
+        "trained {} steps (batch {}) in {:.0} s on {}, final loss {:.4} -> {}",
         args.steps,
         args.batch,
         t0.elapsed().as_secs_f64(),
+        args.device,
         model.info.training.final_loss,
         args.out.display()
     )

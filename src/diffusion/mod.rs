@@ -3,9 +3,10 @@
 //!
 //! One file per concept: [`dataset`] (training data), [`schedule`] (the cosine noise schedule), [`network`] (the
 //! temporal U-Net noise predictor), [`model`] (network + normalisation + file format), [`training`], and
-//! [`sampling`] (Algorithm 1, guided).
+//! [`sampling`] (Algorithm 1, guided); [`device`] says where the tensors live.
 
 pub mod dataset;
+pub mod device;
 pub mod model;
 pub mod network;
 pub mod sampling;

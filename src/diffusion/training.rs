@@ -44,6 +44,8 @@ impl TrainSettings {
     /// Higher than Diffuser's 2e-4: with a CPU budget of ~10,000 steps, 1e-3 reaches a loss at step 100 that 2e-4 reaches
     /// only after several hundred (measured in BENCHMARKS.md).
     pub const DEFAULT_LEARNING_RATE: f64 = 1e-3;
+    /// The EMA's decay per update (every `ema_every` steps): an average over the last ~2,000 steps.
+    pub const DEFAULT_EMA_DECAY: f64 = 0.995;
     pub const MAX_BATCH: usize = 4096;
     pub const MAX_STEPS: u64 = 100_000_000;
 
@@ -54,7 +56,7 @@ impl TrainSettings {
             learning_rate: Self::DEFAULT_LEARNING_RATE,
             lr_floor: Self::DEFAULT_LR_FLOOR,
             seed: 0,
-            ema_decay: 0.995,
+            ema_decay: Self::DEFAULT_EMA_DECAY,
             ema_every: 10,
         }
     }

@@ -1042,12 +1042,17 @@ mod tests {
         Ok((traj, report.duration_s))
     }
 
+    /// A path bent off the straight joint motion, timed time-optimally (its duration), and minimising settings.
+    fn bent_and_timed(model: &RobotModel) -> (TimedTrajectory, f64, RefineSettings) {
+        let middle: Vec<f64> = START.iter().zip(&END).map(|(a, b)| 0.5 * (a + b) + 0.2).collect();
+        let (traj, duration) = timed_optimally(model, &[START.to_vec(), middle, END.to_vec()]).unwrap();
+        (traj, duration, RefineSettings::new(Vector3::x(), RmSense::Minimize, tip(model, &END), 0.005))
+    }
+
     #[test]
     fn re_timed_refinement_reports_the_rm_at_the_new_timing() {
         let model = ur5();
-        let middle: Vec<f64> = START.iter().zip(&END).map(|(a, b)| 0.5 * (a + b) + 0.2).collect();
-        let (traj, duration) = timed_optimally(&model, &[START.to_vec(), middle, END.to_vec()]).unwrap();
-        let settings = RefineSettings::new(Vector3::x(), RmSense::Minimize, tip(&model, &END), 0.005);
+        let (traj, duration, settings) = bent_and_timed(&model);
         let mut estimate = |q: &[Vec<f64>]| timed_optimally(&model, q).map(|(t, _)| t);
         let mut retimed = 0;
         let mut retime = |q: &[Vec<f64>]| {
@@ -1083,9 +1088,7 @@ mod tests {
     #[test]
     fn the_polish_lowers_the_re_timed_rm() {
         let model = ur5();
-        let middle: Vec<f64> = START.iter().zip(&END).map(|(a, b)| 0.5 * (a + b) + 0.2).collect();
-        let (traj, duration) = timed_optimally(&model, &[START.to_vec(), middle, END.to_vec()]).unwrap();
-        let settings = RefineSettings::new(Vector3::x(), RmSense::Minimize, tip(&model, &END), 0.005);
+        let (traj, duration, settings) = bent_and_timed(&model);
         let limits = timing_limits(&model);
         let mut scorer = Refiner::new(&model, &traj, &limits, &settings).unwrap();
         let score_of = |scorer: &mut Refiner, t: &TimedTrajectory| -> Result<Score> {

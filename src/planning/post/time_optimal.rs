@@ -548,9 +548,10 @@ fn time_law_on(curve: &Curve, shape: Shape, limits: &TimingLimits, pieces: usize
     Ok((grid, law))
 }
 
-/// The grid of [`time_optimal_estimate`], at a quarter of [`GRID`]'s cost: on the 96 reference curves of
+/// The grid of [`time_optimal_estimate`], a quarter of [`GRID`]'s pieces: on the 96 reference curves of
 /// `tests/fixtures/toppra_timing.json` its durations are 0.03–3.7% longer (median 1%) than [`GRID`]'s, and a
-/// search's probes need only their differences.
+/// search's probes need only their differences. The refinement's polish took 271 ms with it against 470 ms on
+/// [`GRID`] for the same plan (BENCHMARKS.md, issue 17's second round).
 pub const ESTIMATE_GRID: usize = 250;
 
 /// `curve` timed time-optimally within `limits` on a coarser grid ([`ESTIMATE_GRID`]) and resampled at
@@ -564,14 +565,28 @@ pub fn time_optimal_estimate(
     lower: &[f64],
     upper: &[f64],
 ) -> Result<TimedTrajectory> {
+    resampled_law(curve, shape, limits, waypoints, lower, upper, ESTIMATE_GRID).map(|(trajectory, _, _)| trajectory)
+}
+
+/// The time-optimal law on a grid of `pieces` and its `waypoints` samples uniform in time.
+fn resampled_law(
+    curve: &Curve,
+    shape: Shape,
+    limits: &TimingLimits,
+    waypoints: usize,
+    lower: &[f64],
+    upper: &[f64],
+    pieces: usize,
+) -> Result<(TimedTrajectory, Grid, TimeLaw)> {
     if waypoints < 2 {
         return Err(Error::Invalid(format!("at least 2 waypoints are needed, got {waypoints}")));
     }
-    let (grid, law) = time_law_on(curve, shape, limits, ESTIMATE_GRID)?;
-    Ok(resample(curve, law.duration, waypoints, lower, upper, &mut |t| {
+    let (grid, law) = time_law_on(curve, shape, limits, pieces)?;
+    let trajectory = resample(curve, law.duration, waypoints, lower, upper, &mut |t| {
         let (segment, offset, _, _) = law.at(&grid, t);
         (segment, offset)
-    }))
+    });
+    Ok((trajectory, grid, law))
 }
 
 /// Time `curve` time-optimally within `limits`, resample it at `waypoints` instants uniform in time, and check it.
@@ -597,14 +612,7 @@ pub fn time_optimal_motion(
     upper: &[f64],
 ) -> Result<(TimedTrajectory, TimingReport, Motion)> {
     let started = std::time::Instant::now();
-    if waypoints < 2 {
-        return Err(Error::Invalid(format!("at least 2 waypoints are needed, got {waypoints}")));
-    }
-    let (grid, law) = time_law(curve, shape, limits)?;
-    let trajectory = resample(curve, law.duration, waypoints, lower, upper, &mut |t| {
-        let (segment, offset, _, _) = law.at(&grid, t);
-        (segment, offset)
-    });
+    let (trajectory, grid, law) = resampled_law(curve, shape, limits, waypoints, lower, upper, GRID)?;
     let mut report = check(curve, limits, law.duration, waypoints, &mut |t| law.at(&grid, t));
     report.method = "time-optimal";
     report.time_s = started.elapsed().as_secs_f64();
