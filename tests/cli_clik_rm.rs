@@ -57,3 +57,35 @@ fn clik_rm_follows_the_line_lowers_and_raises_rm_and_reports_collisions() {
     assert_error(&clik_rm_task(&ur5, &paper_scene, &out, &["--beta", "0.5"]), "--beta");
     assert_error(&clik_rm_task(&ur5, &paper_scene, &out, &["--seed", "3"]), "--seed");
 }
+
+/// `--refine-slowdown`: the refinement's allowance of extra time at time-optimal timing is the user's to set. The
+/// clik-rm line is the fastest of the paths near it, so with no allowance the refinement keeps it; with more, the
+/// refined plan is slower, within the allowance, and lower in RM.
+#[test]
+fn the_refinement_stays_within_the_time_it_is_allowed() {
+    let dir = std::env::temp_dir().join(format!("rmplan-clik-rm-slowdown-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = |name: &str| dir.join(name).display().to_string();
+    let (plain, none, some) = (out("plain.json"), out("none.json"), out("some.json"));
+    assert!(plan(&[], &plain).status.success());
+    assert!(plan(&["--refine", "--refine-slowdown", "0"], &none).status.success());
+    assert!(plan(&["--refine", "--refine-slowdown", "0.1"], &some).status.success());
+    let (p, n, s) = (read(&plain), read(&none), read(&some));
+    let value = |v: &serde_json::Value, key: &str| v[key].as_f64().unwrap();
+    let duration = value(&p, "duration_s");
+    assert!(value(&n, "duration_s") <= duration * (1.0 + 1e-9), "{} > {duration}", value(&n, "duration_s"));
+    assert!(value(&n, "cumulative_rm") <= value(&p, "cumulative_rm") + 1e-9);
+    assert!(value(&s, "duration_s") <= 1.1 * duration + 1e-9 && value(&s, "duration_s") > duration);
+    assert!(
+        value(&s, "cumulative_rm") < value(&p, "cumulative_rm") - 0.05,
+        "{} vs {}",
+        s["cumulative_rm"],
+        p["cumulative_rm"]
+    );
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    assert_error(&clik_rm_task(&ur5, &scene, &out("x.json"), &["--refine-slowdown", "0.1"]), "a setting of --refine");
+    assert_error(
+        &clik_rm_task(&ur5, &scene, &out("x.json"), &["--refine", "--refine-slowdown=-1"]),
+        "--refine-slowdown must be",
+    );
+}

@@ -111,6 +111,12 @@ def test_other_planners(ur5):
     with pytest.raises(ValueError, match="collision_guidance must be a number >= 0"):
         rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="dm-rm", collision_guidance=-1.0)
     assert set(rmplan.planner_names()) >= {"rrtstar", "rrtstar-rm", "dm", "dm-rm", "clik-rm"}
+    # The refinement's allowance of extra time: with none, the clik-rm line (the fastest near it) is kept.
+    kept = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", scene=PAPER_SCENE, refine=True,
+                       refine_slowdown=0.0)
+    assert kept["duration_s"] <= line["duration_s"] * (1 + 1e-9)
+    with pytest.raises(ValueError, match="refine_slowdown is a setting of"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", refine_slowdown=0.1)
 
 
 def test_cycle_time_objective(ur5):

@@ -11,6 +11,7 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::error::{Error, Result};
 use crate::objective::{ObjectiveSettings, RmNormalization, RmSense};
+use crate::planning::post::refine::RefineSettings;
 use crate::planning::post::speed_limit::{body_region, ContactDirection, SpeedLimit};
 use crate::planning::post::timing::TimingLimits;
 use crate::robot::{Payload, RobotModel};
@@ -538,6 +539,11 @@ pub struct PlanOptions {
     #[cfg_attr(feature = "cli", arg(long))]
     #[serde(default)]
     pub refine: bool,
+    /// How much longer (a fraction of the unrefined duration) the refinement may make the plan at time-optimal
+    /// timing to lower its RM; 0: never slower [default: 0.25].
+    #[cfg_attr(feature = "cli", arg(long, value_name = "F"))]
+    #[serde(default)]
+    pub refine_slowdown: Option<f64>,
     /// Time the trajectory so that the tip never exceeds the ISO/TS 15066 permissible transient-contact speed of
     /// this body region (a name of `rmplan iso15066`, or a unique start of one: hands, chest, ...).
     #[cfg_attr(feature = "cli", arg(long, value_name = "REGION"))]
@@ -731,6 +737,8 @@ pub struct PostConfig {
     pub waypoints: usize,
     pub timing: TimingMethod,
     pub refine: bool,
+    /// The refinement's allowance of extra time at time-optimal timing (a fraction of the input's duration).
+    pub refine_slowdown: f64,
     pub speed_limit: Option<SpeedLimit>,
     /// With the cycle-time objective: shorten the planner's path while its duration within this limit drops.
     pub shortcut: Option<SpeedLimit>,
@@ -913,6 +921,7 @@ impl PlanOptions {
                 timing: self.limits.method(),
                 // The refinement lowers RM: a cycle-time plan is not refined.
                 refine: self.refine || (planner == Planner::Hybrid && self.objective != ObjectiveKind::CycleTime),
+                refine_slowdown: self.refine_slowdown.unwrap_or(RefineSettings::DEFAULT_MAX_SLOWDOWN),
                 speed_limit,
                 shortcut: speed_limit.filter(|_| self.objective == ObjectiveKind::CycleTime),
             },
@@ -956,6 +965,14 @@ impl PlanOptions {
             }
             if self.maximize {
                 return Err(Error::Invalid("--maximize has no effect with --objective cycle-time".into()));
+            }
+        }
+        if self.refine_slowdown.is_some() && !(self.refine || planner == Planner::Hybrid) {
+            return Err(Error::Invalid("--refine-slowdown is a setting of --refine (and of hybrid)".into()));
+        }
+        if let Some(f) = self.refine_slowdown {
+            if !(f.is_finite() && (0.0..=10.0).contains(&f)) {
+                return Err(Error::Invalid(format!("--refine-slowdown must be a fraction between 0 and 10, got {f}")));
             }
         }
         if self.refine && planner == Planner::Hybrid {
@@ -1157,6 +1174,7 @@ mod tests {
                 waypoints: 48,
                 timing: TimingMethod::TimeOptimal,
                 refine: false,
+                refine_slowdown: RefineSettings::DEFAULT_MAX_SLOWDOWN,
                 speed_limit: None,
                 shortcut: None
             }
@@ -1185,6 +1203,13 @@ mod tests {
         refused(PlanOptions { line_seed: false, ..dm() }, "--no-line-seed");
         refused(PlanOptions { seed: Some(1), ..PlanOptions::for_planner(Planner::ClikRm) }, "--seed");
         refused(PlanOptions { refine: true, ..PlanOptions::for_planner(Planner::Hybrid) }, "always refines");
+        refused(PlanOptions { refine_slowdown: Some(0.1), ..PlanOptions::new() }, "a setting of --refine");
+        for bad in [-0.1, f64::NAN, 11.0] {
+            let options = PlanOptions { refine: true, refine_slowdown: Some(bad), ..PlanOptions::new() };
+            refused(options, "--refine-slowdown must be");
+        }
+        let hybrid = PlanOptions { refine_slowdown: Some(0.0), ..PlanOptions::for_planner(Planner::Hybrid) };
+        assert_eq!(hybrid.resolve(IK_TOLERANCE).unwrap().post.refine_slowdown, 0.0);
         // ... and accepted where they belong.
         let hybrid = PlanOptions {
             time: Some(0.5),

@@ -220,8 +220,10 @@ pub fn refine_plan(ctx: &Context, spec: &PlanSpec, plan: &Plan) -> Result<Plan> 
     let t0 = Instant::now();
     let trajectory = TimedTrajectory { positions: plan.positions.clone(), times: plan.times.clone() };
     let mut out = plan.clone();
+    let (checked, motion) = (out.timing.take(), out.motion.take());
+    let method = config.post.timing;
     let refined =
-        post_stages::refined_by(ctx, &task, &trajectory, out.timing.take(), out.motion.take(), config.post.timing)?;
+        post_stages::refined_by(ctx, &task, &trajectory, checked, motion, method, config.post.refine_slowdown)?;
     (out.refinement, out.timing) = (Some(refined.report), refined.timing);
     set_trajectory(&mut out, ctx, &task, refined.trajectory, refined.motion)?;
     out.planning_time_s += t0.elapsed().as_secs_f64();

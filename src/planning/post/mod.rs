@@ -32,7 +32,7 @@ pub enum Stage {
     SmoothAndTime { waypoints: usize, timing: TimingMethod },
     /// The RM-aware refinement of the timed trajectory (`refine`); at time-optimal timing the refined path is
     /// re-timed inside its loop, so that the RM it reports is the RM at that timing.
-    Refine { timing: TimingMethod },
+    Refine { timing: TimingMethod, max_slowdown: f64 },
     /// The final path through all its waypoints, timed again within the ISO/TS 15066 permissible speed.
     SpeedLimit(SpeedLimit),
 }
@@ -60,7 +60,7 @@ pub fn chain(post: &PostConfig) -> Vec<Stage> {
     }
     stages.push(Stage::SmoothAndTime { waypoints: post.waypoints, timing: post.timing });
     if post.refine {
-        stages.push(Stage::Refine { timing: post.timing });
+        stages.push(Stage::Refine { timing: post.timing, max_slowdown: post.refine_slowdown });
     }
     if let Some(limit) = &post.speed_limit {
         stages.push(Stage::SpeedLimit(*limit));
@@ -81,9 +81,9 @@ impl Stage {
                 let (trajectory, report, motion) = time_curve(ctx, &curve, shape, *timing, *waypoints)?;
                 (route.trajectory, route.shape, route.timing, route.motion) = (trajectory, shape, Some(report), motion);
             }
-            Stage::Refine { timing } => {
-                let refined =
-                    refined_by(ctx, task, &route.trajectory, route.timing.take(), route.motion.take(), *timing)?;
+            Stage::Refine { timing, max_slowdown } => {
+                let (checked, motion) = (route.timing.take(), route.motion.take());
+                let refined = refined_by(ctx, task, &route.trajectory, checked, motion, *timing, *max_slowdown)?;
                 (route.trajectory, route.refinement, route.timing, route.motion) =
                     (refined.trajectory, Some(refined.report), refined.timing, refined.motion);
             }
@@ -140,6 +140,7 @@ pub fn refined_by(
     checked: Option<TimingReport>,
     motion: Option<Motion>,
     method: TimingMethod,
+    max_slowdown: f64,
 ) -> Result<Refined> {
     match method {
         TimingMethod::Trapezoid => {
@@ -147,7 +148,7 @@ pub fn refined_by(
             Ok(Refined { trajectory: refined, report, timing: None, motion: None })
         }
         TimingMethod::TimeOptimal => {
-            let (refined, said, report) = refined_retimed(ctx, task, trajectory)?;
+            let (refined, said, report) = refined_retimed(ctx, task, trajectory, max_slowdown)?;
             let (timing, motion) = match said {
                 Some((timing, motion)) => (Some(timing), Some(motion)),
                 None => (checked, motion),
@@ -185,8 +186,9 @@ fn refined_retimed(
     ctx: &Context,
     task: &Task,
     trajectory: &TimedTrajectory,
+    max_slowdown: f64,
 ) -> Result<(TimedTrajectory, Option<(TimingReport, Motion)>, RefineReport)> {
-    let settings = refine_settings(task);
+    let settings = RefineSettings { max_slowdown, ..refine_settings(task) };
     let waypoints = trajectory.positions.len();
     let mut retime = |positions: &[Vec<f64>]| -> Result<(TimedTrajectory, (TimingReport, Motion))> {
         let (curve, shape) = smoothed(ctx, positions)?;
@@ -278,13 +280,21 @@ mod tests {
     #[test]
     fn the_chain_smooths_and_times_first_then_refines_then_limits_the_speed() {
         let timing = TimingMethod::TimeOptimal;
-        let plain = PostConfig { waypoints: 48, timing, refine: false, speed_limit: None, shortcut: None };
+        let plain = PostConfig {
+            waypoints: 48,
+            timing,
+            refine: false,
+            refine_slowdown: 0.25,
+            speed_limit: None,
+            shortcut: None,
+        };
         assert_eq!(chain(&plain), [Stage::SmoothAndTime { waypoints: 48, timing }]);
         let limit = SpeedLimit { region: BODY_REGIONS[0], contact: ContactDirection::Motion };
         let all = PostConfig {
             waypoints: 20,
             timing: TimingMethod::Trapezoid,
             refine: true,
+            refine_slowdown: 0.1,
             speed_limit: Some(limit),
             shortcut: Some(limit),
         };
@@ -294,7 +304,7 @@ mod tests {
             [
                 Stage::Shortcut(limit),
                 Stage::SmoothAndTime { waypoints: 20, timing },
-                Stage::Refine { timing },
+                Stage::Refine { timing, max_slowdown: 0.1 },
                 Stage::SpeedLimit(limit)
             ]
         );

@@ -64,6 +64,9 @@ pub struct RefineSettings {
     pub smoothness_dt: Option<f64>,
     /// Hold the last waypoint as it is (a pose or joint goal, which the goal step would not keep).
     pub hold_goal: bool,
+    /// At time-optimal timing ([`refine_retimed`]): the refined plan may take this much longer (relative) than
+    /// the input.
+    pub max_slowdown: f64,
 }
 
 impl RefineSettings {
@@ -73,6 +76,9 @@ impl RefineSettings {
     pub const DEFAULT_SMOOTHNESS_WEIGHT: f64 = 1e-3;
     /// Measured on the paper task: 100 iterations take 40–120 ms, and most plans converge before.
     pub const DEFAULT_MAX_ITERATIONS: usize = 100;
+    /// A refined plan may take 25% longer than its input at time-optimal timing: RM is not to be bought with
+    /// much cycle time. The refined plans of Table I use all of it (BENCHMARKS.md, issue 17).
+    pub const DEFAULT_MAX_SLOWDOWN: f64 = 0.25;
 
     pub fn new(direction: Vector3<f64>, sense: RmSense, goal: Vector3<f64>, goal_tolerance: f64) -> RefineSettings {
         RefineSettings {
@@ -86,6 +92,7 @@ impl RefineSettings {
             fixed_timing: true,
             smoothness_dt: None,
             hold_goal: false,
+            max_slowdown: Self::DEFAULT_MAX_SLOWDOWN,
         }
     }
 }
@@ -197,9 +204,6 @@ const RETIME_ROUNDS: usize = 12;
 const MIN_ROUND_ITERATIONS: usize = 2;
 /// Descent iterations of a round before the path is re-timed.
 const ROUND_ITERATIONS: usize = 20;
-/// A refined path may take this much longer (relative) than the input at time-optimal timing: RM is not to be
-/// bought with cycle time.
-const RETIMED_SLOWDOWN: f64 = 0.25;
 /// At time-optimal timing the jerk term starts at no more than this share of the RM term. Measured on the
 /// paper task and two cube pairs (BENCHMARKS.md, issue 17's second round): 0.0005 lowers the re-timed RM of
 /// hybrid and dm-rm more than 0.005 did; 0.0002 and less let the rounds stall on rejected re-timings.
@@ -209,7 +213,7 @@ const RETIMED_JERK_SHARE: f64 = 0.0005;
 /// descent on the path's shape (steps normal to the path, the timing limits left out), each followed by
 /// `retime` (the refined waypoints smoothed, checked and timed time-optimally again); a round is kept only when
 /// the re-timed trajectory's cumulative RM (the paper's metric, measured at the new timing) is better and it takes
-/// at most [`RETIMED_SLOWDOWN`] longer than the input. The jerk term only steers the descent: the bang-bang
+/// at most `settings.max_slowdown` longer than the input. The jerk term only steers the descent: the bang-bang
 /// accelerations of a time-optimal timing give any re-timed trajectory a jerk of their own. A rejected round is
 /// tried again with a quarter of the iterations. Minimising, the rounds are followed by [`polish`], a descent on
 /// the re-timed metric itself, whose probes `estimate` times without checks. Returns the best re-timed
@@ -234,7 +238,7 @@ pub fn refine_retimed<T: Clone>(
     };
     let before = score_of(&mut scorer, trajectory)?;
     let fits = |score: &Score, timed: &TimedTrajectory, than: &Score| {
-        let slower = timed.times[timed.times.len() - 1] > duration * (1.0 + RETIMED_SLOWDOWN);
+        let slower = timed.times[timed.times.len() - 1] > duration * (1.0 + settings.max_slowdown);
         scorer_sign(settings) * score.rm < scorer_sign(settings) * than.rm && !slower
     };
     // The descent continues from the input's waypoints re-timed: a spline through 48 samples of the planner's
@@ -1066,7 +1070,7 @@ mod tests {
         // Lower RM, measured at the timing the output has: the output is a re-timing, not the input's times.
         let new_duration = said.expect("a round was kept");
         assert_eq!(refined.times.last().copied(), Some(new_duration));
-        assert!(new_duration <= duration * (1.0 + RETIMED_SLOWDOWN));
+        assert!(new_duration <= duration * (1.0 + RefineSettings::DEFAULT_MAX_SLOWDOWN));
         assert_eq!(report.cumulative_rm_before, cumulative_rm(&model, &traj.positions, &Vector3::x()));
         assert_eq!(report.cumulative_rm_after, cumulative_rm(&model, &refined.positions, &Vector3::x()));
         assert!(report.cumulative_rm_after < report.cumulative_rm_before, "{report:?}");
