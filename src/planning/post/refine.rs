@@ -316,8 +316,9 @@ const POLISH_HALVINGS: usize = 3;
 /// The last part of [`refine_retimed`]: descent on the metric itself as the robot runs it. The descent's
 /// gradient is taken at fixed times and the re-timing changes how long the arm stays where; here the gradient
 /// is one of the re-timed cumulative RM, by finite differences in a few smooth bumps per joint (hat functions
-/// over the waypoints), each probe re-timed time-optimally by `retime`. A step is kept where the re-timed
-/// trajectory `fits` (lower RM, within the slowdown) against the best so far. Returns the best and the steps kept.
+/// over the waypoints), each probe timed by `estimate` (unchecked, on a coarser grid) and each step by `retime`
+/// (smoothed, checked, timed): a step is kept where that trajectory `fits` (lower RM, within the slowdown)
+/// against the best so far. The start and the last waypoint stay. Returns the best and the steps kept.
 fn polish<T: Clone>(
     scorer: &mut Refiner,
     score_of: &dyn Fn(&mut Refiner, &TimedTrajectory) -> Result<Score>,
@@ -364,7 +365,7 @@ fn polish<T: Clone>(
                 let mut unit = vec![vec![0.0; n]; POLISH_BUMPS];
                 unit[c][j] = 1.0;
                 let probe = moved(&base, &unit, POLISH_PROBE);
-                // A probe that fails a check counts as no change along its bump.
+                // A probe whose timing fails counts as no change along its bump.
                 if let Some(rm) = estimated_rm(scorer, &probe) {
                     gradient[c][j] = (rm - at_base) / POLISH_PROBE;
                 }
