@@ -231,12 +231,7 @@ pub fn refine_retimed<T: Clone>(
     let duration = trajectory.times[trajectory.times.len() - 1];
     let shape_only = shape_only_settings(model, trajectory, limits, settings)?;
     let mut scorer = Refiner::new(model, trajectory, limits, &shape_only)?;
-    let score_of = |scorer: &mut Refiner, t: &TimedTrajectory| -> Result<Score> {
-        scorer.positions = t.positions.clone();
-        scorer.dt = t.times[t.times.len() - 1] / (t.times.len() - 1) as f64;
-        scorer.evaluate_start()
-    };
-    let before = score_of(&mut scorer, trajectory)?;
+    let before = scorer.score_timed(trajectory)?;
     let fits = |score: &Score, timed: &TimedTrajectory, than: &Score| {
         let slower = timed.times[timed.times.len() - 1] > duration * (1.0 + settings.max_slowdown);
         scorer_sign(settings) * score.rm < scorer_sign(settings) * than.rm && !slower
@@ -246,7 +241,7 @@ pub fn refine_retimed<T: Clone>(
     // difference to each round. The output is the best round that beats the input, or the input.
     let mut working = match retime(&trajectory.positions) {
         Ok((timed, said)) => {
-            let score = score_of(&mut scorer, &timed)?;
+            let score = scorer.score_timed(&timed)?;
             (timed, Some(said), score)
         }
         Err(_) => (trajectory.clone(), None, before),
@@ -266,7 +261,7 @@ pub fn refine_retimed<T: Clone>(
         }
         let kept = match retime(&shaped.positions) {
             Ok((timed, said)) => {
-                let score = score_of(&mut scorer, &timed)?;
+                let score = scorer.score_timed(&timed)?;
                 fits(&score, &timed, &working.2).then_some((timed, Some(said), score))
             }
             Err(_) => None, // the smoothed path failed a check
@@ -284,7 +279,7 @@ pub fn refine_retimed<T: Clone>(
     }
     if settings.sense == RmSense::Minimize {
         let steps;
-        (best, steps) = polish(&mut scorer, &score_of, &fits, retime, estimate, best)?;
+        (best, steps) = polish(&mut scorer, &fits, retime, estimate, best)?;
         iterations += steps;
         accepted += steps;
     }
@@ -321,7 +316,6 @@ const POLISH_HALVINGS: usize = 3;
 /// against the best so far. The start and the last waypoint stay. Returns the best and the steps kept.
 fn polish<T: Clone>(
     scorer: &mut Refiner,
-    score_of: &dyn Fn(&mut Refiner, &TimedTrajectory) -> Result<Score>,
     fits: &dyn Fn(&Score, &TimedTrajectory, &Score) -> bool,
     retime: &mut dyn FnMut(&[Vec<f64>]) -> Result<(TimedTrajectory, T)>,
     estimate: &mut dyn FnMut(&[Vec<f64>]) -> Result<TimedTrajectory>,
@@ -353,7 +347,7 @@ fn polish<T: Clone>(
     };
     let mut estimated_rm = |scorer: &mut Refiner, q: &[Vec<f64>]| -> Option<f64> {
         let timed = estimate(q).ok()?;
-        score_of(scorer, &timed).ok().map(|score| score.rm)
+        scorer.score_timed(&timed).ok().map(|score| score.rm)
     };
     let mut base = best.0.positions.clone();
     let (mut step, mut kept) = (POLISH_STEP, 0);
@@ -380,7 +374,7 @@ fn polish<T: Clone>(
         for _ in 0..=POLISH_HALVINGS {
             let candidate = moved(&base, &direction, step);
             let checked =
-                retime(&candidate).ok().and_then(|(timed, said)| Some((score_of(scorer, &timed).ok()?, timed, said)));
+                retime(&candidate).ok().and_then(|(timed, said)| Some((scorer.score_timed(&timed).ok()?, timed, said)));
             if let Some((score, timed, said)) = checked {
                 if fits(&score, &timed, &best.2) {
                     best = (timed, Some(said), score);
@@ -529,6 +523,13 @@ impl<'a> Refiner<'a> {
             .map(|w| (0..w[0].len()).map(|j| (w[3][j] - 3.0 * w[2][j] + 3.0 * w[1][j] - w[0][j]).powi(2)).sum::<f64>())
             .sum::<f64>()
             / scale
+    }
+
+    /// The score of `timed` (uniform in time, its own time step), which becomes the waypoints scored.
+    fn score_timed(&mut self, timed: &TimedTrajectory) -> Result<Score> {
+        self.positions = timed.positions.clone();
+        self.dt = timed.times[timed.times.len() - 1] / (timed.times.len() - 1) as f64;
+        self.evaluate_start()
     }
 
     /// The score of `positions`, filling `rm_values`.
@@ -1096,19 +1097,14 @@ mod tests {
         let (traj, duration, settings) = bent_and_timed(&model);
         let limits = timing_limits(&model);
         let mut scorer = Refiner::new(&model, &traj, &limits, &settings).unwrap();
-        let score_of = |scorer: &mut Refiner, t: &TimedTrajectory| -> Result<Score> {
-            scorer.positions = t.positions.clone();
-            scorer.dt = t.times[t.times.len() - 1] / (t.times.len() - 1) as f64;
-            scorer.evaluate_start()
-        };
-        let before = score_of(&mut scorer, &traj).unwrap();
+        let before = scorer.score_timed(&traj).unwrap();
         let fits = |score: &Score, timed: &TimedTrajectory, than: &Score| {
             score.rm < than.rm && timed.times[timed.times.len() - 1] <= 1.25 * duration
         };
         let mut estimate = |q: &[Vec<f64>]| timed_optimally(&model, q).map(|(t, _)| t);
         let mut retime = |q: &[Vec<f64>]| timed_optimally(&model, q);
         let ((polished, said, score), steps) =
-            polish(&mut scorer, &score_of, &fits, &mut retime, &mut estimate, (traj.clone(), None, before)).unwrap();
+            polish(&mut scorer, &fits, &mut retime, &mut estimate, (traj.clone(), None, before)).unwrap();
         assert!(steps > 0);
         // The output is a re-timing, and its score the metric at that timing.
         assert_eq!(polished.times.last().copied(), said);
@@ -1120,7 +1116,7 @@ mod tests {
         // A re-timing that fails every check leaves the best as it was.
         let mut failing = |_: &[Vec<f64>]| -> Result<(TimedTrajectory, f64)> { Err(Error::Invalid("collides".into())) };
         let ((kept, said, _), steps) =
-            polish(&mut scorer, &score_of, &fits, &mut failing, &mut estimate, (traj.clone(), None, before)).unwrap();
+            polish(&mut scorer, &fits, &mut failing, &mut estimate, (traj.clone(), None, before)).unwrap();
         assert_eq!((kept, said, steps), (traj, None, 0));
     }
 
