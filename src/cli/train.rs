@@ -70,6 +70,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         // Declared here so that no other output is the checkpoint; written (and committed) on its own below.
         outputs.declare(&checkpoint, "dm")?;
     }
+    let compute = ComputeDevice::parse(&args.device)?;
     let settings = TrainSettings {
         steps: args.steps,
         batch: args.batch,
@@ -77,10 +78,12 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         lr_floor: args.lr_floor,
         ema_decay: args.ema_decay,
         seed: args.seed,
+        // A GPU takes the whole batch at once; on the CPU each core takes a slice of it.
+        workers: if compute == ComputeDevice::Flex { TrainSettings::new(args.steps).workers } else { 1 },
         ..TrainSettings::new(args.steps)
     };
     settings.validate()?;
-    let device = ComputeDevice::parse(&args.device)?.device()?;
+    let device = compute.device()?;
     let data = TrajectoryDataset::read(&args.data)?;
     let model = match &args.resume {
         Some(path) => DiffusionModel::read(path, &device)?,

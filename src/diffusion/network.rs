@@ -35,7 +35,7 @@ pub const MAX_KERNEL: usize = 63;
 pub const MAX_CHANNELS: usize = 8192;
 
 impl UNetConfig {
-    /// ~1 M parameters: trains in about an hour on two CPU cores (BENCHMARKS.md).
+    /// ~1 M parameters: `rmplan train`'s defaults take 13 min on two CPU cores (BENCHMARKS.md).
     pub fn standard(dof: usize) -> UNetConfig {
         UNetConfig { dof, dim: 32, multipliers: vec![1, 2, 4], kernel: 5, groups: 8 }
     }

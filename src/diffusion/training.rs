@@ -13,6 +13,7 @@ use burn::tensor::{Device, Tensor};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
+use rayon::prelude::*;
 
 use crate::diffusion::dataset::TrajectoryDataset;
 use crate::diffusion::model::{DiffusionModel, ModelInfo};
@@ -32,16 +33,21 @@ pub struct TrainSettings {
     /// EMA updates every this many steps, with the decay warmed up as `min(decay, (1 + u) / (10 + u))` after u
     /// updates, so the average follows the fast early changes and short runs are not left with stale weights.
     pub ema_every: u64,
+    /// Threads that share each batch (data parallel: each runs the forward and backward pass on its slice and
+    /// the gradients are summed). The CPU backend's kernels stay on one core at this network's sizes, so on
+    /// the CPU this is the core count; on a GPU one. Not part of the model: the gradient is the same sum.
+    pub workers: usize,
 }
 
 impl TrainSettings {
-    /// The shipped UR5 model's recipe (10,000 steps at a constant rate). 4,000 steps with the cosine decay to
-    /// 0.1 (`--steps 4000 --lr-floor 0.1`, the Panda model's) took 15.4 min and came within 4% of its loss, but its
-    /// samples were 8.5% rougher than the data where the shipped model's are not (BENCHMARKS.md, issue 21).
-    pub const DEFAULT_STEPS: u64 = 10_000;
-    pub const DEFAULT_LR_FLOOR: f64 = 1.0;
+    /// 6,000 steps with the rate falling by a cosine to 0.1 × at the last: 777 s on the two cores (each takes half
+    /// of every batch), and the model passes the shipped UR5 model's tests, smoothness included (BENCHMARKS.md,
+    /// issue 21). The shipped model was trained with 10,000 steps at a constant rate (`--lr-floor 1`), 48 min on
+    /// one core; 4,000 steps with the decay were 8.5% rougher than the data.
+    pub const DEFAULT_STEPS: u64 = 6_000;
+    pub const DEFAULT_LR_FLOOR: f64 = 0.1;
     pub const DEFAULT_BATCH: usize = 64;
-    /// Higher than Diffuser's 2e-4: with a CPU budget of ~10,000 steps, 1e-3 reaches a loss at step 100 that 2e-4 reaches
+    /// Higher than Diffuser's 2e-4: with a CPU budget of several thousand steps, 1e-3 reaches a loss at step 100 that 2e-4 reaches
     /// only after several hundred (measured in BENCHMARKS.md).
     pub const DEFAULT_LEARNING_RATE: f64 = 1e-3;
     /// The EMA's decay per update (every `ema_every` steps): an average over the last ~2,000 steps.
@@ -58,6 +64,7 @@ impl TrainSettings {
             seed: 0,
             ema_decay: Self::DEFAULT_EMA_DECAY,
             ema_every: 10,
+            workers: std::thread::available_parallelism().map_or(1, |n| n.get()),
         }
     }
 
@@ -81,6 +88,9 @@ impl TrainSettings {
         }
         if !(self.lr_floor.is_finite() && self.lr_floor > 0.0 && self.lr_floor <= 1.0) {
             return Err(Error::Invalid(format!("--lr-floor must be in (0, 1], got {}", self.lr_floor)));
+        }
+        if self.workers == 0 {
+            return Err(Error::Invalid("training needs at least one worker thread".into()));
         }
         if !(0.0..1.0).contains(&self.ema_decay) || self.ema_every == 0 {
             return Err(Error::Invalid("the EMA decay must be in [0, 1) and its period positive".into()));
@@ -135,6 +145,29 @@ impl ModuleMapper for Blend {
             p * decay + other.reshape(dims) * (1.0 - decay)
         })
     }
+}
+
+/// Adds one slice's gradients into the batch's, parameter by parameter.
+struct AddGradients<'a> {
+    total: &'a mut GradientsParams,
+    other: GradientsParams,
+}
+
+impl ModuleVisitor for AddGradients<'_> {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        let Some(slice) = self.other.remove::<D>(param.id) else { return };
+        let sum = match self.total.remove::<D>(param.id) {
+            Some(so_far) => so_far + slice,
+            None => slice,
+        };
+        self.total.register::<D>(param.id, sum);
+    }
+}
+
+/// `workers` contiguous slices of a batch of `batch`, as even as they come (none empty).
+fn batch_slices(batch: usize, workers: usize) -> Vec<(usize, usize)> {
+    let parts = workers.clamp(1, batch.max(1));
+    (0..parts).map(|k| (k * batch / parts, (k + 1) * batch / parts)).collect()
 }
 
 fn blend(ema: TemporalUNet, current: &TemporalUNet, decay: f64) -> TemporalUNet {
@@ -204,17 +237,35 @@ pub fn train(
                     if e < n { clean[j * len + e] } else { a as f32 * clean[j * len + e] + s as f32 * eps };
             }
         }
-        let x = Tensor::<1>::from_floats(noisy.as_slice(), &autodiff).reshape([b, h, n]);
-        let target = Tensor::<1>::from_floats(noise.as_slice(), &autodiff).reshape([b, h, n]);
-        let start = Tensor::<1>::from_floats(start_batch.as_slice(), &autodiff).reshape([b, n]);
-        let predicted = network.forward(x, start, &t_batch);
-        let error = (predicted - target) * mask.clone();
-        let loss = (error.clone() * error).sum() * loss_norm;
-        let loss_value = loss.clone().into_scalar::<f32>() as f64;
+        // Slices of the batch, one per worker, each through a replica with its own autodiff graph (replicas
+        // sharing parameter nodes would share one locked graph); the loss is a sum, so are the gradients.
+        let slices = batch_slices(b, settings.workers);
+        // On rayon's pool, so that the kernels' own parallel loops run on the same threads instead of queueing.
+        let replicas: Vec<TemporalUNet> = slices.iter().map(|_| network.valid().train()).collect();
+        let slice_results: Vec<(f64, GradientsParams)> = slices
+            .par_iter()
+            .zip(replicas.into_par_iter())
+            .map(|(&(from, to), replica)| {
+                let m = to - from;
+                let x = Tensor::<1>::from_floats(&noisy[from * len..to * len], &autodiff).reshape([m, h, n]);
+                let target = Tensor::<1>::from_floats(&noise[from * len..to * len], &autodiff).reshape([m, h, n]);
+                let start = Tensor::<1>::from_floats(&start_batch[from * n..to * n], &autodiff).reshape([m, n]);
+                let predicted = replica.forward(x, start, &t_batch[from..to]);
+                let error = (predicted - target) * mask.clone();
+                let loss = (error.clone() * error).sum() * loss_norm;
+                let value = loss.clone().into_scalar::<f32>() as f64;
+                (value, GradientsParams::from_grads(loss.backward(), &replica))
+            })
+            .collect();
+        let mut loss_value = 0.0;
+        let mut grads = GradientsParams::new();
+        for (value, slice_grads) in slice_results {
+            loss_value += value;
+            network.visit(&mut AddGradients { total: &mut grads, other: slice_grads });
+        }
         if !loss_value.is_finite() {
             return Err(Error::Invalid(format!("training diverged at step {step} (loss {loss_value})")));
         }
-        let grads = GradientsParams::from_grads(loss.backward(), &network);
         network = optimizer.step(settings.learning_rate_at(step - first_step), network, grads);
         if step % settings.ema_every == 0 {
             let updates = ((step - first_step) / settings.ema_every) as f64;
@@ -295,6 +346,10 @@ pub(crate) mod tests {
     }
 
     fn run(seed: u64, steps: u64) -> (Vec<f64>, DiffusionModel) {
+        run_on(seed, steps, 1)
+    }
+
+    fn run_on(seed: u64, steps: u64, workers: usize) -> (Vec<f64>, DiffusionModel) {
         let data = tiny_data(64, 16, 3);
         let device = Device::flex();
         let model = DiffusionModel::new(&data, tiny_network(3), seed, &device).unwrap();
@@ -302,6 +357,8 @@ pub(crate) mod tests {
         settings.batch = 16;
         settings.seed = seed;
         settings.learning_rate = 3e-3;
+        settings.workers = workers;
+        settings.lr_floor = 1.0;
         let mut losses = Vec::new();
         let model = train(model, &data, &settings, &device, &mut |r| {
             losses.push(r.loss);
@@ -338,6 +395,35 @@ pub(crate) mod tests {
         assert_eq!(again, losses, "same seed, same losses");
         let (other, _) = run(6, 120);
         assert_ne!(other, losses);
+    }
+
+    #[test]
+    fn batches_split_evenly_among_the_workers() {
+        assert_eq!(batch_slices(64, 2), vec![(0, 32), (32, 64)]);
+        assert_eq!(batch_slices(5, 3), vec![(0, 1), (1, 3), (3, 5)]);
+        assert_eq!(batch_slices(2, 8), vec![(0, 1), (1, 2)], "never an empty slice");
+        assert_eq!(batch_slices(7, 1), vec![(0, 7)]);
+    }
+
+    #[test]
+    fn workers_sharing_the_batch_train_the_same_network() {
+        // The gradient is a sum over the batch, so slicing it changes only the order of float additions.
+        let (alone, one) = run_on(5, 30, 1);
+        let (shared, two) = run_on(5, 30, 3);
+        for (a, b) in alone.iter().zip(&shared) {
+            assert!((a - b).abs() <= 1e-4 * a.abs().max(1e-3), "losses {a} and {b}");
+        }
+        let weights = |m: &DiffusionModel| {
+            let mut collect = Collect(Vec::new());
+            m.network.visit(&mut collect);
+            collect.0.into_iter().flat_map(|t| t.into_data().iter::<f32>().collect::<Vec<f32>>()).collect::<Vec<f32>>()
+        };
+        let (w1, w3) = (weights(&one), weights(&two));
+        assert_eq!(w1.len(), w3.len());
+        let largest = w1.iter().zip(&w3).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+        assert!(largest < 1e-3, "weights differ by up to {largest}");
+        let e = TrainSettings { workers: 0, ..TrainSettings::new(1) }.validate().unwrap_err().to_string();
+        assert!(e.contains("worker"), "{e}");
     }
 
     #[test]
