@@ -134,6 +134,14 @@ fn rrtstar_rm_starts_its_tree_from_the_clik_rm_path() {
         let (rrt, line) = (v["line_seed"]["rrt_cumulative_rm"].as_f64(), v["line_seed"]["line_cumulative_rm"].as_f64());
         let best = rrt.unwrap_or(f64::INFINITY).min(line.unwrap());
         assert_eq!(v["cumulative_rm"].as_f64().unwrap(), best, "{}", v["line_seed"]);
+        // `routes` lists every route with its score, the chosen one the best.
+        let routes = v["routes"].as_array().unwrap();
+        let chosen: Vec<&Value> = routes.iter().filter(|r| r["chosen"] == true).collect();
+        assert_eq!(chosen.len(), 1, "{routes:?}");
+        assert_eq!(chosen[0]["name"], v["line_seed"]["chosen"]);
+        assert_eq!(chosen[0]["score"].as_f64().unwrap(), v["cumulative_rm"].as_f64().unwrap());
+        assert!(routes.iter().filter_map(|r| r["score"].as_f64()).all(|s| s >= best), "{routes:?}");
+        assert!(routes.iter().any(|r| r["name"] == "line"), "{routes:?}");
         v["line_seed"]["chosen"].as_str().unwrap().to_string()
     };
     chosen_of(&v);

@@ -243,6 +243,22 @@ def test_timing_and_joint_limits_map_onto_the_command_line(ur5, tmp_path):
         rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", timing="fast")
 
 
+def test_a_jerk_limit_smooths_the_timing_as_on_the_command_line(ur5, tmp_path):
+    out = tmp_path / "jerk.json"
+    cli("plan", "--robot", str(UR5), f"--start={numbers(PAPER_START)}", f"--goal-position={numbers(PAPER_GOAL)}",
+        "--direction=1,0,0", "--scene", str(PAPER_SCENE), "--planner=clik-rm", "--max-jerk=400", "--out", str(out))
+    theirs = json.loads(out.read_text())
+    ours = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", scene=str(PAPER_SCENE),
+                       max_jerk=400)
+    np.testing.assert_array_equal(ours["positions"], np.array(theirs["positions"]))
+    timing = ours["timing"]
+    assert timing["method"] == "jerk-limited"
+    assert max(timing["max_velocity_ratio"], timing["max_acceleration_ratio"], timing["max_jerk_ratio"]) <= 1.0
+    assert timing["duration_s"] > timing["time_optimal_duration_s"]
+    with pytest.raises(ValueError, match="max_jerk must be positive"):
+        rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="clik-rm", max_jerk=[1, 1, 1, 1, 1, 0])
+
+
 def test_hybrid_plans_from_python(ur5):
     planned = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], planner="hybrid", scene=str(PAPER_SCENE))
     assert planned["planner"] == "hybrid"

@@ -284,11 +284,19 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     }
     outputs.commit()?;
     println!(
-        "{}: {} waypoints over {:.2} s, cumulative RM {:.4} kg (mean {:.4}, max {:.4}), goal error {:.2} mm{}, \
+        "{}: {} waypoints over {:.2} s{}, cumulative RM {:.4} kg (mean {:.4}, max {:.4}), goal error {:.2} mm{}, \
          planned in {:.2} s ({} iterations, {} tree states, {}) -> {}",
         plan.planner,
         plan.positions.len(),
         plan.times.last().copied().unwrap_or(0.0),
+        match &plan.timing {
+            Some(t) if t.max_jerk_ratio.is_some() => format!(
+                " (jerk-limited: {:+.1}% on the time-optimal {:.2} s)",
+                100.0 * (t.duration_s / t.time_optimal_duration_s - 1.0),
+                t.time_optimal_duration_s
+            ),
+            _ => String::new(),
+        },
         plan.cumulative_rm,
         plan.mean_rm,
         plan.max_rm,

@@ -43,6 +43,8 @@ pub struct Context {
     /// The same robot shapes and obstacles as smooth clearances (the diffusion planners' obstacle guidance).
     pub clearance: Arc<Clearance>,
     pub timing: TimingLimits,
+    /// `--max-jerk`, one per joint (rad/s³, m/s³): the plan is then jerk-limited too.
+    pub max_jerk: Option<Vec<f64>>,
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
 }
@@ -79,7 +81,8 @@ impl Context {
         let lower = model.joints().iter().map(|j| j.lower).collect();
         let upper = model.joints().iter().map(|j| j.upper).collect();
         let timing = spec.limits.limits(&model)?;
-        Ok(Context { timing, model, urdf: spec.urdf.clone(), world, clearance, lower, upper })
+        let max_jerk = spec.limits.jerk_limits(&model)?;
+        Ok(Context { timing, max_jerk, model, urdf: spec.urdf.clone(), world, clearance, lower, upper })
     }
 
     /// Within the joint limits and collision-free: the validity check of every Rust-side stage.

@@ -90,6 +90,10 @@ pub struct Plan {
     /// rrtstar-rm: whether the clik-rm path seeded RRT*, and which route the plan is.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub line_seed: Option<LineSeedReport>,
+    /// Every route the planner gave, post-processed and scored as the choice compared them (where there were
+    /// several): what the plan was chosen from.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub routes: Vec<RouteScore>,
     /// How the trajectory was timed, with its joint limits checked every millisecond on the continuous motion
     /// (absent after a fixed-time refinement, where only the waypoints' differences above are checked).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -106,6 +110,17 @@ pub struct Plan {
     /// The continuous motion the waypoints are samples of: `--sample-rate` samples it at a controller's rate.
     #[serde(skip)]
     pub motion: Option<Motion>,
+}
+
+/// One route of the choice.
+#[derive(Clone, Debug, Serialize)]
+pub struct RouteScore {
+    /// The planner's name for it: `rrt` (the best run's tree), `rrt-run` (another run's), `line`, `seed`, ...
+    pub name: &'static str,
+    /// The cumulative RM of its plan (with the cycle-time objective its duration, s); absent where its
+    /// post-processing failed.
+    pub score: Option<f64>,
+    pub chosen: bool,
 }
 
 impl Plan {
@@ -179,6 +194,7 @@ pub fn evaluate(ctx: &Context, task: &Task, origin: &Origin, processed: Processe
         refinement: processed.refinement,
         hybrid: report.hybrid.clone(),
         line_seed: report.line_seed.clone(),
+        routes: Vec::new(),
         iso15066: processed.iso15066,
         timing: processed.timing,
         velocities: None,

@@ -362,6 +362,12 @@ pub struct TimingOptions {
         allow_hyphen_values = true))]
     #[serde(default)]
     pub max_acceleration: Option<JointValues>,
+    /// Joint jerk limits (rad/s³, m/s³), one value for every joint or one per joint: the time-optimal timing is
+    /// then smoothed and slowed down until the jerk keeps them too [default: no jerk limit].
+    #[cfg_attr(feature = "cli", arg(long, value_name = "J|J1,...,Jn", value_parser = parse_joint_values,
+        allow_hyphen_values = true))]
+    #[serde(default)]
+    pub max_jerk: Option<JointValues>,
     /// Scale the URDF's joint speed limits by F in (0, 1] (MoveIt's velocity scaling factor) [default: 1].
     #[cfg_attr(feature = "cli", arg(long, value_name = "F", allow_hyphen_values = true))]
     #[serde(default)]
@@ -391,30 +397,37 @@ impl TimingOptions {
         let acceleration_scaling = scale(self.acceleration_scaling, "--acceleration-scaling")?;
         let defaults = default_timing_limits(model);
         let n = model.dof();
-        let acceleration = match self.max_acceleration.as_ref().map(|v| v.0.as_slice()) {
+        let acceleration = match self.max_acceleration.as_ref() {
             None => defaults.max_acceleration,
-            Some(given) => {
-                let values = match given {
-                    [one] => vec![*one; n],
-                    many if many.len() == n => many.to_vec(),
-                    many => {
-                        return Err(Error::Invalid(format!(
-                            "--max-acceleration takes one value or one per joint ({n}), got {}",
-                            many.len()
-                        )))
-                    }
-                };
-                if let Some(bad) = values.iter().find(|a| !(a.is_finite() && **a > 0.0)) {
-                    return Err(Error::Invalid(format!("--max-acceleration must be positive and finite, got {bad}")));
-                }
-                values
-            }
+            Some(given) => per_joint(&given.0, n, "--max-acceleration")?,
         };
         Ok(TimingLimits {
             max_velocity: defaults.max_velocity.iter().map(|v| v * velocity_scaling).collect(),
             max_acceleration: acceleration.iter().map(|a| a * acceleration_scaling).collect(),
         })
     }
+}
+
+impl TimingOptions {
+    /// `--max-jerk` for `model`'s joints, where given.
+    pub fn jerk_limits(&self, model: &RobotModel) -> Result<Option<Vec<f64>>> {
+        self.max_jerk.as_ref().map(|given| per_joint(&given.0, model.dof(), "--max-jerk")).transpose()
+    }
+}
+
+/// One value for every joint, or one per joint; each positive and finite.
+fn per_joint(given: &[f64], n: usize, flag: &str) -> Result<Vec<f64>> {
+    let values = match given {
+        [one] => vec![*one; n],
+        many if many.len() == n => many.to_vec(),
+        many => {
+            return Err(Error::Invalid(format!("{flag} takes one value or one per joint ({n}), got {}", many.len())))
+        }
+    };
+    if let Some(bad) = values.iter().find(|a| !(a.is_finite() && **a > 0.0)) {
+        return Err(Error::Invalid(format!("{flag} must be positive and finite, got {bad}")));
+    }
+    Ok(values)
 }
 
 /// Joint speed limits from the URDF (1 rad/s where it gives none) and accelerations of twice that per second.
@@ -740,6 +753,8 @@ pub struct PostConfig {
     /// The refinement's allowance of extra time at time-optimal timing (a fraction of the input's duration).
     pub refine_slowdown: f64,
     pub speed_limit: Option<SpeedLimit>,
+    /// `--max-jerk`: the timing keeps the context's jerk limits too.
+    pub jerk_limit: bool,
     /// With the cycle-time objective: shorten the planner's path while its duration within this limit drops.
     pub shortcut: Option<SpeedLimit>,
 }
@@ -923,6 +938,7 @@ impl PlanOptions {
                 refine: self.refine || (planner == Planner::Hybrid && self.objective != ObjectiveKind::CycleTime),
                 refine_slowdown: self.refine_slowdown.unwrap_or(RefineSettings::DEFAULT_MAX_SLOWDOWN),
                 speed_limit,
+                jerk_limit: self.limits.max_jerk.is_some(),
                 shortcut: speed_limit.filter(|_| self.objective == ObjectiveKind::CycleTime),
             },
             goal_tolerance,
@@ -965,6 +981,20 @@ impl PlanOptions {
             }
             if self.maximize {
                 return Err(Error::Invalid("--maximize has no effect with --objective cycle-time".into()));
+            }
+        }
+        if self.limits.max_jerk.is_some() {
+            if self.limits.method() == TimingMethod::Trapezoid {
+                return Err(Error::Invalid(
+                    "--max-jerk smooths the time-optimal timing: leave out --timing trapezoid".into(),
+                ));
+            }
+            if self.region.is_some() {
+                return Err(Error::Invalid(
+                    "--max-jerk and --region cannot be combined yet: the jerk-limited timing does not keep the \
+                     permissible speed"
+                        .into(),
+                ));
             }
         }
         if self.refine_slowdown.is_some() && !(self.refine || planner == Planner::Hybrid) {
@@ -1149,6 +1179,17 @@ mod tests {
             "positive",
         );
         refused(TimingOptions { velocity_scaling: Some(0.0), ..Default::default() }, "--velocity-scaling must be in");
+        // Jerk limits: none by default, one value or one per joint, each positive.
+        assert_eq!(TimingOptions::default().jerk_limits(&model).unwrap(), None);
+        let jerk = |values: Vec<f64>| TimingOptions { max_jerk: Some(JointValues(values)), ..Default::default() };
+        assert_eq!(jerk(vec![400.0]).jerk_limits(&model).unwrap(), Some(vec![400.0; 6]));
+        assert_eq!(jerk(vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0]).jerk_limits(&model).unwrap().unwrap()[5], 6.0);
+        for (bad, needle) in
+            [(vec![1.0, 2.0], "one per joint (6)"), (vec![0.0], "positive"), (vec![f64::INFINITY], "finite")]
+        {
+            let e = jerk(bad).jerk_limits(&model).unwrap_err().to_string();
+            assert!(e.contains("--max-jerk") && e.contains(needle), "{e}");
+        }
         refused(TimingOptions { acceleration_scaling: Some(1.5), ..Default::default() }, "(0, 1]");
         refused(TimingOptions { velocity_scaling: Some(f64::NAN), ..Default::default() }, "(0, 1]");
         // Python's keywords: a number or a list for the accelerations, a name for the method.
@@ -1176,6 +1217,7 @@ mod tests {
                 refine: false,
                 refine_slowdown: RefineSettings::DEFAULT_MAX_SLOWDOWN,
                 speed_limit: None,
+                jerk_limit: false,
                 shortcut: None
             }
         );

@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, point_position, tip_pose};
 use crate::objective::RmSense;
 use crate::planning::context::{Context, ContextSpec};
-use crate::planning::evaluate::{evaluate, set_trajectory, Origin, Plan};
+use crate::planning::evaluate::{evaluate, set_trajectory, Origin, Plan, RouteScore};
 use crate::planning::options::{ObjectiveKind, PlanConfig, PlanOptions};
 use crate::planning::planner::{self, Solution};
 use crate::planning::post::speed_limit::{SpeedLimit, SpeedProfile};
@@ -196,6 +196,17 @@ fn finish(ctx: &Context, task: &Task, config: &PlanConfig, solution: Solution) -
         routes.iter().zip(&outcomes).map(|(route, plan)| (route.name, plan.as_ref().map_or(f64::NAN, score))).collect();
     let (chosen, mut plan) = select(outcomes, score, sense)?;
     report.record_choice(routes[chosen].name, &scores);
+    if routes.len() > 1 {
+        plan.routes = scores
+            .iter()
+            .enumerate()
+            .map(|(i, &(name, score))| RouteScore {
+                name,
+                score: score.is_finite().then_some(score),
+                chosen: i == chosen,
+            })
+            .collect();
+    }
     plan.line_seed = report.line_seed;
     plan.hybrid = report.hybrid;
     Ok(plan)

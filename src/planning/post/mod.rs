@@ -1,6 +1,7 @@
 //! Post-processing (MoveIt's response adapters): a chain of stages with one signature, each taking the route
 //! as the stage before left it. The chain is built from the request once ([`chain`]) and run on every route.
 
+pub mod jerk_limit;
 pub mod motion;
 pub mod refine;
 pub mod shortcut;
@@ -33,6 +34,9 @@ pub enum Stage {
     /// The RM-aware refinement of the timed trajectory (`refine`); at time-optimal timing the refined path is
     /// re-timed inside its loop, so that the RM it reports is the RM at that timing.
     Refine { timing: TimingMethod, max_slowdown: f64 },
+    /// The time-optimal motion re-timed within the context's jerk limits too (`jerk_limit`), resampled at as many
+    /// waypoints.
+    JerkLimit,
     /// The final path through all its waypoints, timed again within the ISO/TS 15066 permissible speed.
     SpeedLimit(SpeedLimit),
 }
@@ -62,6 +66,9 @@ pub fn chain(post: &PostConfig) -> Vec<Stage> {
     if post.refine {
         stages.push(Stage::Refine { timing: post.timing, max_slowdown: post.refine_slowdown });
     }
+    if post.jerk_limit {
+        stages.push(Stage::JerkLimit);
+    }
     if let Some(limit) = &post.speed_limit {
         stages.push(Stage::SpeedLimit(*limit));
     }
@@ -86,6 +93,13 @@ impl Stage {
                 let refined = refined_by(ctx, task, &route.trajectory, checked, motion, *timing, *max_slowdown)?;
                 (route.trajectory, route.refinement, route.timing, route.motion) =
                     (refined.trajectory, Some(refined.report), refined.timing, refined.motion);
+            }
+            Stage::JerkLimit => {
+                let (Some(max_jerk), Some(motion)) = (&ctx.max_jerk, &route.motion) else {
+                    return Err(Error::Invalid("--max-jerk needs the jerk limits and the time-optimal timing".into()));
+                };
+                let (trajectory, report, motion) = motion.jerk_limited(max_jerk, route.trajectory.positions.len())?;
+                (route.trajectory, route.timing, route.motion) = (trajectory, Some(report), Some(motion));
             }
             Stage::SpeedLimit(limit) => {
                 let (timed, profile, report, motion) = speed_limited(ctx, &route.trajectory.positions, limit)?;
@@ -286,9 +300,19 @@ mod tests {
             refine: false,
             refine_slowdown: 0.25,
             speed_limit: None,
+            jerk_limit: false,
             shortcut: None,
         };
         assert_eq!(chain(&plain), [Stage::SmoothAndTime { waypoints: 48, timing }]);
+        let jerk = PostConfig { refine: true, jerk_limit: true, ..plain.clone() };
+        assert_eq!(
+            chain(&jerk),
+            [
+                Stage::SmoothAndTime { waypoints: 48, timing },
+                Stage::Refine { timing, max_slowdown: 0.25 },
+                Stage::JerkLimit
+            ]
+        );
         let limit = SpeedLimit { region: BODY_REGIONS[0], contact: ContactDirection::Motion };
         let all = PostConfig {
             waypoints: 20,
@@ -296,6 +320,7 @@ mod tests {
             refine: true,
             refine_slowdown: 0.1,
             speed_limit: Some(limit),
+            jerk_limit: false,
             shortcut: Some(limit),
         };
         let timing = TimingMethod::Trapezoid;

@@ -8,8 +8,9 @@ use std::sync::Arc;
 use serde::Serialize;
 
 use crate::error::{Error, Result};
-use crate::planning::post::time_optimal::{Grid, TimeLaw};
-use crate::planning::post::timing::{Curve, TimingLimits};
+use crate::planning::post::jerk_limit::{jerk_limited, JerkSmoothing};
+use crate::planning::post::time_optimal::{resample, Grid, TimeLaw, TimingReport};
+use crate::planning::post::timing::{Curve, TimedTrajectory, TimingLimits};
 
 /// Controller rates a plan can be sampled at (Hz): UR's `servoj` runs at 125 or 500 Hz, ros2_control at
 /// 100–1000 Hz.
@@ -38,11 +39,13 @@ pub struct Motion {
     upper: Vec<f64>,
     /// The limits it was timed within: what its samples are measured against.
     limits: TimingLimits,
+    /// With `--max-jerk`: the law's path speed averaged and slowed down (`jerk_limit`).
+    smoothing: Option<JerkSmoothing>,
 }
 
 impl std::fmt::Debug for Motion {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "Motion {{ duration: {} s }}", self.law.duration)
+        write!(f, "Motion {{ duration: {} s }}", self.duration())
     }
 }
 
@@ -71,11 +74,49 @@ impl Motion {
             lower: lower.to_vec(),
             upper: upper.to_vec(),
             limits: limits.clone(),
+            smoothing: None,
         }
     }
 
     pub fn duration(&self) -> f64 {
-        self.law.duration
+        match &self.smoothing {
+            Some(smoothing) => smoothing.duration(&self.law),
+            None => self.law.duration,
+        }
+    }
+
+    /// This motion's path under the jerk-limited timing within its limits and `max_jerk` (one per joint),
+    /// resampled at `waypoints` instants uniform in time; refused for a polyline with corners (no finite jerk).
+    pub fn jerk_limited(&self, max_jerk: &[f64], waypoints: usize) -> Result<(TimedTrajectory, TimingReport, Motion)> {
+        if self.smoothing.is_some() {
+            return Err(Error::Invalid("the motion is already jerk-limited".into()));
+        }
+        if (1..self.curve.segments()).any(|i| self.curve.is_corner(i)) {
+            return Err(Error::Invalid(
+                "--max-jerk needs the smoothed path, but the spline through the planner's path failed a check and \
+                 its polyline's corners have no finite jerk"
+                    .into(),
+            ));
+        }
+        let (smoothing, report) = jerk_limited(&self.curve, &self.grid, &self.law, &self.limits, max_jerk, waypoints)?;
+        let motion = Motion { smoothing: Some(smoothing), ..self.clone() };
+        let trajectory = resample(&self.curve, motion.duration(), waypoints, &self.lower, &self.upper, &mut |t| {
+            let (segment, offset, _, _) = motion.law_at(t);
+            (segment, offset)
+        });
+        Ok((trajectory, report, motion))
+    }
+
+    /// (curve segment, offset into it, ṡ, s̈) at time `t` within the motion.
+    fn law_at(&self, t: f64) -> (usize, f64, f64, f64) {
+        match &self.smoothing {
+            None => self.law.at(&self.grid, t),
+            Some(smoothing) => {
+                let p = smoothing.at(&self.law, t);
+                let (segment, t0, t1) = self.grid.span(p.piece);
+                (segment, (t0 + p.into_piece).min(t1), p.s_dot, p.s_ddot)
+            }
+        }
     }
 
     pub fn dof(&self) -> usize {
@@ -87,13 +128,13 @@ impl Motion {
     pub fn state(&self, t: f64, q: &mut [f64], velocity: &mut [f64], acceleration: &mut [f64]) {
         let n = self.dof();
         let (first, last) = self.curve.ends();
-        if t <= 0.0 || t >= self.law.duration {
+        if t <= 0.0 || t >= self.duration() {
             q.copy_from_slice(if t <= 0.0 { first } else { last });
             velocity.fill(0.0);
             acceleration.fill(0.0);
             return;
         }
-        let (segment, offset, s_dot, s_ddot) = self.law.at(&self.grid, t);
+        let (segment, offset, s_dot, s_ddot) = self.law_at(t);
         self.curve.eval_in_segment(segment, offset, q);
         // velocity and acceleration hold the curve's slope and curvature first.
         self.curve.derivatives(segment, offset, velocity, acceleration);
@@ -125,11 +166,11 @@ impl Motion {
         let limits = &self.limits;
         check_sample_rate(rate_hz)?;
         let period = 1.0 / rate_hz;
-        let steps = (self.law.duration / period).ceil();
+        let duration = self.duration();
+        let steps = (duration / period).ceil();
         if steps + 1.0 > MAX_SAMPLES as f64 {
             return Err(Error::Invalid(format!(
-                "{rate_hz} Hz over {:.1} s is {steps} samples, more than {MAX_SAMPLES}",
-                self.law.duration
+                "{rate_hz} Hz over {duration:.1} s is {steps} samples, more than {MAX_SAMPLES}"
             )));
         }
         let n = self.dof();

@@ -406,6 +406,16 @@ impl TimeLaw {
         (g, (t - self.times[g]).max(0.0))
     }
 
+    /// The time at grid point `g`.
+    pub fn time(&self, g: usize) -> f64 {
+        self.times[g]
+    }
+
+    /// `ṡ` at grid point `g`.
+    pub fn speed_at(&self, g: usize) -> f64 {
+        self.x[g].sqrt()
+    }
+
     /// `s̈` on piece `g`.
     pub fn acceleration(&self, g: usize) -> f64 {
         (self.x[g + 1] - self.x[g]) / (2.0 * self.lengths[g])
@@ -474,7 +484,7 @@ pub fn resample(
 /// How a trajectory was timed, and its limits checked on the continuous motion.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct TimingReport {
-    /// "time-optimal" or "trapezoid".
+    /// "time-optimal", "jerk-limited" or "trapezoid".
     pub method: &'static str,
     pub duration_s: f64,
     /// The share of the duration at which some joint is at ≥ 99% of its speed or acceleration limit.
@@ -483,6 +493,12 @@ pub struct TimingReport {
     /// millisecond and at the waypoints (analytic derivatives).
     pub max_velocity_ratio: f64,
     pub max_acceleration_ratio: f64,
+    /// With `--max-jerk`: the largest joint jerk over its limit at the same instants, and the window of the
+    /// path-speed average that bounds it (`jerk_limit`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_jerk_ratio: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub jerk_window_s: Option<f64>,
     pub checked_samples: usize,
     /// The time-optimal duration of the same path within the same joint limits (s): `duration_s` itself when
     /// the timing is time-optimal.
@@ -527,6 +543,8 @@ pub fn check(
         at_limit_share: at_limit as f64 / (steps + 1) as f64,
         max_velocity_ratio: velocity_ratio,
         max_acceleration_ratio: acceleration_ratio,
+        max_jerk_ratio: None,
+        jerk_window_s: None,
         checked_samples: samples,
         time_optimal_duration_s: duration,
         time_s: 0.0,

@@ -372,6 +372,13 @@ impl Curve {
         }
     }
 
+    /// `θ'''` on segment `i` (constant there: the segments are cubics).
+    pub fn third_derivatives(&self, i: usize, third: &mut [f64]) {
+        for (j, out) in third.iter_mut().enumerate() {
+            *out = 6.0 * self.cubic(i, j).d;
+        }
+    }
+
     /// Joint `j`'s cubic on segment `i` as `[y0, b, c, d]`: `θ_j = y0 + b t + c t² + d t³`, `t = s − s_i`.
     pub fn coefficients(&self, i: usize, j: usize) -> [f64; 4] {
         let c = self.cubic(i, j);

@@ -1,0 +1,355 @@
+//! Jerk-limited timing (`--max-jerk`): the time-optimal law with its path speed averaged over a moving window of
+//! τ seconds, then slowed down uniformly.
+//!
+//! The time-optimal law switches its path acceleration `s̈` abruptly, so its joint jerk is unbounded. Averaging the
+//! path speed over a window (an FIR filter, as in Biagiotti & Melchiorri, "FIR filters for online trajectory
+//! planning with time- and frequency-domain specifications", 2012) turns each jump of `s̈` into a ramp over τ:
+//! `ṡ_τ(t) = (s(t) − s(t − τ)) / τ`, so `s⃛_τ = (s̈(t) − s̈(t − τ)) / τ` is bounded, the motion keeps its path and
+//! ends, and lasts `T + τ`. The averaged law can exceed a limit where the limits vary along the path; a uniform
+//! slow-down by `k` divides joint speeds, accelerations and jerks by exactly `k`, `k²`, `k³`, so the smallest `k ≥ 1`
+//! that brings all three within their limits at every checked instant follows from the averaged law's ratios. The
+//! window is searched (a log-spaced scan, then a golden-section search around the best) for the shortest
+//! `k (T + τ)`: a short window leaves high jerk (a large `k`), a long one adds its own length.
+//!
+//! Joint jerk along the path: `q⃛ = θ' s⃛ + 3 θ'' ṡ s̈ + θ''' ṡ³`, with `θ'''` the spline's piecewise-constant third
+//! derivative. A polyline's corners have no finite curvature, so only the smoothed curve can be jerk-limited.
+
+use std::sync::Arc;
+
+use crate::error::{Error, Result};
+use crate::planning::post::time_optimal::{uniform_times, Grid, TimeLaw, TimingReport, AT_LIMIT, CHECK_STEP};
+use crate::planning::post::timing::{Curve, TimingLimits};
+
+/// The shortest window searched (s): the check samples every [`CHECK_STEP`], and a ramp much shorter than that
+/// could fall between two samples.
+pub const MIN_WINDOW: f64 = 5e-3;
+/// Windows of the log-spaced scan.
+const SCAN: usize = 16;
+/// Golden-section steps after the scan.
+const REFINE_STEPS: usize = 16;
+/// The search samples the averaged law at most this far apart (a fraction of the window) and at most
+/// [`CHECK_STEP`] / 2.
+const SAMPLES_PER_WINDOW: f64 = 8.0;
+/// Tries at raising the slow-down where the final 1 ms check still finds a ratio above 1 (its instants are not
+/// the search's).
+const MAX_BUMPS: usize = 8;
+/// Relative extra slow-down of each such raise.
+const BUMP_MARGIN: f64 = 1e-6;
+
+/// The averaged and slowed-down law over a time-optimal law: path position and its first three time derivatives
+/// at any instant.
+#[derive(Clone, Debug)]
+pub struct JerkSmoothing {
+    /// τ (s).
+    pub window: f64,
+    /// k ≥ 1.
+    pub scale: f64,
+    /// `s` at each grid point, and `∫₀^{t_g} s dt`.
+    start_s: Arc<Vec<f64>>,
+    integral: Arc<Vec<f64>>,
+    length: f64,
+}
+
+/// Where the smoothed law is at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathState {
+    /// Grid piece and the distance into it.
+    pub piece: usize,
+    pub into_piece: f64,
+    pub s_dot: f64,
+    pub s_ddot: f64,
+    pub s_dddot: f64,
+}
+
+impl JerkSmoothing {
+    /// The tables of `law` on `grid`, averaged over `window` and slowed down by `scale`.
+    pub fn new(grid: &Grid, law: &TimeLaw, window: f64, scale: f64) -> JerkSmoothing {
+        let pieces = grid.pieces();
+        let mut start_s = Vec::with_capacity(pieces + 1);
+        let mut integral = Vec::with_capacity(pieces + 1);
+        let (mut s, mut area) = (0.0, 0.0);
+        for g in 0..pieces {
+            start_s.push(s);
+            integral.push(area);
+            let dt = law.time(g + 1) - law.time(g);
+            let (v0, a) = (law.speed_at(g), law.acceleration(g));
+            area += s * dt + v0 * dt * dt / 2.0 + a * dt * dt * dt / 6.0;
+            s += grid.length(g);
+        }
+        start_s.push(s);
+        integral.push(area);
+        JerkSmoothing { window, scale, start_s: Arc::new(start_s), integral: Arc::new(integral), length: s }
+    }
+
+    /// The same tables with another window and slow-down.
+    fn with(&self, window: f64, scale: f64) -> JerkSmoothing {
+        JerkSmoothing { window, scale, ..self.clone() }
+    }
+
+    pub fn duration(&self, law: &TimeLaw) -> f64 {
+        self.scale * (law.duration + self.window)
+    }
+
+    /// The base law at time `u` (its own clock, extended at rest before 0 and after its end): (s, ṡ, s̈, ∫s).
+    fn base(&self, law: &TimeLaw, u: f64) -> (f64, f64, f64, f64) {
+        let end = law.duration;
+        if u <= 0.0 {
+            return (0.0, 0.0, 0.0, 0.0);
+        }
+        if u >= end {
+            let last = self.integral.len() - 1;
+            return (self.length, 0.0, 0.0, self.integral[last] + self.length * (u - end));
+        }
+        let (g, tau) = law.locate(u);
+        let (a, v) = law.state(g, tau);
+        let v0 = law.speed_at(g);
+        let s = self.start_s[g] + law.distance(g, tau);
+        let area = self.integral[g] + self.start_s[g] * tau + v0 * tau * tau / 2.0 + a * tau * tau * tau / 6.0;
+        (s, v, a, area)
+    }
+
+    /// The smoothed law at time `t` of the output's clock.
+    pub fn at(&self, law: &TimeLaw, t: f64) -> PathState {
+        let (k, w) = (self.scale, self.window);
+        let u = t / k;
+        let (s1, v1, a1, i1) = self.base(law, u);
+        let (s0, v0, a0, i0) = self.base(law, u - w);
+        let s = ((i1 - i0) / w).clamp(0.0, self.length);
+        let g = self.start_s.partition_point(|&x| x <= s).clamp(1, self.start_s.len() - 1) - 1;
+        PathState {
+            piece: g,
+            into_piece: s - self.start_s[g],
+            s_dot: (s1 - s0) / w / k,
+            s_ddot: (v1 - v0) / w / (k * k),
+            s_dddot: (a1 - a0) / w / (k * k * k),
+        }
+    }
+}
+
+/// The largest joint speed, acceleration and jerk over their limits of `curve` under `smoothing`, at `times`; and
+/// how many of those instants have some joint at ≥ [`AT_LIMIT`] of a limit.
+pub fn ratios(
+    curve: &Curve,
+    grid: &Grid,
+    law: &TimeLaw,
+    smoothing: &JerkSmoothing,
+    limits: &TimingLimits,
+    max_jerk: &[f64],
+    times: impl Iterator<Item = f64>,
+) -> ([f64; 3], usize) {
+    let n = max_jerk.len();
+    let (mut slope, mut curvature, mut third) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut worst = [0.0_f64; 3];
+    let mut at_limit = 0;
+    for t in times {
+        let state = smoothing.at(law, t);
+        let (segment, t0, t1) = grid.span(state.piece);
+        let offset = (t0 + state.into_piece).min(t1);
+        curve.derivatives(segment, offset, &mut slope, &mut curvature);
+        curve.third_derivatives(segment, &mut third);
+        let (sd, sdd, sddd) = (state.s_dot, state.s_ddot, state.s_dddot);
+        let mut tightest = 0.0_f64;
+        for j in 0..n {
+            let v = (slope[j] * sd).abs() / limits.max_velocity[j];
+            let a = (slope[j] * sdd + curvature[j] * sd * sd).abs() / limits.max_acceleration[j];
+            let jerk = (slope[j] * sddd + 3.0 * curvature[j] * sd * sdd + third[j] * sd * sd * sd).abs() / max_jerk[j];
+            worst[0] = worst[0].max(v);
+            worst[1] = worst[1].max(a);
+            worst[2] = worst[2].max(jerk);
+            tightest = tightest.max(v).max(a).max(jerk);
+        }
+        if tightest >= AT_LIMIT {
+            at_limit += 1;
+        }
+    }
+    (worst, at_limit)
+}
+
+/// The slow-down that brings ratios `r` (speed, acceleration, jerk) within 1.
+fn slow_down(r: [f64; 3]) -> f64 {
+    1.0_f64.max(r[0]).max(r[1].sqrt()).max(r[2].cbrt())
+}
+
+/// The jerk-limited law over the time-optimal `law` of `curve` (on `grid`) within `limits` and `max_jerk` (one per
+/// joint): the window and slow-down of the shortest duration found, checked every [`CHECK_STEP`] and at
+/// `waypoints` instants uniform in time (the report's ratios; jerk in `max_jerk_ratio`).
+pub fn jerk_limited(
+    curve: &Curve,
+    grid: &Grid,
+    law: &TimeLaw,
+    limits: &TimingLimits,
+    max_jerk: &[f64],
+    waypoints: usize,
+) -> Result<(JerkSmoothing, TimingReport)> {
+    if max_jerk.len() != limits.max_velocity.len() || max_jerk.iter().any(|j| !(j.is_finite() && *j > 0.0)) {
+        return Err(Error::Invalid("the jerk limits must be positive and finite, one per joint".into()));
+    }
+    let started = std::time::Instant::now();
+    let tables = JerkSmoothing::new(grid, law, MIN_WINDOW, 1.0);
+    let longest = law.duration.max(2.0 * MIN_WINDOW);
+    // The duration with window τ, at the slow-down that its densely sampled ratios need.
+    let duration_with = |window: f64| -> (f64, f64) {
+        let smoothing = tables.with(window, 1.0);
+        let span = law.duration + window;
+        let step = (window / SAMPLES_PER_WINDOW).min(CHECK_STEP / 2.0);
+        let count = (span / step).ceil() as usize;
+        let times = (0..=count).map(|i| (i as f64 * step).min(span));
+        let (r, _) = ratios(curve, grid, law, &smoothing, limits, max_jerk, times);
+        let k = slow_down(r);
+        (k * span, k)
+    };
+    let (ln_lo, ln_hi) = (MIN_WINDOW.ln(), longest.ln());
+    let window_at = |i: usize| (ln_lo + (ln_hi - ln_lo) * i as f64 / (SCAN - 1) as f64).exp();
+    let scan: Vec<(f64, f64)> =
+        (0..SCAN).map(|i| duration_with(window_at(i)).0).enumerate().map(|(i, d)| (window_at(i), d)).collect();
+    let best = (0..SCAN).min_by(|&a, &b| scan[a].1.total_cmp(&scan[b].1)).expect("a scan");
+    // Golden-section search in log τ between the best's neighbours.
+    let (mut a, mut b) = (window_at(best.saturating_sub(1)).ln(), window_at((best + 1).min(SCAN - 1)).ln());
+    let ratio = (5f64.sqrt() - 1.0) / 2.0;
+    let (mut c, mut d) = (b - ratio * (b - a), a + ratio * (b - a));
+    let (mut fc, mut fd) = (duration_with(c.exp()).0, duration_with(d.exp()).0);
+    for _ in 0..REFINE_STEPS {
+        if fc < fd {
+            (b, d, fd) = (d, c, fc);
+            c = b - ratio * (b - a);
+            fc = duration_with(c.exp()).0;
+        } else {
+            (a, c, fc) = (c, d, fd);
+            d = a + ratio * (b - a);
+            fd = duration_with(d.exp()).0;
+        }
+    }
+    let candidates = [(scan[best].0, scan[best].1), (c.exp(), fc), (d.exp(), fd)];
+    let (window, _) = candidates.into_iter().min_by(|x, y| x.1.total_cmp(&y.1)).expect("candidates");
+    let (_, mut scale) = duration_with(window);
+    if !scale.is_finite() {
+        return Err(Error::Invalid("the jerk-limited timing found no finite slow-down".into()));
+    }
+    // The final check at the output's instants: every millisecond and the waypoints.
+    for _ in 0..=MAX_BUMPS {
+        let smoothing = tables.with(window, scale);
+        let duration = smoothing.duration(law);
+        let steps = (duration / CHECK_STEP).ceil() as usize;
+        let dense = (0..=steps).map(|i| (i as f64 * CHECK_STEP).min(duration));
+        let (dense_ratios, at_limit) = ratios(curve, grid, law, &smoothing, limits, max_jerk, dense);
+        let (waypoint_ratios, _) =
+            ratios(curve, grid, law, &smoothing, limits, max_jerk, uniform_times(duration, waypoints));
+        let r: [f64; 3] = std::array::from_fn(|i| dense_ratios[i].max(waypoint_ratios[i]));
+        let bump = slow_down(r);
+        if bump <= 1.0 + 1e-12 {
+            let report = TimingReport {
+                method: "jerk-limited",
+                duration_s: duration,
+                at_limit_share: at_limit as f64 / (steps + 1) as f64,
+                max_velocity_ratio: r[0],
+                max_acceleration_ratio: r[1],
+                max_jerk_ratio: Some(r[2]),
+                jerk_window_s: Some(window),
+                checked_samples: steps + 1 + waypoints,
+                time_optimal_duration_s: law.duration,
+                time_s: started.elapsed().as_secs_f64(),
+            };
+            return Ok((smoothing, report));
+        }
+        // The checked instants move with the scale, so the ratios do not fall exactly as k, k², k³: a margin.
+        scale *= bump * (1.0 + BUMP_MARGIN);
+    }
+    Err(Error::Invalid("the jerk-limited timing did not settle within the limits".into()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planning::post::time_optimal::time_law;
+    use crate::planning::post::timing::{smooth, Shape};
+
+    fn curve() -> (Curve, Shape) {
+        let nodes = vec![vec![0.0, 0.0, 0.0], vec![0.6, -0.3, 0.4], vec![0.9, 0.5, -0.2], vec![1.5, 0.2, 0.3]];
+        let inf = vec![f64::INFINITY; 3];
+        let neg = vec![f64::NEG_INFINITY; 3];
+        smooth(&nodes, &neg, &inf, 0.01, &mut |_| true).unwrap()
+    }
+
+    fn limits() -> TimingLimits {
+        TimingLimits { max_velocity: vec![1.0, 1.5, 2.0], max_acceleration: vec![2.0, 3.0, 4.0] }
+    }
+
+    /// Central differences of the smoothed law's position, speed and acceleration give its speed, acceleration
+    /// and jerk.
+    #[test]
+    fn the_smoothed_laws_derivatives_are_those_of_its_position() {
+        let (curve, shape) = curve();
+        let (grid, law) = time_law(&curve, shape, &limits()).unwrap();
+        let smoothing = JerkSmoothing::new(&grid, &law, 0.08, 1.3);
+        let s_of = |t: f64| {
+            let p = smoothing.at(&law, t);
+            smoothing.start_s[p.piece] + p.into_piece
+        };
+        let h = 1e-5;
+        let duration = smoothing.duration(&law);
+        for i in 1..40 {
+            let t = duration * i as f64 / 40.0 + 1.234e-4;
+            let p = smoothing.at(&law, t);
+            let speed = (s_of(t + h) - s_of(t - h)) / (2.0 * h);
+            assert!((speed - p.s_dot).abs() < 1e-6 * (1.0 + p.s_dot.abs()), "ṡ at {t}: {speed} vs {}", p.s_dot);
+            let acceleration = (smoothing.at(&law, t + h).s_dot - smoothing.at(&law, t - h).s_dot) / (2.0 * h);
+            assert!((acceleration - p.s_ddot).abs() < 1e-4 * (1.0 + p.s_ddot.abs()), "s̈ at {t}");
+        }
+        // It starts and ends at rest, at the curve's ends.
+        let (start, end) = (smoothing.at(&law, 0.0), smoothing.at(&law, duration));
+        assert_eq!((start.s_dot, start.s_ddot), (0.0, 0.0));
+        assert!(end.s_dot.abs() < 1e-12 && (s_of(duration) - curve.length()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_jerk_limited_timing_keeps_every_limit_and_is_longer_the_lower_the_jerk() {
+        let (curve, shape) = curve();
+        let limits = limits();
+        let (grid, law) = time_law(&curve, shape, &limits).unwrap();
+        let mut last = law.duration;
+        for jerk in [200.0, 20.0, 2.0] {
+            let max_jerk = vec![jerk; 3];
+            let (smoothing, report) = jerk_limited(&curve, &grid, &law, &limits, &max_jerk, 48).unwrap();
+            assert_eq!(report.method, "jerk-limited");
+            assert!(report.max_velocity_ratio <= 1.0 + 1e-9, "{report:?}");
+            assert!(report.max_acceleration_ratio <= 1.0 + 1e-9, "{report:?}");
+            assert!(report.max_jerk_ratio.unwrap() <= 1.0 + 1e-9, "{report:?}");
+            assert!(report.duration_s > last, "jerk {jerk}: {} s after {last} s", report.duration_s);
+            assert_eq!(report.time_optimal_duration_s, law.duration);
+            // Some limit is reached: the search does not slow down more than it must.
+            assert!(report.max_jerk_ratio.unwrap().max(report.max_acceleration_ratio) > 0.95, "{report:?}");
+            // Independently: finite differences of the joint positions at 0.1 ms stay within the limits.
+            let n = 3;
+            let step = 1e-4;
+            let count = (report.duration_s / step) as usize;
+            let mut q = vec![vec![0.0; n]; count + 1];
+            for (i, qi) in q.iter_mut().enumerate() {
+                let p = smoothing.at(&law, i as f64 * step);
+                let (segment, t0, t1) = grid.span(p.piece);
+                curve.eval_in_segment(segment, (t0 + p.into_piece).min(t1), qi);
+            }
+            for i in 2..count - 1 {
+                for j in 0..n {
+                    let v = (q[i + 1][j] - q[i - 1][j]) / (2.0 * step);
+                    let a = (q[i + 1][j] - 2.0 * q[i][j] + q[i - 1][j]) / (step * step);
+                    let third = (q[i + 2][j] - 3.0 * q[i + 1][j] + 3.0 * q[i][j] - q[i - 1][j]) / step.powi(3);
+                    assert!(v.abs() <= limits.max_velocity[j] * 1.001, "speed {v} at {i}");
+                    assert!(a.abs() <= limits.max_acceleration[j] * 1.01, "acceleration {a} at {i}");
+                    assert!(third.abs() <= jerk * 1.05, "jerk {third} at {i} (limit {jerk})");
+                }
+            }
+            last = report.duration_s;
+        }
+    }
+
+    #[test]
+    fn bad_jerk_limits_are_refused() {
+        let (curve, shape) = curve();
+        let limits = limits();
+        let (grid, law) = time_law(&curve, shape, &limits).unwrap();
+        for bad in [vec![1.0, 1.0], vec![1.0, 0.0, 1.0], vec![1.0, f64::NAN, 1.0]] {
+            let e = jerk_limited(&curve, &grid, &law, &limits, &bad, 48).unwrap_err().to_string();
+            assert!(e.contains("jerk limits"), "{e}");
+        }
+    }
+}
