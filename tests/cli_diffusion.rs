@@ -190,8 +190,9 @@ fn bad_models_and_flags_that_cannot_act_are_refused() {
 #[test]
 fn obstacle_guidance_keeps_samples_clear_of_an_unseen_post() {
     // The paper scene plus a post the model never saw, on the straight tip path C11 → C12 at 60% of the way
-    // (python/bench/obstacle_guidance.py): without the obstacle guidance no sample of the batch is valid; with it
-    // (the default in a scene with obstacles) dm-rm plans, collision-free (the pipeline checks every 0.02 rad).
+    // (python/bench/obstacle_guidance.py): without the obstacle guidance no sample of the first start's batch is
+    // valid (the planner then plans from another IK solution of C11, at a higher RM); with it (the default in a
+    // scene with obstacles) dm-rm plans from the first batch, collision-free (the pipeline checks every 0.02 rad).
     let dir = temp_dir("post");
     let mut scene: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(repo("robots/ur5_paper_scene.json")).unwrap()).unwrap();
@@ -208,14 +209,49 @@ fn obstacle_guidance_keeps_samples_clear_of_an_unseen_post() {
         args.extend(extra);
         args
     };
-    assert_error(&task("dm-rm", &["--collision-guidance", "0"]), "none of the 64 diffusion samples is valid");
+    let read = || -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap() };
+    ok(&task("dm-rm", &["--collision-guidance", "0"]));
+    let unguided = read();
+    assert!(unguided["diffusion"]["batch_attempts"].as_u64().unwrap() > 1, "{}", unguided["diffusion"]);
+    assert!(unguided["diffusion"].get("collision_guidance").is_none());
     ok(&task("dm-rm", &[]));
-    let plan: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let plan = read();
     assert!(plan["diffusion"]["valid_samples"].as_u64().unwrap() > 0);
+    assert_eq!(plan["diffusion"]["batch_attempts"], 1);
     assert_eq!(plan["diffusion"]["collision_guidance"], 4.0);
+    assert!(plan["cumulative_rm"].as_f64().unwrap() < unguided["cumulative_rm"].as_f64().unwrap());
     assert!(plan["goal_error_m"].as_f64().unwrap() <= 0.005);
     assert_error(&task("dm-rm", &["--collision-guidance=-1"]), "--collision-guidance must be a number >= 0");
     assert_error(&task("rrtstar", &["--collision-guidance", "4"]), "--collision-guidance");
+}
+
+#[test]
+fn without_a_valid_sample_the_planner_tries_other_starts_and_stronger_obstacle_guidance() {
+    // C5 → C3 with the unseen post at 40% of the straight tip path (python/bench/obstacle_guidance.py): no sample of
+    // the first start's batch is valid (most jump away from the start, whose wrist sits at the edge of the data);
+    // the other IK solutions of C5 at the same weight give none either; the second pass, at 4 × the weight, does.
+    let dir = temp_dir("escalation");
+    let mut scene: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(repo("robots/ur5_paper_scene.json")).unwrap()).unwrap();
+    scene["objects"].as_array_mut().unwrap().push(serde_json::json!({
+        "name": "post", "shape": "cylinder", "radius": 0.04, "length": 0.3, "position": [0.37, 0.07, 0.33]
+    }));
+    let scene_file = dir.join("post.json");
+    std::fs::write(&scene_file, scene.to_string()).unwrap();
+    let (ur5, scene) = (repo("robots/ur5.urdf"), scene_file.display().to_string());
+    let out = dir.join("plan.json").display().to_string();
+    let mut args = vec!["plan", "--robot", &ur5, "--scene", &scene, "--from", "C5", "--to", "C3"];
+    args.extend(["--direction", "1,0,0", "--planner", "dm-rm", "--out", &out]);
+    ok(&args);
+    let plan: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let report = &plan["diffusion"];
+    assert!(report["batch_attempts"].as_u64().unwrap() > 3, "{report}");
+    assert_eq!(report["collision_guidance"], 16.0);
+    assert!(plan["goal_error_m"].as_f64().unwrap() <= 0.005);
+    // A weight the user sets is kept: the starts are tried, not a stronger guidance, and the error says so.
+    let mut fixed = args.clone();
+    fixed.extend(["--collision-guidance", "4"]);
+    assert_error(&fixed, "nor in 2 more batches (from 3 IK solutions of the start)");
 }
 
 #[test]

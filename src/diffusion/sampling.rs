@@ -68,6 +68,8 @@ pub struct CollisionGuidance {
 impl CollisionGuidance {
     pub const DEFAULT_WEIGHT: f64 = 4.0;
     pub const DEFAULT_MARGIN: f64 = 0.06;
+    /// The factor on the weight of a planner's second pass where the first left no valid sample.
+    pub const ESCALATION: f64 = 4.0;
 }
 
 #[derive(Clone, Debug)]

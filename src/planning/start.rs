@@ -132,12 +132,23 @@ pub fn choose_start<'a>(
     goal: &Vector3<f64>,
     preferred: &dyn Fn(&[f64]) -> bool,
 ) -> Result<&'a [f64]> {
+    Ok(rank_starts(ctx, candidates, goal, preferred)?[0])
+}
+
+/// Every valid candidate, best first by [`choose_start`]'s order (ties keep the candidates' order); an error
+/// where none is valid.
+pub fn rank_starts<'a>(
+    ctx: &Context,
+    candidates: &'a [Vec<f64>],
+    goal: &Vector3<f64>,
+    preferred: &dyn Fn(&[f64]) -> bool,
+) -> Result<Vec<&'a [f64]>> {
     let model = &*ctx.model;
     let clik_settings = ClikSettings::new(model);
     let mut buffers = ClikWorkspace::new(model);
     let mut reached = vec![0.0; model.dof()];
     let mut motion = Vec::new();
-    let mut best: Option<(f64, &Vec<f64>)> = None;
+    let mut ranked: Vec<(f64, &Vec<f64>)> = Vec::new();
     let mut problem = String::new();
     for q in candidates {
         if let Some(why) = refusal(ctx, q)? {
@@ -154,16 +165,15 @@ pub fn choose_start<'a>(
                 None => 1e6,
             };
         }
-        if best.is_none_or(|(s, _)| score < s) {
-            best = Some((score, q));
-        }
+        ranked.push((score, q));
     }
-    match best {
-        Some((_, q)) => Ok(q),
-        None if candidates.len() == 1 => Err(Error::Invalid(format!("start configuration {problem}"))),
-        None => Err(Error::Invalid(format!(
-            "none of the {} IK solutions for the start position is valid (the last {problem})",
-            candidates.len()
+    // Stable: the first of equal scores stays first.
+    ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
+    match (ranked.is_empty(), candidates.len()) {
+        (false, _) => Ok(ranked.into_iter().map(|(_, q)| q.as_slice()).collect()),
+        (true, 1) => Err(Error::Invalid(format!("start configuration {problem}"))),
+        (true, count) => Err(Error::Invalid(format!(
+            "none of the {count} IK solutions for the start position is valid (the last {problem})"
         ))),
     }
 }
@@ -211,6 +221,13 @@ mod tests {
         if ctx.is_valid(&last) {
             assert_eq!(choose_start(&ctx, &found, &goal, &|q| q == last.as_slice()).unwrap(), last.as_slice());
         }
+        // The ranking: every valid candidate once, the chosen first, preferred ones before the others.
+        let ranked = rank_starts(&ctx, &found, &goal, &|_| true).unwrap();
+        assert_eq!(ranked[0], chosen);
+        assert_eq!(ranked.len(), found.iter().filter(|q| ctx.is_valid(q)).count());
+        let preferred = |q: &[f64]| q != chosen;
+        let reordered = rank_starts(&ctx, &found, &goal, &preferred).unwrap();
+        assert_eq!(*reordered.last().unwrap(), chosen, "the one candidate not preferred comes last");
         let unreachable = candidates(&ctx, &Start::TipPosition(Vector3::new(3.0, 0.0, 0.2)));
         assert!(unreachable.unwrap_err().to_string().contains("unreachable: out of the arm's reach"));
         // Inside the table: reachable, but every solution collides.

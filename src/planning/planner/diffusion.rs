@@ -33,7 +33,7 @@ use crate::objective::RmSense;
 use crate::planning::context::Context;
 use crate::planning::options::DiffusionConfig;
 use crate::planning::planner::{clik_line, PlannerReport, Route, Solution};
-use crate::planning::start::choose_start;
+use crate::planning::start::rank_starts;
 use crate::planning::task::Task;
 use crate::reflected_mass::{reflected_mass, RmOptions};
 use crate::robot::RobotModel;
@@ -61,6 +61,9 @@ pub fn spline_nodes(path: &[Vec<f64>], count: usize) -> Vec<Vec<f64>> {
 
 /// Largest goal error (m) the correction may remove: a sample ending farther away did not plan the motion.
 pub const MAX_CORRECTION: f64 = 0.05;
+/// Start configurations (IK solutions of a start position, best first) a batch is sampled from before the
+/// planner gives up: each costs one batch.
+pub const MAX_START_TRIES: usize = 3;
 
 /// The shipped model beside a URDF: `NAME_diffusion.dm` beside `NAME.urdf` (or `NAME_collision.urdf`).
 pub fn default_model_path(urdf: &Path) -> Option<PathBuf> {
@@ -141,6 +144,9 @@ pub struct DiffusionReport {
     /// The obstacle guidance's weight λ₃ (absent where it was off: no obstacles, or `--collision-guidance 0`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub collision_guidance: Option<f64>,
+    /// The batches sampled until one had a valid sample: 1, or more where the first gave none and the planner
+    /// tried the start position's other IK solutions the model knows, then each with stronger obstacle guidance.
+    pub batch_attempts: usize,
     #[serde(skip)]
     pub samples: Vec<EvaluatedSample>,
 }
@@ -341,6 +347,7 @@ pub fn plan_with_diffusion(
         sample_cumulative_rm: best.cumulative_rm,
         batch_time_s: batch.seconds,
         collision_guidance: settings.guidance.collision.as_ref().map(|c| c.weight),
+        batch_attempts: 1,
         samples,
     };
     Ok(DiffusionOutcome { spline_nodes: spline_nodes(&best.positions, SPLINE_NODES), path: best.positions, report })
@@ -374,7 +381,14 @@ pub fn batch(
         )));
     }
     let norm = &dm.info.normalization;
-    let start = choose_start(ctx, &task.start_candidates, &task.goal, &|q| norm.start_is_inside(q))?.to_vec();
+    let known = |q: &[f64]| norm.start_is_inside(q);
+    let ranked = rank_starts(ctx, &task.start_candidates, &task.goal, &known)?;
+    // Where a start leaves no valid sample, the next IK solution of the start position the model knows: a
+    // start at the edge of the data's range can make every sample jump away from it (BENCHMARKS.md, issue 21).
+    let mut starts: Vec<&[f64]> = ranked.iter().copied().filter(|q| known(q)).take(MAX_START_TRIES).collect();
+    if starts.is_empty() {
+        starts.push(ranked[0]);
+    }
     let rm = config.rm_guided.then_some((task.direction, task.sense));
     let mut settings = DiffusionSettings::new(rm, task.goal_tolerance, config.seed);
     settings.batch = config.batch;
@@ -398,19 +412,65 @@ pub fn batch(
         settings.orientation_tolerance = tolerance;
     }
     settings.goal_joints = task.goal_joints.clone();
-    let outcome = plan_with_diffusion(
-        &ctx.model,
-        &dm,
-        &model_path,
-        &start,
-        &task.goal,
-        &task.direction,
-        task.sense,
-        &ctx.world,
-        &settings,
-        &device,
-    )?;
-    Ok((start, outcome))
+    // Where no start gives a valid sample at the default obstacle weight, every start again at a stronger one
+    // (not where the user set the weight): on the unseen-post tasks 25 of 30 had a valid sample at λ₃ = 4, 27 of 30
+    // with this second pass, and a stronger weight for all moved samples off the goal elsewhere (BENCHMARKS.md).
+    let mut weights = vec![settings.guidance.collision.as_ref().map(|c| c.weight)];
+    if config.collision_guidance.is_none() {
+        if let Some(weight) = weights[0] {
+            weights.push(Some(weight * CollisionGuidance::ESCALATION));
+        }
+    }
+    let escalated = weights.len() > 1;
+    let mut first_failure = None;
+    let mut attempts = 0;
+    for weight in weights {
+        if let (Some(weight), Some(collision)) = (weight, settings.guidance.collision.as_mut()) {
+            collision.weight = weight;
+        }
+        for start in &starts {
+            attempts += 1;
+            let attempt = plan_with_diffusion(
+                &ctx.model,
+                &dm,
+                &model_path,
+                start,
+                &task.goal,
+                &task.direction,
+                task.sense,
+                &ctx.world,
+                &settings,
+                &device,
+            );
+            match attempt {
+                Ok(mut outcome) => {
+                    outcome.report.batch_attempts = attempts;
+                    return Ok((start.to_vec(), outcome));
+                }
+                Err(Error::NoValidSample(why)) => {
+                    first_failure.get_or_insert(why);
+                }
+                Err(other) => return Err(other),
+            }
+        }
+    }
+    let why = first_failure.expect("at least one batch was sampled");
+    Err(Error::NoValidSample(match attempts {
+        1 => why,
+        n => format!(
+            "{why}; nor in {} more batches ({})",
+            n - 1,
+            match (starts.len() > 1, escalated) {
+                (true, true) => format!(
+                    "from {} IK solutions of the start, each also with the obstacle guidance × {}",
+                    starts.len(),
+                    CollisionGuidance::ESCALATION
+                ),
+                (true, false) => format!("from {} IK solutions of the start", starts.len()),
+                _ => format!("with the obstacle guidance × {}", CollisionGuidance::ESCALATION),
+            }
+        ),
+    }))
 }
 
 /// dm and dm-rm: one guided batch; the route is the chosen sample, smoothed through a few of its waypoints, or
