@@ -12,7 +12,9 @@
 //! `k (T + τ)`: a short window leaves high jerk (a large `k`), a long one adds its own length.
 //!
 //! Joint jerk along the path: `q⃛ = θ' s⃛ + 3 θ'' ṡ s̈ + θ''' ṡ³`, with `θ'''` the spline's piecewise-constant third
-//! derivative. A polyline's corners have no finite curvature, so only the smoothed curve can be jerk-limited.
+//! derivative. A polyline (where the spline failed a check) stops at its corners, where its direction turns: each
+//! stretch between two stops is averaged and slowed down on its own (an average across a corner would pass it
+//! moving), so the plan still stops there, at rest, with finite jerk.
 
 use std::sync::Arc;
 
@@ -37,17 +39,36 @@ const MAX_BUMPS: usize = 8;
 const BUMP_MARGIN: f64 = 1e-6;
 
 /// The averaged and slowed-down law over a time-optimal law: path position and its first three time derivatives
-/// at any instant.
+/// at any instant. One section per stretch of the base law between two stops (one for a spline).
 #[derive(Clone, Debug)]
 pub struct JerkSmoothing {
-    /// τ (s).
-    pub window: f64,
-    /// k ≥ 1.
-    pub scale: f64,
+    sections: Vec<Section>,
     /// `s` at each grid point, and `∫₀^{t_g} s dt`.
     start_s: Arc<Vec<f64>>,
     integral: Arc<Vec<f64>>,
-    length: f64,
+}
+
+/// A rest-to-rest stretch of the base law, averaged over `window` and slowed down by `scale`.
+#[derive(Clone, Copy, Debug)]
+struct Section {
+    /// The base law's times and path positions at both ends, and `∫₀^{t0} s dt`.
+    t0: f64,
+    t1: f64,
+    s0: f64,
+    s1: f64,
+    area0: f64,
+    area1: f64,
+    /// τ (s) and k ≥ 1.
+    window: f64,
+    scale: f64,
+    /// Where it begins on the output's clock.
+    begins: f64,
+}
+
+impl Section {
+    fn duration(&self) -> f64 {
+        self.scale * (self.t1 - self.t0 + self.window)
+    }
 }
 
 /// Where the smoothed law is at one instant.
@@ -62,7 +83,8 @@ pub struct PathState {
 }
 
 impl JerkSmoothing {
-    /// The tables of `law` on `grid`, averaged over `window` and slowed down by `scale`.
+    /// The tables of `law` on `grid`, cut into sections at every interior stop, each averaged over `window` and
+    /// slowed down by `scale`.
     pub fn new(grid: &Grid, law: &TimeLaw, window: f64, scale: f64) -> JerkSmoothing {
         let pieces = grid.pieces();
         let mut start_s = Vec::with_capacity(pieces + 1);
@@ -78,50 +100,82 @@ impl JerkSmoothing {
         }
         start_s.push(s);
         integral.push(area);
-        JerkSmoothing { window, scale, start_s: Arc::new(start_s), integral: Arc::new(integral), length: s }
-    }
-
-    /// The same tables with another window and slow-down.
-    fn with(&self, window: f64, scale: f64) -> JerkSmoothing {
-        JerkSmoothing { window, scale, ..self.clone() }
-    }
-
-    pub fn duration(&self, law: &TimeLaw) -> f64 {
-        self.scale * (law.duration + self.window)
-    }
-
-    /// The base law at time `u` (its own clock, extended at rest before 0 and after its end): (s, ṡ, s̈, ∫s).
-    fn base(&self, law: &TimeLaw, u: f64) -> (f64, f64, f64, f64) {
-        let end = law.duration;
-        if u <= 0.0 {
-            return (0.0, 0.0, 0.0, 0.0);
+        // Sections end where the base law stops (ṡ = 0 at an interior grid point: a polyline's corners).
+        let mut stops = vec![0];
+        stops.extend((1..pieces).filter(|&g| law.speed_at(g) == 0.0));
+        stops.push(pieces);
+        let mut sections = Vec::with_capacity(stops.len() - 1);
+        for pair in stops.windows(2) {
+            let (a, b) = (pair[0], pair[1]);
+            sections.push(Section {
+                t0: law.time(a),
+                t1: law.time(b),
+                s0: start_s[a],
+                s1: start_s[b],
+                area0: integral[a],
+                area1: integral[b],
+                window,
+                scale,
+                begins: 0.0,
+            });
         }
-        if u >= end {
-            let last = self.integral.len() - 1;
-            return (self.length, 0.0, 0.0, self.integral[last] + self.length * (u - end));
+        let mut smoothing = JerkSmoothing { sections, start_s: Arc::new(start_s), integral: Arc::new(integral) };
+        smoothing.lay_out();
+        smoothing
+    }
+
+    /// The sections' starts on the output's clock, one after the other.
+    fn lay_out(&mut self) {
+        let mut begins = 0.0;
+        for section in &mut self.sections {
+            section.begins = begins;
+            begins += section.duration();
+        }
+    }
+
+    pub fn duration(&self, _law: &TimeLaw) -> f64 {
+        self.sections.last().map_or(0.0, |s| s.begins + s.duration())
+    }
+
+    /// Section `k` alone, with another window and slow-down, starting at 0: for the window search.
+    fn section_alone(&self, k: usize, window: f64, scale: f64) -> JerkSmoothing {
+        let section = Section { window, scale, begins: 0.0, ..self.sections[k] };
+        JerkSmoothing { sections: vec![section], ..self.clone() }
+    }
+
+    /// The base law within `section` at time `u` of its own clock, at rest before and after the section:
+    /// (s, ṡ, s̈, ∫ s dt from the section's start).
+    fn base(&self, law: &TimeLaw, section: &Section, u: f64) -> (f64, f64, f64, f64) {
+        if u <= section.t0 {
+            return (section.s0, 0.0, 0.0, section.s0 * (u - section.t0));
+        }
+        if u >= section.t1 {
+            return (section.s1, 0.0, 0.0, section.area1 - section.area0 + section.s1 * (u - section.t1));
         }
         let (g, tau) = law.locate(u);
         let (a, v) = law.state(g, tau);
         let v0 = law.speed_at(g);
         let s = self.start_s[g] + law.distance(g, tau);
         let area = self.integral[g] + self.start_s[g] * tau + v0 * tau * tau / 2.0 + a * tau * tau * tau / 6.0;
-        (s, v, a, area)
+        (s, v, a, area - section.area0)
     }
 
     /// The smoothed law at time `t` of the output's clock.
     pub fn at(&self, law: &TimeLaw, t: f64) -> PathState {
-        let (k, w) = (self.scale, self.window);
-        let u = t / k;
-        let (s1, v1, a1, i1) = self.base(law, u);
-        let (s0, v0, a0, i0) = self.base(law, u - w);
-        let s = ((i1 - i0) / w).clamp(0.0, self.length);
+        let k = self.sections.partition_point(|s| s.begins <= t).clamp(1, self.sections.len()) - 1;
+        let section = &self.sections[k];
+        let (scale, w) = (section.scale, section.window);
+        let u = section.t0 + (t - section.begins).max(0.0) / scale;
+        let (s1, v1, a1, i1) = self.base(law, section, u);
+        let (s0, v0, a0, i0) = self.base(law, section, u - w);
+        let s = ((i1 - i0) / w).clamp(section.s0, section.s1);
         let g = self.start_s.partition_point(|&x| x <= s).clamp(1, self.start_s.len() - 1) - 1;
         PathState {
             piece: g,
             into_piece: s - self.start_s[g],
-            s_dot: (s1 - s0) / w / k,
-            s_ddot: (v1 - v0) / w / (k * k),
-            s_dddot: (a1 - a0) / w / (k * k * k),
+            s_dot: (s1 - s0) / w / scale,
+            s_ddot: (v1 - v0) / w / (scale * scale),
+            s_dddot: (a1 - a0) / w / (scale * scale * scale),
         }
     }
 }
@@ -170,40 +224,34 @@ fn slow_down(r: [f64; 3]) -> f64 {
     1.0_f64.max(r[0]).max(r[1].sqrt()).max(r[2].cbrt())
 }
 
-/// The jerk-limited law over the time-optimal `law` of `curve` (on `grid`) within `limits` and `max_jerk` (one per
-/// joint): the window and slow-down of the shortest duration found, checked every [`CHECK_STEP`] and at
-/// `waypoints` instants uniform in time (the report's ratios; jerk in `max_jerk_ratio`).
-pub fn jerk_limited(
+/// The window of section `k` (alone) with the shortest duration, and the slow-down it needs: a log-spaced scan from
+/// [`MIN_WINDOW`] to the section's length, then a golden-section search between the best's neighbours.
+fn search_window(
     curve: &Curve,
     grid: &Grid,
     law: &TimeLaw,
+    smoothing: &JerkSmoothing,
+    k: usize,
     limits: &TimingLimits,
     max_jerk: &[f64],
-    waypoints: usize,
-) -> Result<(JerkSmoothing, TimingReport)> {
-    if max_jerk.len() != limits.max_velocity.len() || max_jerk.iter().any(|j| !(j.is_finite() && *j > 0.0)) {
-        return Err(Error::Invalid("the jerk limits must be positive and finite, one per joint".into()));
-    }
-    let started = std::time::Instant::now();
-    let tables = JerkSmoothing::new(grid, law, MIN_WINDOW, 1.0);
-    let longest = law.duration.max(2.0 * MIN_WINDOW);
+) -> (f64, f64) {
+    let section = smoothing.sections[k];
+    let length = section.t1 - section.t0;
     // The duration with window τ, at the slow-down that its densely sampled ratios need.
     let duration_with = |window: f64| -> (f64, f64) {
-        let smoothing = tables.with(window, 1.0);
-        let span = law.duration + window;
+        let alone = smoothing.section_alone(k, window, 1.0);
+        let span = length + window;
         let step = (window / SAMPLES_PER_WINDOW).min(CHECK_STEP / 2.0);
         let count = (span / step).ceil() as usize;
         let times = (0..=count).map(|i| (i as f64 * step).min(span));
-        let (r, _) = ratios(curve, grid, law, &smoothing, limits, max_jerk, times);
-        let k = slow_down(r);
-        (k * span, k)
+        let (r, _) = ratios(curve, grid, law, &alone, limits, max_jerk, times);
+        let scale = slow_down(r);
+        (scale * span, scale)
     };
-    let (ln_lo, ln_hi) = (MIN_WINDOW.ln(), longest.ln());
+    let (ln_lo, ln_hi) = (MIN_WINDOW.ln(), length.max(2.0 * MIN_WINDOW).ln());
     let window_at = |i: usize| (ln_lo + (ln_hi - ln_lo) * i as f64 / (SCAN - 1) as f64).exp();
-    let scan: Vec<(f64, f64)> =
-        (0..SCAN).map(|i| duration_with(window_at(i)).0).enumerate().map(|(i, d)| (window_at(i), d)).collect();
-    let best = (0..SCAN).min_by(|&a, &b| scan[a].1.total_cmp(&scan[b].1)).expect("a scan");
-    // Golden-section search in log τ between the best's neighbours.
+    let scan: Vec<f64> = (0..SCAN).map(|i| duration_with(window_at(i)).0).collect();
+    let best = (0..SCAN).min_by(|&a, &b| scan[a].total_cmp(&scan[b])).expect("a scan");
     let (mut a, mut b) = (window_at(best.saturating_sub(1)).ln(), window_at((best + 1).min(SCAN - 1)).ln());
     let ratio = (5f64.sqrt() - 1.0) / 2.0;
     let (mut c, mut d) = (b - ratio * (b - a), a + ratio * (b - a));
@@ -219,15 +267,37 @@ pub fn jerk_limited(
             fd = duration_with(d.exp()).0;
         }
     }
-    let candidates = [(scan[best].0, scan[best].1), (c.exp(), fc), (d.exp(), fd)];
+    let candidates = [(window_at(best), scan[best]), (c.exp(), fc), (d.exp(), fd)];
     let (window, _) = candidates.into_iter().min_by(|x, y| x.1.total_cmp(&y.1)).expect("candidates");
-    let (_, mut scale) = duration_with(window);
-    if !scale.is_finite() {
-        return Err(Error::Invalid("the jerk-limited timing found no finite slow-down".into()));
+    (window, duration_with(window).1)
+}
+
+/// The jerk-limited law over the time-optimal `law` of `curve` (on `grid`) within `limits` and `max_jerk` (one per
+/// joint): the window and slow-down of the shortest duration found, checked every [`CHECK_STEP`] and at
+/// `waypoints` instants uniform in time (the report's ratios; jerk in `max_jerk_ratio`).
+pub fn jerk_limited(
+    curve: &Curve,
+    grid: &Grid,
+    law: &TimeLaw,
+    limits: &TimingLimits,
+    max_jerk: &[f64],
+    waypoints: usize,
+) -> Result<(JerkSmoothing, TimingReport)> {
+    if max_jerk.len() != limits.max_velocity.len() || max_jerk.iter().any(|j| !(j.is_finite() && *j > 0.0)) {
+        return Err(Error::Invalid("the jerk limits must be positive and finite, one per joint".into()));
     }
+    let started = std::time::Instant::now();
+    let mut smoothing = JerkSmoothing::new(grid, law, MIN_WINDOW, 1.0);
+    for k in 0..smoothing.sections.len() {
+        let (window, scale) = search_window(curve, grid, law, &smoothing, k, limits, max_jerk);
+        if !scale.is_finite() {
+            return Err(Error::Invalid("the jerk-limited timing found no finite slow-down".into()));
+        }
+        (smoothing.sections[k].window, smoothing.sections[k].scale) = (window, scale);
+    }
+    smoothing.lay_out();
     // The final check at the output's instants: every millisecond and the waypoints.
     for _ in 0..=MAX_BUMPS {
-        let smoothing = tables.with(window, scale);
         let duration = smoothing.duration(law);
         let steps = (duration / CHECK_STEP).ceil() as usize;
         let dense = (0..=steps).map(|i| (i as f64 * CHECK_STEP).min(duration));
@@ -244,7 +314,7 @@ pub fn jerk_limited(
                 max_velocity_ratio: r[0],
                 max_acceleration_ratio: r[1],
                 max_jerk_ratio: Some(r[2]),
-                jerk_window_s: Some(window),
+                jerk_window_s: Some(smoothing.sections.iter().map(|s| s.window).fold(0.0, f64::max)),
                 checked_samples: steps + 1 + waypoints,
                 time_optimal_duration_s: law.duration,
                 time_s: started.elapsed().as_secs_f64(),
@@ -252,7 +322,8 @@ pub fn jerk_limited(
             return Ok((smoothing, report));
         }
         // The checked instants move with the scale, so the ratios do not fall exactly as k, k², k³: a margin.
-        scale *= bump * (1.0 + BUMP_MARGIN);
+        smoothing.sections.iter_mut().for_each(|s| s.scale *= bump * (1.0 + BUMP_MARGIN));
+        smoothing.lay_out();
     }
     Err(Error::Invalid("the jerk-limited timing did not settle within the limits".into()))
 }
@@ -339,6 +410,49 @@ mod tests {
                 }
             }
             last = report.duration_s;
+        }
+    }
+
+    #[test]
+    fn a_polyline_is_jerk_limited_leg_by_leg_and_stops_at_its_corner() {
+        // The L path of `time_optimal`'s polyline test: two rest-to-rest legs of 1 rad, 1 rad/s and 1 rad/s².
+        let path = vec![vec![0.0, 0.0], vec![1.0, 0.0], vec![1.0, 1.0]];
+        let inf = [f64::INFINITY; 2];
+        let neg = [f64::NEG_INFINITY; 2];
+        let (curve, shape) = smooth(&path, &neg, &inf, 0.01, &mut |q: &[f64]| q[0] <= 1.05).unwrap();
+        assert_eq!(shape, Shape::Linear);
+        let limits = TimingLimits { max_velocity: vec![1.0; 2], max_acceleration: vec![1.0; 2] };
+        let (grid, law) = time_law(&curve, shape, &limits).unwrap();
+        let max_jerk = [5.0; 2];
+        let (smoothing, report) = jerk_limited(&curve, &grid, &law, &limits, &max_jerk, 48).unwrap();
+        assert_eq!(smoothing.sections.len(), 2, "one section per leg");
+        assert!(report.max_jerk_ratio.unwrap() <= 1.0 + 1e-9 && report.max_acceleration_ratio <= 1.0 + 1e-9);
+        assert!(report.duration_s > law.duration);
+        // At rest where the first leg ends, exactly at the corner.
+        let end_of_first = smoothing.sections[1].begins;
+        let p = smoothing.at(&law, end_of_first);
+        let (segment, t0, t1) = grid.span(p.piece);
+        let mut q = [0.0; 2];
+        curve.eval_in_segment(segment, (t0 + p.into_piece).min(t1), &mut q);
+        assert!((q[0] - 1.0).abs() < 1e-9 && q[1].abs() < 1e-9, "{q:?}");
+        assert!(p.s_dot.abs() < 1e-12 && p.s_ddot.abs() < 1e-9, "{p:?}");
+        // Finite differences of the positions keep the limits across the corner.
+        let step = 1e-4;
+        let count = (report.duration_s / step) as usize;
+        let positions: Vec<[f64; 2]> = (0..=count)
+            .map(|i| {
+                let p = smoothing.at(&law, i as f64 * step);
+                let (segment, t0, t1) = grid.span(p.piece);
+                let mut q = [0.0; 2];
+                curve.eval_in_segment(segment, (t0 + p.into_piece).min(t1), &mut q);
+                q
+            })
+            .collect();
+        for i in 2..count - 1 {
+            for j in 0..2 {
+                let a = (positions[i + 1][j] - 2.0 * positions[i][j] + positions[i - 1][j]) / (step * step);
+                assert!(a.abs() <= 1.01, "acceleration {a} at {i}");
+            }
         }
     }
 

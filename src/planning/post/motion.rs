@@ -86,17 +86,10 @@ impl Motion {
     }
 
     /// This motion's path under the jerk-limited timing within its limits and `max_jerk` (one per joint),
-    /// resampled at `waypoints` instants uniform in time; refused for a polyline with corners (no finite jerk).
+    /// resampled at `waypoints` instants uniform in time (a polyline still stops at its corners).
     pub fn jerk_limited(&self, max_jerk: &[f64], waypoints: usize) -> Result<(TimedTrajectory, TimingReport, Motion)> {
         if self.smoothing.is_some() {
             return Err(Error::Invalid("the motion is already jerk-limited".into()));
-        }
-        if (1..self.curve.segments()).any(|i| self.curve.is_corner(i)) {
-            return Err(Error::Invalid(
-                "--max-jerk needs the smoothed path, but the spline through the planner's path failed a check and \
-                 its polyline's corners have no finite jerk"
-                    .into(),
-            ));
         }
         let (smoothing, report) = jerk_limited(&self.curve, &self.grid, &self.law, &self.limits, max_jerk, waypoints)?;
         let motion = Motion { smoothing: Some(smoothing), ..self.clone() };
