@@ -187,6 +187,19 @@ fn bad_models_and_flags_that_cannot_act_are_refused() {
     assert_error(&paper_dm("rrtstar", &out, &["--samples-out", "x.json"]), "--samples-out");
 }
 
+/// The paper scene plus the unseen post of `python/bench/obstacle_guidance.py` (a cylinder, r = 4 cm, 30 cm tall)
+/// centred at `position`, written into `dir`; its path.
+fn scene_with_post(dir: &std::path::Path, position: [f64; 3]) -> String {
+    let mut scene: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(repo("robots/ur5_paper_scene.json")).unwrap()).unwrap();
+    scene["objects"].as_array_mut().unwrap().push(serde_json::json!({
+        "name": "post", "shape": "cylinder", "radius": 0.04, "length": 0.3, "position": position
+    }));
+    let scene_file = dir.join("post.json");
+    std::fs::write(&scene_file, scene.to_string()).unwrap();
+    scene_file.display().to_string()
+}
+
 #[test]
 fn obstacle_guidance_keeps_samples_clear_of_an_unseen_post() {
     // The paper scene plus a post the model never saw, on the straight tip path C11 → C12 at 60% of the way
@@ -194,14 +207,7 @@ fn obstacle_guidance_keeps_samples_clear_of_an_unseen_post() {
     // valid (the planner then plans from another IK solution of C11, at a higher RM); with it (the default in a
     // scene with obstacles) dm-rm plans from the first batch, collision-free (the pipeline checks every 0.02 rad).
     let dir = temp_dir("post");
-    let mut scene: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(repo("robots/ur5_paper_scene.json")).unwrap()).unwrap();
-    scene["objects"].as_array_mut().unwrap().push(serde_json::json!({
-        "name": "post", "shape": "cylinder", "radius": 0.04, "length": 0.3, "position": [0.40, 0.13, 0.30]
-    }));
-    let scene_file = dir.join("post.json");
-    std::fs::write(&scene_file, scene.to_string()).unwrap();
-    let (ur5, scene) = (repo("robots/ur5.urdf"), scene_file.display().to_string());
+    let (ur5, scene) = (repo("robots/ur5.urdf"), scene_with_post(&dir, [0.40, 0.13, 0.30]));
     let out = dir.join("plan.json").display().to_string();
     let task = |planner: &'static str, extra: &[&'static str]| -> Vec<&str> {
         let mut args = vec!["plan", "--robot", &ur5, "--scene", &scene, "--from", "C11", "--to", "C12"];
@@ -231,14 +237,7 @@ fn without_a_valid_sample_the_planner_tries_other_starts_and_stronger_obstacle_g
     // the first start's batch is valid (most jump away from the start, whose wrist sits at the edge of the data);
     // the other IK solutions of C5 at the same weight give none either; the second pass, at 4 × the weight, does.
     let dir = temp_dir("escalation");
-    let mut scene: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(repo("robots/ur5_paper_scene.json")).unwrap()).unwrap();
-    scene["objects"].as_array_mut().unwrap().push(serde_json::json!({
-        "name": "post", "shape": "cylinder", "radius": 0.04, "length": 0.3, "position": [0.37, 0.07, 0.33]
-    }));
-    let scene_file = dir.join("post.json");
-    std::fs::write(&scene_file, scene.to_string()).unwrap();
-    let (ur5, scene) = (repo("robots/ur5.urdf"), scene_file.display().to_string());
+    let (ur5, scene) = (repo("robots/ur5.urdf"), scene_with_post(&dir, [0.37, 0.07, 0.33]));
     let out = dir.join("plan.json").display().to_string();
     let mut args = vec!["plan", "--robot", &ur5, "--scene", &scene, "--from", "C5", "--to", "C3"];
     args.extend(["--direction", "1,0,0", "--planner", "dm-rm", "--out", &out]);
