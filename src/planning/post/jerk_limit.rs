@@ -11,6 +11,10 @@
 //! window is searched (a log-spaced scan, then a golden-section search around the best) for the shortest
 //! `k (T + τ)`: a short window leaves high jerk (a large `k`), a long one adds its own length.
 //!
+//! Where the path itself bends sharply, `θ''' ṡ³` alone can exceed the limit at the time-optimal speed, and a
+//! uniform slow-down would slow the whole motion for it. So the base law is also re-timed with speed caps from
+//! that term (`|θ'''_j| ṡ³ ≤ c J_j` at every grid point, for a few fractions c), and the shortest result is kept.
+//!
 //! Joint jerk along the path: `q⃛ = θ' s⃛ + 3 θ'' ṡ s̈ + θ''' ṡ³`, with `θ'''` the spline's piecewise-constant third
 //! derivative. A polyline (where the spline failed a check) stops at its corners, where its direction turns: each
 //! stretch between two stops is averaged and slowed down on its own (an average across a corner would pass it
@@ -19,8 +23,10 @@
 use std::sync::Arc;
 
 use crate::error::{Error, Result};
-use crate::planning::post::time_optimal::{uniform_times, Grid, TimeLaw, TimingReport, AT_LIMIT, CHECK_STEP};
-use crate::planning::post::timing::{Curve, TimingLimits};
+use crate::planning::post::time_optimal::{
+    fit, speed_caps, uniform_times, Grid, TimeLaw, TimingReport, AT_LIMIT, CHECK_STEP,
+};
+use crate::planning::post::timing::{Curve, Shape, TimingLimits};
 
 /// The shortest window searched (s): the check samples every [`CHECK_STEP`], and a ramp much shorter than that
 /// could fall between two samples.
@@ -37,6 +43,11 @@ const SAMPLES_PER_WINDOW: f64 = 8.0;
 const MAX_BUMPS: usize = 8;
 /// Relative extra slow-down of each such raise.
 const BUMP_MARGIN: f64 = 1e-6;
+/// The fractions c of the jerk limit that the path's own term `θ''' ṡ³` may take at the base law's speed (none:
+/// the time-optimal law itself).
+const CAP_FRACTIONS: [Option<f64>; 5] = [None, Some(0.9), Some(0.7), Some(0.5), Some(0.3)];
+/// A result this close to the time-optimal duration (relative) ends the search over the fractions.
+const GOOD_ENOUGH: f64 = 0.01;
 
 /// The averaged and slowed-down law over a time-optimal law: path position and its first three time derivatives
 /// at any instant. One section per stretch of the base law between two stops (one for a spline).
@@ -272,10 +283,84 @@ fn search_window(
     (window, duration_with(window).1)
 }
 
-/// The jerk-limited law over the time-optimal `law` of `curve` (on `grid`) within `limits` and `max_jerk` (one per
-/// joint): the window and slow-down of the shortest duration found, checked every [`CHECK_STEP`] and at
-/// `waypoints` instants uniform in time (the report's ratios; jerk in `max_jerk_ratio`).
+/// The jerk-limited timing of `curve` (`shape`, on `grid`) whose time-optimal law within `limits` is `law`:
+/// the base law (the time-optimal one, or one re-timed within jerk speed caps) and its smoothing of the shortest
+/// duration found, checked every [`CHECK_STEP`] and at `waypoints` instants uniform in time (the report's ratios;
+/// jerk in `max_jerk_ratio`; `time_optimal_duration_s` is `law`'s).
 pub fn jerk_limited(
+    curve: &Curve,
+    shape: Shape,
+    grid: &Grid,
+    law: &TimeLaw,
+    limits: &TimingLimits,
+    max_jerk: &[f64],
+    waypoints: usize,
+) -> Result<(TimeLaw, JerkSmoothing, TimingReport)> {
+    if max_jerk.len() != limits.max_velocity.len() || max_jerk.iter().any(|j| !(j.is_finite() && *j > 0.0)) {
+        return Err(Error::Invalid("the jerk limits must be positive and finite, one per joint".into()));
+    }
+    let started = std::time::Instant::now();
+    let mut best: Option<(TimeLaw, JerkSmoothing, TimingReport)> = None;
+    let mut first_error = None;
+    for fraction in CAP_FRACTIONS {
+        // Within 1% of time-optimal already: re-timing with caps cannot gain enough to be worth its cost.
+        if best.as_ref().is_some_and(|b| b.2.duration_s <= (1.0 + GOOD_ENOUGH) * law.duration) {
+            break;
+        }
+        let base = match fraction {
+            None => Ok(law.clone()),
+            Some(c) => capped_law(curve, shape, grid, limits, max_jerk, c),
+        };
+        match base.and_then(|base| smooth_law(curve, grid, &base, limits, max_jerk, waypoints).map(|r| (base, r))) {
+            Ok((base, (smoothing, report))) => {
+                if best.as_ref().is_none_or(|b| report.duration_s < b.2.duration_s) {
+                    best = Some((base, smoothing, report));
+                }
+            }
+            Err(e) => {
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    let (base, smoothing, mut report) = match best {
+        Some(best) => best,
+        None => return Err(first_error.expect("a candidate was tried")),
+    };
+    report.time_optimal_duration_s = law.duration;
+    report.time_s = started.elapsed().as_secs_f64();
+    Ok((base, smoothing, report))
+}
+
+/// The time-optimal law of `curve` within `limits` and, at every grid point, the speed at which the path's own
+/// jerk term `|θ'''_j| ṡ³` is `fraction × max_jerk_j` (θ''' of both neighbouring pieces).
+fn capped_law(
+    curve: &Curve,
+    shape: Shape,
+    grid: &Grid,
+    limits: &TimingLimits,
+    max_jerk: &[f64],
+    fraction: f64,
+) -> Result<TimeLaw> {
+    let mut cap = speed_caps(curve, shape, grid, limits);
+    let n = max_jerk.len();
+    let mut third = vec![0.0; n];
+    for g in 0..grid.pieces() {
+        let (segment, _, _) = grid.span(g);
+        curve.third_derivatives(segment, &mut third);
+        for j in 0..n {
+            if third[j] != 0.0 {
+                let bound = (fraction * max_jerk[j] / third[j].abs()).powf(2.0 / 3.0);
+                cap[g] = cap[g].min(bound);
+                cap[g + 1] = cap[g + 1].min(bound);
+            }
+        }
+    }
+    let (x, _) = fit(curve, grid, &mut cap, limits)?;
+    TimeLaw::new(grid, &x)
+}
+
+/// [`jerk_limited`] on one base law: the averaging window of each section searched, the slow-down, the check.
+fn smooth_law(
     curve: &Curve,
     grid: &Grid,
     law: &TimeLaw,
@@ -283,9 +368,6 @@ pub fn jerk_limited(
     max_jerk: &[f64],
     waypoints: usize,
 ) -> Result<(JerkSmoothing, TimingReport)> {
-    if max_jerk.len() != limits.max_velocity.len() || max_jerk.iter().any(|j| !(j.is_finite() && *j > 0.0)) {
-        return Err(Error::Invalid("the jerk limits must be positive and finite, one per joint".into()));
-    }
     let started = std::time::Instant::now();
     let mut smoothing = JerkSmoothing::new(grid, law, MIN_WINDOW, 1.0);
     for k in 0..smoothing.sections.len() {
@@ -380,7 +462,7 @@ mod tests {
         let mut last = law.duration;
         for jerk in [200.0, 20.0, 2.0] {
             let max_jerk = vec![jerk; 3];
-            let (smoothing, report) = jerk_limited(&curve, &grid, &law, &limits, &max_jerk, 48).unwrap();
+            let (base, smoothing, report) = jerk_limited(&curve, shape, &grid, &law, &limits, &max_jerk, 48).unwrap();
             assert_eq!(report.method, "jerk-limited");
             assert!(report.max_velocity_ratio <= 1.0 + 1e-9, "{report:?}");
             assert!(report.max_acceleration_ratio <= 1.0 + 1e-9, "{report:?}");
@@ -395,7 +477,7 @@ mod tests {
             let count = (report.duration_s / step) as usize;
             let mut q = vec![vec![0.0; n]; count + 1];
             for (i, qi) in q.iter_mut().enumerate() {
-                let p = smoothing.at(&law, i as f64 * step);
+                let p = smoothing.at(&base, i as f64 * step);
                 let (segment, t0, t1) = grid.span(p.piece);
                 curve.eval_in_segment(segment, (t0 + p.into_piece).min(t1), qi);
             }
@@ -424,13 +506,14 @@ mod tests {
         let limits = TimingLimits { max_velocity: vec![1.0; 2], max_acceleration: vec![1.0; 2] };
         let (grid, law) = time_law(&curve, shape, &limits).unwrap();
         let max_jerk = [5.0; 2];
-        let (smoothing, report) = jerk_limited(&curve, &grid, &law, &limits, &max_jerk, 48).unwrap();
+        let (base, smoothing, report) = jerk_limited(&curve, shape, &grid, &law, &limits, &max_jerk, 48).unwrap();
         assert_eq!(smoothing.sections.len(), 2, "one section per leg");
         assert!(report.max_jerk_ratio.unwrap() <= 1.0 + 1e-9 && report.max_acceleration_ratio <= 1.0 + 1e-9);
         assert!(report.duration_s > law.duration);
+        assert!(base.duration >= law.duration);
         // At rest where the first leg ends, exactly at the corner.
         let end_of_first = smoothing.sections[1].begins;
-        let p = smoothing.at(&law, end_of_first);
+        let p = smoothing.at(&base, end_of_first);
         let (segment, t0, t1) = grid.span(p.piece);
         let mut q = [0.0; 2];
         curve.eval_in_segment(segment, (t0 + p.into_piece).min(t1), &mut q);
@@ -441,7 +524,7 @@ mod tests {
         let count = (report.duration_s / step) as usize;
         let positions: Vec<[f64; 2]> = (0..=count)
             .map(|i| {
-                let p = smoothing.at(&law, i as f64 * step);
+                let p = smoothing.at(&base, i as f64 * step);
                 let (segment, t0, t1) = grid.span(p.piece);
                 let mut q = [0.0; 2];
                 curve.eval_in_segment(segment, (t0 + p.into_piece).min(t1), &mut q);
@@ -457,12 +540,35 @@ mod tests {
     }
 
     #[test]
+    fn speed_caps_from_the_paths_own_jerk_beat_a_uniform_slow_down_where_that_term_binds() {
+        // A long gentle path with one tight wiggle: only there does the path's own jerk term bind.
+        let mut nodes: Vec<Vec<f64>> = (0..12).map(|i| vec![0.3 * i as f64, 0.05 * i as f64, 0.0]).collect();
+        nodes[6][1] += 0.08;
+        nodes[6][2] -= 0.06;
+        let (inf, neg) = (vec![f64::INFINITY; 3], vec![f64::NEG_INFINITY; 3]);
+        let (curve, shape) = smooth(&nodes, &neg, &inf, 0.01, &mut |_| true).unwrap();
+        let limits = limits();
+        let (grid, law) = time_law(&curve, shape, &limits).unwrap();
+        let max_jerk = vec![20.0; 3];
+        let (_, uniform) = smooth_law(&curve, &grid, &law, &limits, &max_jerk, 48).unwrap();
+        let (base, _, chosen) = jerk_limited(&curve, shape, &grid, &law, &limits, &max_jerk, 48).unwrap();
+        assert!(
+            chosen.duration_s < 0.95 * uniform.duration_s,
+            "{} s against {} s",
+            chosen.duration_s,
+            uniform.duration_s
+        );
+        assert!(base.duration > law.duration, "the chosen base law is a capped one");
+        assert_eq!(chosen.time_optimal_duration_s, law.duration);
+    }
+
+    #[test]
     fn bad_jerk_limits_are_refused() {
         let (curve, shape) = curve();
         let limits = limits();
         let (grid, law) = time_law(&curve, shape, &limits).unwrap();
         for bad in [vec![1.0, 1.0], vec![1.0, 0.0, 1.0], vec![1.0, f64::NAN, 1.0]] {
-            let e = jerk_limited(&curve, &grid, &law, &limits, &bad, 48).unwrap_err().to_string();
+            let e = jerk_limited(&curve, shape, &grid, &law, &limits, &bad, 48).unwrap_err().to_string();
             assert!(e.contains("jerk limits"), "{e}");
         }
     }

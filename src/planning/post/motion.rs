@@ -10,7 +10,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::planning::post::jerk_limit::{jerk_limited, JerkSmoothing};
 use crate::planning::post::time_optimal::{resample, Grid, TimeLaw, TimingReport};
-use crate::planning::post::timing::{Curve, TimedTrajectory, TimingLimits};
+use crate::planning::post::timing::{Curve, Shape, TimedTrajectory, TimingLimits};
 
 /// Controller rates a plan can be sampled at (Hz): UR's `servoj` runs at 125 or 500 Hz, ros2_control at
 /// 100–1000 Hz.
@@ -91,8 +91,14 @@ impl Motion {
         if self.smoothing.is_some() {
             return Err(Error::Invalid("the motion is already jerk-limited".into()));
         }
-        let (smoothing, report) = jerk_limited(&self.curve, &self.grid, &self.law, &self.limits, max_jerk, waypoints)?;
-        let motion = Motion { smoothing: Some(smoothing), ..self.clone() };
+        // A polyline (where the spline failed a check) turns at corners; a spline has none.
+        let shape = match (1..self.curve.segments()).any(|i| self.curve.is_corner(i)) {
+            true => Shape::Linear,
+            false => Shape::CubicSpline,
+        };
+        let (base, smoothing, report) =
+            jerk_limited(&self.curve, shape, &self.grid, &self.law, &self.limits, max_jerk, waypoints)?;
+        let motion = Motion { law: Arc::new(base), smoothing: Some(smoothing), ..self.clone() };
         let trajectory = resample(&self.curve, motion.duration(), waypoints, &self.lower, &self.upper, &mut |t| {
             let (segment, offset, _, _) = motion.law_at(t);
             (segment, offset)

@@ -372,6 +372,7 @@ pub fn fit(curve: &Curve, grid: &Grid, cap: &mut [f64], limits: &TimingLimits) -
 }
 
 /// `s(t)` from the grid: constant `s̈` per piece.
+#[derive(Clone, Debug)]
 pub struct TimeLaw {
     /// Time at each grid point.
     times: Vec<f64>,
