@@ -102,6 +102,7 @@ def plan(
     goal_guidance: float | None = None,
     collision_guidance: float | None = None,
     refine: bool = False,
+    refine_slowdown: float | None = None,
     hybrid_seeds: int | None = None,
     line_seed: bool = True,
     payload: float | None = None,
@@ -111,8 +112,10 @@ def plan(
     contact_direction: str | None = None,
     timing: str | None = None,
     max_acceleration: float | Sequence[float] | None = None,
+    max_jerk: float | Sequence[float] | None = None,
     velocity_scaling: float | None = None,
     acceleration_scaling: float | None = None,
+    objective: str | None = None,
 ) -> dict[str, Any]:
     """Plan like ``rmplan plan`` (the keyword arguments are its flags) and return its JSON as a dict, number
     arrays as numpy arrays. ``time``: RRT*'s budget (default 0.9 s; 0.3 s for ``hybrid``). ``refine``: the RM-aware
@@ -120,7 +123,9 @@ def plan(
     ``region`` (an ISO/TS 15066 body region) times the path to its permissible contact speed along
     ``contact_direction`` (``"motion"`` or ``"x,y,z"``). ``timing``: ``"time-optimal"`` (default) or
     ``"trapezoid"``, within ``max_acceleration`` (rad/s², one value or one per joint) and the URDF's speed limits,
-    each scaled by ``velocity_scaling`` / ``acceleration_scaling`` in (0, 1]. ``start``: a configuration, or a tip position as a string (``"C3"``, ``"x,y,z"``).
+    each scaled by ``velocity_scaling`` / ``acceleration_scaling`` in (0, 1]; ``max_jerk`` (rad/s³) makes the
+    timing jerk-limited too. ``refine_slowdown``: the refinement's allowance of extra time (default 0.25).
+    ``objective``: ``"rm"`` (default), ``"cycle-time"`` (needs ``region``) or ``"path-length"``. ``start``: a configuration, or a tip position as a string (``"C3"``, ``"x,y,z"``).
     ``goal_q``: a goal configuration (the plan ends exactly there; ``goal_position`` may then be None);
     ``goal_orientation``: the tip frame's goal orientation, ``"start"``, roll-pitch-yaw (3 numbers) or a quaternion
     x, y, z, w (4), within ``orientation_tolerance`` rad (default 0.01).

@@ -1139,6 +1139,25 @@ mod tests {
     }
 
     #[test]
+    fn the_python_stub_names_every_keyword_of_plan() {
+        let stub = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/python/rmplan/_rmplan.pyi")).unwrap();
+        let from = stub.find("def plan(").expect("plan in the stub");
+        let signature = &stub[from..from + stub[from..].find(") -> dict").expect("plan's return type")];
+        let names: Vec<&str> =
+            signature.lines().skip(1).filter_map(|line| line.trim().split(':').next()).map(str::trim).collect();
+        let keys = PlanOptions::keys();
+        for key in &keys {
+            assert!(names.contains(&key.as_str()), "`{key}` is a keyword of rmplan.plan but not in _rmplan.pyi");
+        }
+        for name in names.iter().filter(|n| !n.is_empty() && !n.starts_with('*')) {
+            // The Python function's own parameters (python/src/plan.rs), besides the options.
+            let own = ["robot", "start", "goal_position", "direction", "seed_paths", "goal_q", "goal_orientation"];
+            let own = own.contains(name) || *name == "orientation_tolerance";
+            assert!(own || keys.iter().any(|k| k == name), "_rmplan.pyi names `{name}`, which plan refuses");
+        }
+    }
+
+    #[test]
     fn joint_limits_are_scaled_given_and_checked() {
         let model = RobotModel::from_urdf_file(
             concat!(env!("CARGO_MANIFEST_DIR"), "/robots/ur5.urdf"),
