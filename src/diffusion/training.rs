@@ -47,8 +47,8 @@ impl TrainSettings {
     pub const DEFAULT_STEPS: u64 = 6_000;
     pub const DEFAULT_LR_FLOOR: f64 = 0.1;
     pub const DEFAULT_BATCH: usize = 64;
-    /// Higher than Diffuser's 2e-4: with a CPU budget of several thousand steps, 1e-3 reaches a loss at step 100 that 2e-4 reaches
-    /// only after several hundred (measured in BENCHMARKS.md).
+    /// Higher than Diffuser's 2e-4: with a CPU budget of several thousand steps, 1e-3 reaches a loss at step 100
+    /// that 2e-4 reaches only after several hundred (measured in BENCHMARKS.md).
     pub const DEFAULT_LEARNING_RATE: f64 = 1e-3;
     /// The EMA's decay per update (every `ema_every` steps): an average over the last ~2,000 steps.
     pub const DEFAULT_EMA_DECAY: f64 = 0.995;

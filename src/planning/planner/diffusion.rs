@@ -458,8 +458,9 @@ pub fn batch(
     Err(Error::NoValidSample(match attempts {
         1 => why,
         n => format!(
-            "{why}; nor in {} more batches ({})",
+            "{why}; nor in {} more batch{} ({})",
             n - 1,
+            if n == 2 { "" } else { "es" },
             match (starts.len() > 1, escalated) {
                 (true, true) => format!(
                     "from {} IK solutions of the start, each also with the obstacle guidance × {}",

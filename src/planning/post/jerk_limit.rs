@@ -144,7 +144,7 @@ impl JerkSmoothing {
         }
     }
 
-    pub fn duration(&self, _law: &TimeLaw) -> f64 {
+    pub fn duration(&self) -> f64 {
         self.sections.last().map_or(0.0, |s| s.begins + s.duration())
     }
 
@@ -380,7 +380,7 @@ fn smooth_law(
     smoothing.lay_out();
     // The final check at the output's instants: every millisecond and the waypoints.
     for _ in 0..=MAX_BUMPS {
-        let duration = smoothing.duration(law);
+        let duration = smoothing.duration();
         let steps = (duration / CHECK_STEP).ceil() as usize;
         let dense = (0..=steps).map(|i| (i as f64 * CHECK_STEP).min(duration));
         let (dense_ratios, at_limit) = ratios(curve, grid, law, &smoothing, limits, max_jerk, dense);
@@ -439,7 +439,7 @@ mod tests {
             smoothing.start_s[p.piece] + p.into_piece
         };
         let h = 1e-5;
-        let duration = smoothing.duration(&law);
+        let duration = smoothing.duration();
         for i in 1..40 {
             let t = duration * i as f64 / 40.0 + 1.234e-4;
             let p = smoothing.at(&law, t);

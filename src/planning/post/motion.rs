@@ -80,7 +80,7 @@ impl Motion {
 
     pub fn duration(&self) -> f64 {
         match &self.smoothing {
-            Some(smoothing) => smoothing.duration(&self.law),
+            Some(smoothing) => smoothing.duration(),
             None => self.law.duration,
         }
     }
