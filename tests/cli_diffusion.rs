@@ -283,8 +283,11 @@ fn the_shipped_panda_model_plans_with_dm_and_dm_rm() {
         let plan: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
         assert!(plan["goal_error_m"].as_f64().unwrap() <= 0.001, "{planner}: {}", plan["goal_error_m"]);
         assert!(plan["diffusion"]["model"].as_str().unwrap().ends_with("panda_diffusion.dm"));
+        // dm-rm guides with the model's own weight (its header's `rm_guidance`), dm with none.
+        let weight = plan["diffusion"]["rm_guidance"].as_f64();
+        assert_eq!(weight, (planner == "dm-rm").then_some(0.5), "{planner}");
         rm.push(plan["cumulative_rm"].as_f64().unwrap());
     }
-    // Measured: 61.25 kg and 47.00 kg (seed 1), −23%; over seeds 1–5 −25% (BENCHMARKS.md, issue 21).
+    // Measured: 61.25 kg and 45.97 kg (seed 1), −25%; over seeds 1–5 −26.1% (BENCHMARKS.md, issue 21).
     assert!(rm[1] < 0.85 * rm[0], "dm-rm {} against dm {}", rm[1], rm[0]);
 }

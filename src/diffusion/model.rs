@@ -124,6 +124,10 @@ pub struct ModelInfo {
     pub network: UNetConfig,
     pub normalization: Normalization,
     pub training: TrainingRecord,
+    /// dm-rm's RM guidance weight λ₁ for this model where the user gives none: the guidance shifts waypoints in
+    /// the model's units, so its weight is tuned per model (absent: the planner's default, the UR5 model's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rm_guidance: Option<f64>,
 }
 
 #[derive(Debug)]
@@ -157,6 +161,7 @@ impl DiffusionModel {
             normalization: Normalization::from_data(data),
             network: network.clone(),
             training: TrainingRecord::default(),
+            rm_guidance: None,
         };
         Ok(DiffusionModel { network: network.init(seed, device), schedule: NoiseSchedule::cosine(DEFAULT_STEPS), info })
     }
@@ -204,9 +209,13 @@ impl DiffusionModel {
             && info.normalization.is_consistent(n)
             && (2..=MAX_HORIZON).contains(&info.horizon)
             && info.horizon % info.network.horizon_divisor() == 0
-            && (1..=1000).contains(&info.diffusion_steps);
+            && (1..=1000).contains(&info.diffusion_steps)
+            && info.rm_guidance.is_none_or(|w| w.is_finite() && w >= 0.0);
         if !consistent {
-            return Err("the header's joint count, normalisation, horizon or step count are inconsistent".into());
+            return Err(
+                "the header's joint count, normalisation, horizon, step count or RM guidance weight are inconsistent"
+                    .into(),
+            );
         }
         // Sizes against the weights before anything is allocated: four bytes per value at least.
         let values = info.network.parameter_count();
@@ -311,6 +320,17 @@ mod tests {
         // Fewer values than the weights: the sizes pass, the record does not fit.
         let error = with_dim(4);
         assert!(error.contains("do not fit"), "{error}");
+        // The model's own RM guidance weight: kept through a file, refused where it is no weight.
+        let with_guidance = |weight: f64| {
+            let mut other = DiffusionModel::from_bytes(&bytes, &device).unwrap();
+            other.info.rm_guidance = Some(weight);
+            DiffusionModel::from_bytes(&other.to_bytes().unwrap(), &device)
+        };
+        assert_eq!(with_guidance(0.5).unwrap().info.rm_guidance, Some(0.5));
+        assert!(model.info.rm_guidance.is_none() && !String::from_utf8_lossy(&bytes).contains("rm_guidance"));
+        for bad in [-1.0, -1e-9] {
+            assert!(with_guidance(bad).unwrap_err().contains("RM guidance weight"), "{bad}");
+        }
     }
 
     /// Turns every weight into NaN.

@@ -141,6 +141,9 @@ pub struct DiffusionReport {
     pub sample_cumulative_rm: f64,
     /// Time of the guided batch (network and gradients), s.
     pub batch_time_s: f64,
+    /// The RM guidance's weight λ₁ (dm-rm; the user's, the model's own or the default).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rm_guidance: Option<f64>,
     /// The obstacle guidance's weight λ₃ (absent where it was off: no obstacles, or `--collision-guidance 0`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub collision_guidance: Option<f64>,
@@ -346,6 +349,7 @@ pub fn plan_with_diffusion(
         goal_error_after_correction_m: best.goal_error_m,
         sample_cumulative_rm: best.cumulative_rm,
         batch_time_s: batch.seconds,
+        rm_guidance: settings.guidance.rm.as_ref().map(|rm| rm.weight),
         collision_guidance: settings.guidance.collision.as_ref().map(|c| c.weight),
         batch_attempts: 1,
         samples,
@@ -392,7 +396,8 @@ pub fn batch(
     let rm = config.rm_guided.then_some((task.direction, task.sense));
     let mut settings = DiffusionSettings::new(rm, task.goal_tolerance, config.seed);
     settings.batch = config.batch;
-    if let (Some(weight), Some(rm)) = (config.rm_guidance, settings.guidance.rm.as_mut()) {
+    // The user's weight, else the model's own (tuned for its units), else the default.
+    if let (Some(weight), Some(rm)) = (config.rm_guidance.or(dm.info.rm_guidance), settings.guidance.rm.as_mut()) {
         rm.weight = weight;
     }
     if let Some(weight) = config.goal_guidance {
