@@ -383,6 +383,11 @@ impl TimingOptions {
         self.timing.unwrap_or_default()
     }
 
+    /// `--max-jerk` for `model`'s joints, where given.
+    pub fn jerk_limits(&self, model: &RobotModel) -> Result<Option<Vec<f64>>> {
+        self.max_jerk.as_ref().map(|given| per_joint(&given.0, model.dof(), "--max-jerk")).transpose()
+    }
+
     /// The joint limits for `model`: the URDF's speed limits (1 rad/s where it gives none), the accelerations
     /// given (or twice the speed limit per second), each scaled.
     pub fn limits(&self, model: &RobotModel) -> Result<TimingLimits> {
@@ -405,13 +410,6 @@ impl TimingOptions {
             max_velocity: defaults.max_velocity.iter().map(|v| v * velocity_scaling).collect(),
             max_acceleration: acceleration.iter().map(|a| a * acceleration_scaling).collect(),
         })
-    }
-}
-
-impl TimingOptions {
-    /// `--max-jerk` for `model`'s joints, where given.
-    pub fn jerk_limits(&self, model: &RobotModel) -> Result<Option<Vec<f64>>> {
-        self.max_jerk.as_ref().map(|given| per_joint(&given.0, model.dof(), "--max-jerk")).transpose()
     }
 }
 

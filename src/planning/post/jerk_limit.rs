@@ -93,6 +93,19 @@ pub struct PathState {
     pub s_dddot: f64,
 }
 
+impl PathState {
+    /// The curve segment and the offset into it.
+    pub fn on_curve(&self, grid: &Grid) -> (usize, f64) {
+        let (segment, t0, t1) = grid.span(self.piece);
+        (segment, (t0 + self.into_piece).min(t1))
+    }
+}
+
+/// `∫ s dt` over the first `tau` of a piece that starts at `s0` with speed `v0` and acceleration `a`.
+fn piece_area(s0: f64, v0: f64, a: f64, tau: f64) -> f64 {
+    s0 * tau + v0 * tau * tau / 2.0 + a * tau * tau * tau / 6.0
+}
+
 impl JerkSmoothing {
     /// The tables of `law` on `grid`, cut into sections at every interior stop, each averaged over `window` and
     /// slowed down by `scale`.
@@ -104,9 +117,7 @@ impl JerkSmoothing {
         for g in 0..pieces {
             start_s.push(s);
             integral.push(area);
-            let dt = law.time(g + 1) - law.time(g);
-            let (v0, a) = (law.speed_at(g), law.acceleration(g));
-            area += s * dt + v0 * dt * dt / 2.0 + a * dt * dt * dt / 6.0;
+            area += piece_area(s, law.speed_at(g), law.acceleration(g), law.time(g + 1) - law.time(g));
             s += grid.length(g);
         }
         start_s.push(s);
@@ -165,9 +176,8 @@ impl JerkSmoothing {
         }
         let (g, tau) = law.locate(u);
         let (a, v) = law.state(g, tau);
-        let v0 = law.speed_at(g);
         let s = self.start_s[g] + law.distance(g, tau);
-        let area = self.integral[g] + self.start_s[g] * tau + v0 * tau * tau / 2.0 + a * tau * tau * tau / 6.0;
+        let area = self.integral[g] + piece_area(self.start_s[g], law.speed_at(g), a, tau);
         (s, v, a, area - section.area0)
     }
 
@@ -208,8 +218,7 @@ pub fn ratios(
     let mut at_limit = 0;
     for t in times {
         let state = smoothing.at(law, t);
-        let (segment, t0, t1) = grid.span(state.piece);
-        let offset = (t0 + state.into_piece).min(t1);
+        let (segment, offset) = state.on_curve(grid);
         curve.derivatives(segment, offset, &mut slope, &mut curvature);
         curve.third_derivatives(segment, &mut third);
         let (sd, sdd, sddd) = (state.s_dot, state.s_ddot, state.s_dddot);
@@ -478,8 +487,8 @@ mod tests {
             let mut q = vec![vec![0.0; n]; count + 1];
             for (i, qi) in q.iter_mut().enumerate() {
                 let p = smoothing.at(&base, i as f64 * step);
-                let (segment, t0, t1) = grid.span(p.piece);
-                curve.eval_in_segment(segment, (t0 + p.into_piece).min(t1), qi);
+                let (segment, offset) = p.on_curve(&grid);
+                curve.eval_in_segment(segment, offset, qi);
             }
             for i in 2..count - 1 {
                 for j in 0..n {
@@ -514,9 +523,9 @@ mod tests {
         // At rest where the first leg ends, exactly at the corner.
         let end_of_first = smoothing.sections[1].begins;
         let p = smoothing.at(&base, end_of_first);
-        let (segment, t0, t1) = grid.span(p.piece);
+        let (segment, offset) = p.on_curve(&grid);
         let mut q = [0.0; 2];
-        curve.eval_in_segment(segment, (t0 + p.into_piece).min(t1), &mut q);
+        curve.eval_in_segment(segment, offset, &mut q);
         assert!((q[0] - 1.0).abs() < 1e-9 && q[1].abs() < 1e-9, "{q:?}");
         assert!(p.s_dot.abs() < 1e-12 && p.s_ddot.abs() < 1e-9, "{p:?}");
         // Finite differences of the positions keep the limits across the corner.
@@ -525,9 +534,9 @@ mod tests {
         let positions: Vec<[f64; 2]> = (0..=count)
             .map(|i| {
                 let p = smoothing.at(&base, i as f64 * step);
-                let (segment, t0, t1) = grid.span(p.piece);
+                let (segment, offset) = p.on_curve(&grid);
                 let mut q = [0.0; 2];
-                curve.eval_in_segment(segment, (t0 + p.into_piece).min(t1), &mut q);
+                curve.eval_in_segment(segment, offset, &mut q);
                 q
             })
             .collect();

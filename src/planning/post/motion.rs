@@ -112,8 +112,8 @@ impl Motion {
             None => self.law.at(&self.grid, t),
             Some(smoothing) => {
                 let p = smoothing.at(&self.law, t);
-                let (segment, t0, t1) = self.grid.span(p.piece);
-                (segment, (t0 + p.into_piece).min(t1), p.s_dot, p.s_ddot)
+                let (segment, offset) = p.on_curve(&self.grid);
+                (segment, offset, p.s_dot, p.s_ddot)
             }
         }
     }
