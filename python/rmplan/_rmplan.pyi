@@ -119,7 +119,7 @@ def plan(
 ) -> dict[str, Any]:
     """Plan like ``rmplan plan`` (the keyword arguments are its flags) and return its JSON as a dict, number
     arrays as numpy arrays. ``time``: RRT*'s budget (default 0.9 s; 0.3 s for ``hybrid``). ``refine``: the RM-aware
-    refinement; ``payload`` (kg, with ``payload_com`` and ``payload_inertia`` in the tip link's frame) on the tip;
+    refinement (with ``objective="cycle-time"``: the refinement of the duration within ``region``'s limit); ``payload`` (kg, with ``payload_com`` and ``payload_inertia`` in the tip link's frame) on the tip;
     ``region`` (an ISO/TS 15066 body region) times the path to its permissible contact speed along
     ``contact_direction`` (``"motion"`` or ``"x,y,z"``). ``timing``: ``"time-optimal"`` (default) or
     ``"trapezoid"``, within ``max_acceleration`` (rad/s², one value or one per joint) and the URDF's speed limits,

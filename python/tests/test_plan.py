@@ -126,6 +126,12 @@ def test_cycle_time_objective(ur5):
     assert 0.0 < fast["iso15066"]["binding_share"] <= 1.0
     assert fast["duration_s"] >= fast["iso15066"]["duration_without_limit_s"] - 1e-9
     assert "refinement" not in fast and "line_seed" not in fast
+    # refine=True refines the duration, not RM: never slower than the same plan unrefined.
+    shorter = rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], scene=PAPER_SCENE, objective="cycle-time",
+                          region="face", payload=3.0, iterations=300, time=30.0, refine=True)
+    report = shorter["time_refinement"]
+    assert report["duration_after_s"] <= report["duration_before_s"]
+    assert shorter["duration_s"] <= fast["duration_s"] and "refinement" not in shorter
     with pytest.raises(ValueError, match="needs region"):
         rmplan.plan(ur5, PAPER_START, PAPER_GOAL, [1, 0, 0], objective="cycle-time")
     with pytest.raises(ValueError, match="unknown objective"):

@@ -16,6 +16,7 @@ use crate::planning::planner::rrtstar::LineSeedReport;
 use crate::planning::planner::{PlannerReport, Route};
 use crate::planning::post::motion::Motion;
 use crate::planning::post::refine::RefineReport;
+use crate::planning::post::refine_time::TimeRefineReport;
 use crate::planning::post::speed_limit::SpeedProfile;
 use crate::planning::post::time_optimal::TimingReport;
 use crate::planning::post::timing::{Shape, TimedTrajectory};
@@ -84,6 +85,9 @@ pub struct Plan {
     /// RM and jerk before and after `--refine`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub refinement: Option<RefineReport>,
+    /// `--objective cycle-time --refine`: the duration within the permissible speed before and after.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_refinement: Option<TimeRefineReport>,
     /// hybrid: the seeds and which route won.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hybrid: Option<HybridReport>,
@@ -192,6 +196,7 @@ pub fn evaluate(ctx: &Context, task: &Task, origin: &Origin, processed: Processe
         path_cost: origin.route.path_cost,
         diffusion: report.diffusion.clone(),
         refinement: processed.refinement,
+        time_refinement: processed.time_refinement,
         hybrid: report.hybrid.clone(),
         line_seed: report.line_seed.clone(),
         routes: Vec::new(),

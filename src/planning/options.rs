@@ -546,7 +546,8 @@ pub struct PlanOptions {
     #[serde(default = "yes")]
     pub line_seed: bool,
     /// Refine the timed trajectory: lower (or with --maximize raise) its cumulative RM and its jerk by a
-    /// gradient descent that keeps the start, the goal, the limits and the collision checks.
+    /// gradient descent that keeps the start, the goal, the limits and the collision checks; with
+    /// --objective cycle-time, lower its duration within the region's permissible speed instead.
     #[cfg_attr(feature = "cli", arg(long))]
     #[serde(default)]
     pub refine: bool,
@@ -575,7 +576,8 @@ pub struct PlanOptions {
     pub limits: TimingOptions,
     /// What the RRT* planners optimise: rm (RM along the motion with distance, weighted by --beta), cycle-time
     /// (the traversal time at the largest speed the joint limits and the --region's transient-contact limit
-    /// allow; needs --region), path-length (OMPL's, in joint space).
+    /// allow; needs --region), path-length (OMPL's, in joint space). clik-rm takes cycle-time: its line then
+    /// descends RM along its own direction.
     #[cfg_attr(
         feature = "cli",
         arg(long, value_name = "rm|cycle-time|path-length", value_parser = parse_objective, default_value = "rm")
@@ -734,7 +736,11 @@ pub enum PlannerConfig {
         line_seed: bool,
     },
     Diffusion(DiffusionConfig),
-    ClikLine,
+    /// clik-rm; `along_travel` (the cycle-time objective): the nullspace descends RM along the line's own
+    /// direction, the direction of motion whose RM sets the permissible speed, instead of the task's direction.
+    ClikLine {
+        along_travel: bool,
+    },
     Hybrid {
         diffusion: DiffusionConfig,
         rrt: RrtConfig,
@@ -755,6 +761,9 @@ pub struct PostConfig {
     pub jerk_limit: bool,
     /// With the cycle-time objective: shorten the planner's path while its duration within this limit drops.
     pub shortcut: Option<SpeedLimit>,
+    /// With the cycle-time objective and `--refine`: move the timed path's waypoints while its duration within
+    /// this limit drops (instead of the RM refinement).
+    pub refine_time: Option<SpeedLimit>,
 }
 
 /// A request's options, checked and typed.
@@ -897,7 +906,7 @@ impl PlanOptions {
                     && self.objective == ObjectiveKind::ReflectedMass,
             },
             Planner::Dm | Planner::DmRm => PlannerConfig::Diffusion(self.diffusion_config(planner == Planner::DmRm)?),
-            Planner::ClikRm => PlannerConfig::ClikLine,
+            Planner::ClikRm => PlannerConfig::ClikLine { along_travel: self.objective == ObjectiveKind::CycleTime },
             Planner::Hybrid => PlannerConfig::Hybrid {
                 diffusion: self.diffusion_config(true)?,
                 rrt: self.rrt_config(planner)?,
@@ -932,12 +941,16 @@ impl PlanOptions {
             post: PostConfig {
                 waypoints,
                 timing: self.limits.method(),
-                // The refinement lowers RM: a cycle-time plan is not refined.
-                refine: self.refine || (planner == Planner::Hybrid && self.objective != ObjectiveKind::CycleTime),
+                // A cycle-time plan's refinement lowers its duration, not RM.
+                refine: self.objective != ObjectiveKind::CycleTime && (self.refine || planner == Planner::Hybrid),
                 refine_slowdown: self.refine_slowdown.unwrap_or(RefineSettings::DEFAULT_MAX_SLOWDOWN),
                 speed_limit,
                 jerk_limit: self.limits.max_jerk.is_some(),
                 shortcut: speed_limit.filter(|_| self.objective == ObjectiveKind::CycleTime),
+                // hybrid's cycle-time plans are refined for their duration always, as its RM plans for RM.
+                refine_time: speed_limit.filter(|_| {
+                    self.objective == ObjectiveKind::CycleTime && (self.refine || planner == Planner::Hybrid)
+                }),
             },
             goal_tolerance,
             sense,
@@ -947,9 +960,12 @@ impl PlanOptions {
 
     /// Combinations that cannot act: refused with what to do instead.
     fn check_combinations(&self, planner: Planner) -> Result<()> {
-        if self.objective != ObjectiveKind::ReflectedMass && !planner.runs_rrt() {
+        let clik_cycle_time = planner == Planner::ClikRm && self.objective == ObjectiveKind::CycleTime;
+        if self.objective != ObjectiveKind::ReflectedMass && !planner.runs_rrt() && !clik_cycle_time {
             return Err(Error::Invalid(format!(
-                "--objective is what the RRT* planners optimise (rrtstar, rrtstar-rm, hybrid), not {}",
+                "--objective {} is what the RRT* planners optimise (rrtstar, rrtstar-rm, hybrid; clik-rm takes \
+                 cycle-time), not {}",
+                self.objective.name(),
                 planner.name()
             )));
         }
@@ -972,13 +988,15 @@ impl PlanOptions {
                         .into(),
                 ));
             }
-            if self.refine {
-                return Err(Error::Invalid(
-                    "--refine lowers RM, not the cycle time: leave it out with --objective cycle-time".into(),
-                ));
-            }
             if self.maximize {
                 return Err(Error::Invalid("--maximize has no effect with --objective cycle-time".into()));
+            }
+            if self.refine_slowdown.is_some() {
+                return Err(Error::Invalid(
+                    "--refine-slowdown is the RM refinement's time allowance: with --objective cycle-time the \
+                     refinement only shortens the plan"
+                        .into(),
+                ));
             }
         }
         if self.limits.max_jerk.is_some() {
@@ -1235,7 +1253,8 @@ mod tests {
                 refine_slowdown: RefineSettings::DEFAULT_MAX_SLOWDOWN,
                 speed_limit: None,
                 jerk_limit: false,
-                shortcut: None
+                shortcut: None,
+                refine_time: None
             }
         );
         let PlannerConfig::Rrt { rrt, line_seed } = config.stage else { panic!("not RRT*: {:?}", config.stage) };

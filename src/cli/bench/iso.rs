@@ -58,10 +58,11 @@ struct Timing {
     binding_share: Vec<f64>,
 }
 
-/// rrtstar-rm with the cycle-time objective, planned for each region in turn (its cost depends on the region):
-/// the ISO-limited durations of the successful runs, per region, and the failures.
+/// rrtstar-rm with the cycle-time objective, planned for each region in turn (its cost depends on the region),
+/// without and with `--refine`: the ISO-limited durations of the successful runs, per region, and the failures.
 struct CycleTime {
     durations_s: Vec<Vec<f64>>,
+    refined_s: Vec<Vec<f64>>,
     failures: usize,
 }
 
@@ -83,7 +84,7 @@ pub fn run(args: &IsoBenchArgs) -> Result<()> {
     for (file, ext) in [("iso.md", "md"), ("iso.json", "json"), ("speed.png", "png")] {
         outputs.declare(&args.out.join(file), ext)?;
     }
-    let plans_per_payload = (PLANNERS.len() + BODY_REGIONS.len()) as u64 * args.runs;
+    let plans_per_payload = (PLANNERS.len() + 2 * BODY_REGIONS.len()) as u64 * args.runs;
     let bar = progress_bar(payloads.len() as u64 * plans_per_payload, 40);
     let t0 = std::time::Instant::now();
     let mut markdown = header(args);
@@ -174,21 +175,28 @@ fn time_plan(
     Ok(Ok(timing))
 }
 
-/// rrtstar-rm `--objective cycle-time --region R` for every region R and seeds 1..=runs.
+/// rrtstar-rm `--objective cycle-time --region R`, without and with `--refine`, for every region R and seeds
+/// 1..=runs.
 fn plan_cycle_time(args: &IsoBenchArgs, payload: &Payload, bar: &ProgressBar) -> Result<CycleTime> {
     let task = SceneTask { payload: Some(*payload), ..SceneTask::paper(&args.robot, &args.scene) };
-    let mut cycle = CycleTime { durations_s: vec![Vec::new(); BODY_REGIONS.len()], failures: 0 };
+    let regions = BODY_REGIONS.len();
+    let mut cycle =
+        CycleTime { durations_s: vec![Vec::new(); regions], refined_s: vec![Vec::new(); regions], failures: 0 };
     for (r, region) in BODY_REGIONS.iter().enumerate() {
         bar.set_message(format!("{} kg: cycle-time, {}", payload.mass, region.name));
-        for seed in 1..=args.runs {
-            let mut spec = task.spec(Planner::RrtStarRm, seed);
-            spec.options.objective = ObjectiveKind::CycleTime;
-            spec.options.region = Some(region.name.to_string());
-            match plan(&spec) {
-                Ok(p) => cycle.durations_s[r].push(p.duration_s),
-                Err(_) => cycle.failures += 1,
+        for refine in [false, true] {
+            for seed in 1..=args.runs {
+                let mut spec = task.spec(Planner::RrtStarRm, seed);
+                spec.options.objective = ObjectiveKind::CycleTime;
+                spec.options.region = Some(region.name.to_string());
+                spec.options.refine = refine;
+                match plan(&spec) {
+                    Ok(p) if refine => cycle.refined_s[r].push(p.duration_s),
+                    Ok(p) => cycle.durations_s[r].push(p.duration_s),
+                    Err(_) => cycle.failures += 1,
+                }
+                bar.inc(1);
             }
-            bar.inc(1);
         }
     }
     Ok(cycle)
@@ -209,13 +217,14 @@ fn payload_section(
     let free: Vec<f64> = runs.iter().map(|r| mean(&r.results().map(|t| t.unlimited_s).collect::<Vec<_>>())).collect();
     let failures: Vec<usize> = runs.iter().map(|r| r.failures().count()).collect();
     let mut markdown = format!(
-        "\n### payload {} kg\n\n| region | {} | cycle-time | binds for | rrtstar's time at the limit | rrtstar-rm vs \
-         rrtstar | hybrid vs rrtstar | cycle-time vs rrtstar | cycle-time vs rrtstar-rm |\n|---|{}---|---|---|---|---|---|---|\n",
+        "\n### payload {} kg\n\n| region | {} | cycle-time | cycle-time + refine | binds for | rrtstar's time at the \
+         limit | rrtstar-rm vs rrtstar | hybrid vs rrtstar | cycle-time vs rrtstar | cycle-time vs rrtstar-rm | \
+         cycle-time + refine vs rrtstar | cycle-time + refine vs rrtstar-rm |\n|---|{}---|---|---|---|---|---|---|---|---|---|\n",
         payload.mass,
         PLANNERS.map(|p| p.name()).join(" | "),
         "---|".repeat(PLANNERS.len())
     );
-    markdown += &table_row("joint limits only", &free, None, "—".into(), f64::NAN);
+    markdown += &table_row("joint limits only", &free, [None, None], "—".into(), f64::NAN);
     let mut regions_report = Vec::new();
     for (r, region) in BODY_REGIONS.iter().enumerate() {
         let values: Vec<f64> = (0..PLANNERS.len()).map(|p| mean(&durations[p][r])).collect();
@@ -223,12 +232,13 @@ fn payload_section(
             (0..PLANNERS.len()).filter(|&p| values[p] > free[p] * (1.0 + BINDS)).map(|p| PLANNERS[p].name()).collect();
         let binds = if binding.is_empty() { "none".to_string() } else { binding.join(", ") };
         let note = if region.contact_discouraged { " (avoid contact)" } else { "" };
-        let cycle_mean = (!cycle.durations_s[r].is_empty()).then(|| mean(&cycle.durations_s[r]));
+        let cycle_means = [&cycle.durations_s[r], &cycle.refined_s[r]].map(|d| (!d.is_empty()).then(|| mean(d)));
         let binding = mean(&runs[0].results().map(|t| t.binding_share[r]).collect::<Vec<_>>());
-        markdown += &table_row(&format!("{}{note}", region.name), &values, cycle_mean, binds, binding);
+        markdown += &table_row(&format!("{}{note}", region.name), &values, cycle_means, binds, binding);
         regions_report.push(json!({"region": region.name, "mean_duration_s": values,
                                    "durations_s": (0..PLANNERS.len()).map(|p| durations[p][r].clone()).collect::<Vec<_>>(),
                                    "cycle_time_durations_s": cycle.durations_s[r],
+                                   "cycle_time_refined_durations_s": cycle.refined_s[r],
                                    "rrtstar_binding_share": binding}));
     }
     if cycle.failures > 0 {
@@ -245,21 +255,25 @@ fn payload_section(
     (markdown, report)
 }
 
-/// One row: the mean durations per planner and of the cycle-time objective, the share of rrtstar's duration at
-/// the region's limit, and the changes against rrtstar (and rrtstar-rm).
-fn table_row(label: &str, values: &[f64], cycle: Option<f64>, binds: String, binding: f64) -> String {
+/// One row: the mean durations per planner and of the cycle-time objective (without and with `--refine`), the
+/// share of rrtstar's duration at the region's limit, and the changes against rrtstar (and rrtstar-rm).
+fn table_row(label: &str, values: &[f64], cycle: [Option<f64>; 2], binds: String, binding: f64) -> String {
     let cells: Vec<String> = values.iter().map(|v| format!("{v:.2} s")).collect();
     let change = |a: f64, b: f64| format!("{:+.1}%", 100.0 * (a / b - 1.0));
-    let (cycle_cell, against_rrt, against_rm) = match cycle {
-        Some(c) => (format!("{c:.2} s"), change(c, values[0]), change(c, values[1])),
-        None => ("—".into(), "—".into(), "—".into()),
-    };
+    let columns = cycle.map(|c| match c {
+        Some(c) => (format!("{c:.2} s"), format!("{} | {}", change(c, values[0]), change(c, values[1]))),
+        None => ("—".into(), "— | —".into()),
+    });
     let binding = if binding.is_finite() { format!("{:.0}%", 100.0 * binding) } else { "—".into() };
     format!(
-        "| {label} | {} | {cycle_cell} | {binds} | {binding} | {} | {} | {against_rrt} | {against_rm} |\n",
+        "| {label} | {} | {} | {} | {binds} | {binding} | {} | {} | {} | {} |\n",
         cells.join(" | "),
+        columns[0].0,
+        columns[1].0,
         change(values[1], values[0]),
-        change(values[5], values[0])
+        change(values[5], values[0]),
+        columns[0].1,
+        columns[1].1
     )
 }
 

@@ -149,11 +149,23 @@ pub fn line(ctx: &Context, task: &Task, start: &[f64], waypoints: usize) -> Resu
     straight_line_path(&ctx.model, start, &task.goal, end, &task.direction, task.sense, waypoints, &ctx.world)
 }
 
-/// clik-rm: the straight tip line by CLIK with nullspace RM descent, checked in the context's world.
-pub fn solve(ctx: &Context, task: &Task, waypoints: usize) -> Result<Solution> {
+/// clik-rm: the straight tip line by CLIK with nullspace RM descent, checked in the context's world; with
+/// `along_travel` the descent lowers RM along the line's direction (the cycle-time objective: the tip moves
+/// along it, so that is the contact direction whose RM sets the permissible speed at every waypoint).
+pub fn solve(ctx: &Context, task: &Task, along_travel: bool, waypoints: usize) -> Result<Solution> {
     let t0 = std::time::Instant::now();
     let start = choose_start(ctx, &task.start_candidates, &task.goal, &|_| true)?.to_vec();
-    let path = line(ctx, task, &start, waypoints)?;
+    let path = if along_travel {
+        let mut ws = Workspace::new(&ctx.model);
+        forward_kinematics(&ctx.model, &mut ws, &start);
+        let travel = task.goal - point_position(&ws, &ctx.model.tip_point());
+        let Some(direction) = travel.try_normalize(1e-9) else {
+            return Err(Error::Invalid("clik-rm: the tip is at the goal already: no line to move along".into()));
+        };
+        line(ctx, &Task { direction, ..task.clone() }, &start, waypoints)?
+    } else {
+        line(ctx, task, &start, waypoints)?
+    };
     let report = PlannerReport { planning_time_s: t0.elapsed().as_secs_f64(), ..PlannerReport::default() };
     Ok(Solution { routes: vec![Route { name: "line", paths: vec![path], path_cost: f64::NAN }], report })
 }

@@ -77,7 +77,7 @@ pub fn solve(ctx: &Context, task: &Task, config: &PlanConfig) -> Result<Solution
     match &config.stage {
         PlannerConfig::Rrt { rrt, line_seed } => rrtstar::solve(ctx, task, rrt, *line_seed, waypoints),
         PlannerConfig::Diffusion(diffusion) => diffusion::solve(ctx, task, diffusion, waypoints),
-        PlannerConfig::ClikLine => clik_line::solve(ctx, task, waypoints),
+        PlannerConfig::ClikLine { along_travel } => clik_line::solve(ctx, task, *along_travel, waypoints),
         PlannerConfig::Hybrid { diffusion, rrt, seeds } => hybrid::solve(ctx, task, diffusion, rrt, *seeds, waypoints),
     }
 }

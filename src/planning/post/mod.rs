@@ -1,9 +1,11 @@
 //! Post-processing (MoveIt's response adapters): a chain of stages with one signature, each taking the route
 //! as the stage before left it. The chain is built from the request once ([`chain`]) and run on every route.
 
+pub mod bump_descent;
 pub mod jerk_limit;
 pub mod motion;
 pub mod refine;
+pub mod refine_time;
 pub mod shortcut;
 pub mod speed_limit;
 pub mod time_optimal;
@@ -17,6 +19,7 @@ use crate::planning::post::motion::Motion;
 use crate::planning::task::Task;
 
 use self::refine::{RefineReport, RefineSettings};
+use self::refine_time::TimeRefineReport;
 use self::speed_limit::{time_with_speed_limit, SpeedLimit, SpeedProfile};
 use self::time_optimal::TimingReport;
 use self::timing::{Shape, TimedTrajectory};
@@ -39,6 +42,9 @@ pub enum Stage {
     JerkLimit,
     /// The final path through all its waypoints, timed again within the ISO/TS 15066 permissible speed.
     SpeedLimit(SpeedLimit),
+    /// With the cycle-time objective and `--refine`: the waypoints moved while the path's duration within the
+    /// permissible speed drops (`refine_time`), then timed within it as [`Stage::SpeedLimit`] does.
+    RefineTime(SpeedLimit),
 }
 
 /// A route as the stages leave it.
@@ -49,6 +55,7 @@ pub struct Processed {
     pub trajectory: TimedTrajectory,
     pub shape: Shape,
     pub refinement: Option<RefineReport>,
+    pub time_refinement: Option<TimeRefineReport>,
     pub iso15066: Option<SpeedProfile>,
     /// How the trajectory was timed last, and its limits checked on the continuous motion.
     pub timing: Option<TimingReport>,
@@ -69,8 +76,10 @@ pub fn chain(post: &PostConfig) -> Vec<Stage> {
     if post.jerk_limit {
         stages.push(Stage::JerkLimit);
     }
-    if let Some(limit) = &post.speed_limit {
-        stages.push(Stage::SpeedLimit(*limit));
+    match (post.refine_time, post.speed_limit) {
+        (Some(limit), _) => stages.push(Stage::RefineTime(limit)),
+        (None, Some(limit)) => stages.push(Stage::SpeedLimit(limit)),
+        (None, None) => {}
     }
     stages
 }
@@ -101,8 +110,14 @@ impl Stage {
                 let (trajectory, report, motion) = motion.jerk_limited(max_jerk, route.trajectory.positions.len())?;
                 (route.trajectory, route.timing, route.motion) = (trajectory, Some(report), Some(motion));
             }
-            Stage::SpeedLimit(limit) => {
-                let (timed, profile, report, motion) = speed_limited(ctx, &route.trajectory.positions, limit)?;
+            Stage::SpeedLimit(limit) | Stage::RefineTime(limit) => {
+                let mut positions = std::mem::take(&mut route.trajectory.positions);
+                if let Stage::RefineTime(limit) = self {
+                    let report;
+                    (positions, report) = refined_for_time(ctx, positions, limit)?;
+                    route.time_refinement = Some(report);
+                }
+                let (timed, profile, report, motion) = speed_limited(ctx, &positions, limit)?;
                 route.trajectory = timed;
                 route.iso15066 = Some(profile);
                 route.timing = Some(report);
@@ -255,6 +270,46 @@ pub fn speed_limited(
     time_with_speed_limit(&ctx.model, &curve, shape, &ctx.timing, limit, positions.len())
 }
 
+/// `positions` moved by the cycle-time refinement ([`refine_time::shorten`]): each probe's spline timed
+/// unchecked on the estimate's grid, each step's as [`speed_limited`] times it (its spline checked in the
+/// context's world; one that fails a check is refused, not stopped at every waypoint).
+fn refined_for_time(
+    ctx: &Context,
+    positions: Vec<Vec<f64>>,
+    limit: &SpeedLimit,
+) -> Result<(Vec<Vec<f64>>, TimeRefineReport)> {
+    let started = std::time::Instant::now();
+    let mut estimate = |q: &[Vec<f64>]| -> Option<f64> {
+        let (curve, shape) = timing::smooth(q, &ctx.lower, &ctx.upper, MOTION_RESOLUTION, &mut |_| true).ok()?;
+        speed_limit::speed_limited_duration_estimate(&ctx.model, &curve, shape, &ctx.timing, limit).ok()
+    };
+    let mut duration = |q: &[Vec<f64>]| -> Option<f64> {
+        let (curve, shape) = smoothed(ctx, q).ok()?;
+        if shape != Shape::CubicSpline {
+            return None;
+        }
+        let waypoints = q.len();
+        time_with_speed_limit(&ctx.model, &curve, shape, &ctx.timing, limit, waypoints).ok().map(|t| t.1.duration_s)
+    };
+    let (refined, before, after, accepted_steps) =
+        match refine_time::shorten(&positions, &refine_time::TIME_DESCENT, &mut estimate, &mut duration) {
+            Some(shortened) => shortened,
+            None => {
+                // The input's spline failed a check: left as it is, to the speed limit's timing (its polyline).
+                let as_it_is = speed_limited(ctx, &positions, limit)?.1.duration_s;
+                (positions, as_it_is, as_it_is, 0)
+            }
+        };
+    let report = TimeRefineReport {
+        region: limit.region.name,
+        accepted_steps,
+        duration_before_s: before,
+        duration_after_s: after,
+        time_s: started.elapsed().as_secs_f64(),
+    };
+    Ok((refined, report))
+}
+
 /// Run `stages` on a planner path.
 pub fn run(ctx: &Context, task: &Task, stages: &[Stage], path_nodes: Vec<Vec<f64>>) -> Result<Processed> {
     let empty = TimedTrajectory { positions: Vec::new(), times: Vec::new() };
@@ -263,6 +318,7 @@ pub fn run(ctx: &Context, task: &Task, stages: &[Stage], path_nodes: Vec<Vec<f64
         trajectory: empty,
         shape: Shape::Linear,
         refinement: None,
+        time_refinement: None,
         iso15066: None,
         timing: None,
         motion: None,
@@ -302,6 +358,7 @@ mod tests {
             speed_limit: None,
             jerk_limit: false,
             shortcut: None,
+            refine_time: None,
         };
         assert_eq!(chain(&plain), [Stage::SmoothAndTime { waypoints: 48, timing }]);
         let jerk = PostConfig { refine: true, jerk_limit: true, ..plain.clone() };
@@ -322,6 +379,7 @@ mod tests {
             speed_limit: Some(limit),
             jerk_limit: false,
             shortcut: Some(limit),
+            refine_time: None,
         };
         let timing = TimingMethod::Trapezoid;
         assert_eq!(
@@ -332,6 +390,12 @@ mod tests {
                 Stage::Refine { timing, max_slowdown: 0.1 },
                 Stage::SpeedLimit(limit)
             ]
+        );
+        // The cycle-time objective's refinement times within the limit itself: no second speed-limit stage.
+        let cycle_time = PostConfig { refine: false, refine_time: Some(limit), ..all.clone() };
+        assert_eq!(
+            chain(&cycle_time),
+            [Stage::Shortcut(limit), Stage::SmoothAndTime { waypoints: 20, timing }, Stage::RefineTime(limit)]
         );
     }
 }

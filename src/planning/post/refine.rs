@@ -36,6 +36,7 @@ use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, point_jacobian, point_position};
 use crate::metrics::summed_squared_jerk;
 use crate::objective::{RmNormalization, RmSense};
+use crate::planning::post::bump_descent::{self, BumpDescent, Costs};
 use crate::planning::post::timing::{TimedTrajectory, TimingLimits};
 use crate::reflected_mass::{reflected_mass, reflected_mass_gradient, RmOptions};
 use crate::robot::RobotModel;
@@ -298,100 +299,51 @@ pub fn refine_retimed<T: Clone>(
     Ok((refined, said, report))
 }
 
-/// Interior bumps of [`polish`]: hat functions over the waypoints, zero at the start and the goal.
-const POLISH_BUMPS: usize = 6;
-/// Gradient steps of [`polish`] at most.
-const POLISH_ITERATIONS: usize = 6;
-/// The finite-difference probe (rad) and the first step (rad, the largest entry) of [`polish`].
-const POLISH_PROBE: f64 = 1e-3;
-const POLISH_STEP: f64 = 0.02;
-/// Halvings of a rejected step before [`polish`] stops.
-const POLISH_HALVINGS: usize = 3;
+/// The descent of [`polish`]: six bumps per joint, six steps (more steps and bumps measured no better: BENCHMARKS.md,
+/// issue 17).
+const POLISH: BumpDescent =
+    BumpDescent { bumps: 6, iterations: 6, probe: 1e-3, step: 0.02, halvings: 3, quasi_newton: false };
 
 /// The last part of [`refine_retimed`]: descent on the metric itself as the robot runs it. The descent's
 /// gradient is taken at fixed times and the re-timing changes how long the arm stays where; here the gradient
-/// is one of the re-timed cumulative RM, by finite differences in a few smooth bumps per joint (hat functions
-/// over the waypoints), each probe timed by `estimate` (unchecked, on a coarser grid) and each step by `retime`
-/// (smoothed, checked, timed): a step is kept where that trajectory `fits` (lower RM, within the slowdown)
-/// against the best so far. The start and the last waypoint stay. Returns the best and the steps kept.
+/// is one of the re-timed cumulative RM ([`bump_descent`]), each probe timed by `estimate` (unchecked, on a
+/// coarser grid) and each step by `retime` (smoothed, checked, timed): a step is kept where that trajectory
+/// `fits` (lower RM, within the slowdown) against the best so far. The start and the last waypoint stay. Returns
+/// the best and the steps kept.
 fn polish<T: Clone>(
     scorer: &mut Refiner,
     fits: &dyn Fn(&Score, &TimedTrajectory, &Score) -> bool,
     retime: &mut dyn FnMut(&[Vec<f64>]) -> Result<(TimedTrajectory, T)>,
     estimate: &mut dyn FnMut(&[Vec<f64>]) -> Result<TimedTrajectory>,
-    mut best: (TimedTrajectory, Option<T>, Score),
+    best: (TimedTrajectory, Option<T>, Score),
 ) -> Result<((TimedTrajectory, Option<T>, Score), usize)> {
-    let count = best.0.positions.len();
-    if count < 3 {
-        return Ok((best, 0));
+    struct RetimedRm<'s, 'a, T> {
+        scorer: &'s mut Refiner<'a>,
+        fits: &'s dyn Fn(&Score, &TimedTrajectory, &Score) -> bool,
+        retime: &'s mut dyn FnMut(&[Vec<f64>]) -> Result<(TimedTrajectory, T)>,
+        estimate: &'s mut dyn FnMut(&[Vec<f64>]) -> Result<TimedTrajectory>,
+        best: (TimedTrajectory, Option<T>, Score),
     }
-    let n = best.0.positions[0].len();
-    let bump = |c: usize, k: usize| {
-        let u = k as f64 / (count - 1) as f64;
-        let width = 1.0 / (POLISH_BUMPS + 1) as f64;
-        (1.0 - (u - (c + 1) as f64 * width).abs() / width).max(0.0)
-    };
-    let moved = |base: &[Vec<f64>], direction: &[Vec<f64>], scale: f64| -> Vec<Vec<f64>> {
-        let mut q = base.to_vec();
-        for (k, qk) in q.iter_mut().enumerate().take(count - 1).skip(1) {
-            for c in 0..POLISH_BUMPS {
-                let w = bump(c, k);
-                if w > 0.0 {
-                    for j in 0..n {
-                        qk[j] += scale * w * direction[c][j];
-                    }
-                }
+    impl<T> Costs for RetimedRm<'_, '_, T> {
+        fn estimate(&mut self, q: &[Vec<f64>]) -> Option<f64> {
+            let timed = (self.estimate)(q).ok()?;
+            self.scorer.score_timed(&timed).ok().map(|score| score.rm)
+        }
+        fn accept(&mut self, q: &[Vec<f64>]) -> bool {
+            let Ok((timed, said)) = (self.retime)(q) else { return false };
+            let Ok(score) = self.scorer.score_timed(&timed) else { return false };
+            let kept = (self.fits)(&score, &timed, &self.best.2);
+            if kept {
+                self.best = (timed, Some(said), score);
             }
+            kept
         }
-        q
-    };
-    let mut estimated_rm = |scorer: &mut Refiner, q: &[Vec<f64>]| -> Option<f64> {
-        let timed = estimate(q).ok()?;
-        scorer.score_timed(&timed).ok().map(|score| score.rm)
-    };
-    let mut base = best.0.positions.clone();
-    let (mut step, mut kept) = (POLISH_STEP, 0);
-    for _ in 0..POLISH_ITERATIONS {
-        let Some(at_base) = estimated_rm(scorer, &base) else { break };
-        let mut gradient = vec![vec![0.0; n]; POLISH_BUMPS];
-        for c in 0..POLISH_BUMPS {
-            for j in 0..n {
-                let mut unit = vec![vec![0.0; n]; POLISH_BUMPS];
-                unit[c][j] = 1.0;
-                let probe = moved(&base, &unit, POLISH_PROBE);
-                // A probe whose timing fails counts as no change along its bump.
-                if let Some(rm) = estimated_rm(scorer, &probe) {
-                    gradient[c][j] = (rm - at_base) / POLISH_PROBE;
-                }
-            }
-        }
-        let largest = gradient.iter().flatten().fold(0.0_f64, |m, g| m.max(g.abs()));
-        if !(largest > 0.0 && largest.is_finite()) {
-            break;
-        }
-        let direction: Vec<Vec<f64>> = gradient.iter().map(|row| row.iter().map(|g| -g / largest).collect()).collect();
-        let mut accepted = false;
-        for _ in 0..=POLISH_HALVINGS {
-            let candidate = moved(&base, &direction, step);
-            let checked =
-                retime(&candidate).ok().and_then(|(timed, said)| Some((scorer.score_timed(&timed).ok()?, timed, said)));
-            if let Some((score, timed, said)) = checked {
-                if fits(&score, &timed, &best.2) {
-                    best = (timed, Some(said), score);
-                    base = candidate;
-                    accepted = true;
-                    break;
-                }
-            }
-            step *= 0.5;
-        }
-        if !accepted {
-            break;
-        }
-        kept += 1;
-        step *= 1.5;
     }
-    Ok((best, kept))
+    let start = best.0.positions.clone();
+    let mut costs = RetimedRm { scorer, fits, retime, estimate, best };
+    let at = bump_descent::index_parameters(start.len());
+    let kept = bump_descent::descend(&start, &at, &POLISH, &mut costs);
+    Ok((costs.best, kept))
 }
 
 fn scorer_sign(settings: &RefineSettings) -> f64 {

@@ -20,7 +20,7 @@ use crate::iso15066::{max_transient_speed, BodyRegion, BODY_REGIONS};
 use crate::kinematics::{forward_kinematics, point_jacobian};
 use crate::planning::post::motion::Motion;
 use crate::planning::post::time_optimal::{
-    check, fit, resample, speed_caps, uniform_times, Grid, TimeLaw, TimingReport, CHECK_STEP,
+    check, fit, resample, speed_caps, uniform_times, Grid, TimeLaw, TimingReport, CHECK_STEP, ESTIMATE_GRID,
 };
 use crate::planning::post::timing::{Curve, Shape, TimedTrajectory, TimingLimits};
 use crate::reflected_mass::{reflected_mass, unit_direction, RmOptions};
@@ -236,6 +236,24 @@ pub fn time_with_speed_limit(
             iso_cap[g] = current * factor;
         }
     }
+}
+
+/// The duration of `curve` timed within `limits` and the permissible speed of `limit` on a coarser grid
+/// ([`ESTIMATE_GRID`] pieces), unverified: for a search's many probes, whose result is timed with
+/// [`time_with_speed_limit`] before it is used.
+pub fn speed_limited_duration_estimate(
+    model: &RobotModel,
+    curve: &Curve,
+    shape: Shape,
+    limits: &TimingLimits,
+    limit: &SpeedLimit,
+) -> Result<f64> {
+    let grid = Grid::new(curve, model.dof(), ESTIMATE_GRID);
+    let cap = speed_caps(curve, shape, &grid, limits);
+    let iso_cap = contact_caps(curve, &grid, &mut ContactEvaluator::new(model, limit))?;
+    let mut caps: Vec<f64> = cap.iter().zip(&iso_cap).map(|(a, b)| a.min(*b)).collect();
+    let (x, _) = fit(curve, &grid, &mut caps, limits)?;
+    Ok(TimeLaw::new(&grid, &x)?.duration)
 }
 
 /// Caps on x = ṡ² at the grid points from the permissible contact speed (with a margin).
