@@ -98,6 +98,33 @@ fn a_seed_path_is_refined_instead_of_searched_for() {
 }
 
 #[test]
+fn rrtstar_rm_offers_rrtstars_own_search_as_a_route() {
+    let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
+    let out = out_file("length-route.json");
+    let o = out.to_str().unwrap();
+    let names = |v: &Value| -> Vec<String> {
+        // A plan of one route lists none.
+        let routes = v["routes"].as_array().cloned().unwrap_or_default();
+        routes.iter().map(|r| r["name"].as_str().unwrap().to_string()).collect()
+    };
+    // A third of the 400 iterations go to one run of rrtstar's search; the iterations reported are all 400.
+    let v = run_plan(&plan_args(&ur5, &scene, o, "rrtstar-rm", "2"), &out);
+    assert!(names(&v).contains(&"rrt-length".to_string()), "{:?}", names(&v));
+    assert_eq!(v["iterations"], 400);
+    let scores: Vec<f64> = v["routes"].as_array().unwrap().iter().filter_map(|r| r["score"].as_f64()).collect();
+    assert_eq!(v["cumulative_rm"].as_f64().unwrap(), scores.iter().copied().fold(f64::INFINITY, f64::min));
+    // rrtstar's own search ranks routes by length: it is not a route of rrtstar, nor of rrtstar-rm maximising
+    // (rrtstar's search is the low-RM side's baseline, not the high side's), nor of a budget too small to split.
+    for (planner, iterations, extra) in
+        [("rrtstar", "400", &[][..]), ("rrtstar-rm", "400", &["--maximize"]), ("rrtstar-rm", "2", &[])]
+    {
+        let args = [&["--planner", planner, "--seed", "2"][..], extra].concat();
+        let v = run_plan(&common::paper_plan(&ur5, &scene, o, iterations, &args), &out);
+        assert!(!names(&v).contains(&"rrt-length".to_string()), "{extra:?}: {:?}", names(&v));
+    }
+}
+
+#[test]
 fn rrtstar_rm_starts_its_tree_from_the_clik_rm_path() {
     let (ur5, scene) = (repo("robots/ur5.urdf"), repo("robots/ur5_paper_scene.json"));
     let cube_task = |from: &'static str, to: &'static str, extra: &[&'static str], out: &PathBuf| -> Value {

@@ -1,5 +1,6 @@
 //! rrtstar and rrtstar-rm: OMPL's RRT* (`rmplan::RRTstarRM`) in the C++ session, planning in the context's world.
-//! rrtstar-rm, minimising, also seeds its tree with the clik-rm line and offers it as a second route.
+//! rrtstar-rm, minimising, also seeds its tree with the clik-rm line and offers it as a second route, and spends a
+//! third of its budget on short runs of rrtstar's own search, whose paths are more routes.
 
 use std::time::Instant;
 
@@ -90,7 +91,32 @@ pub fn solve(ctx: &Context, task: &Task, rrt: &RrtConfig, line_seed: bool, waypo
     // line crosses the shoulder singularity (14 kg along y), a tree seeded with it keeps it for the whole budget,
     // and a tree of its own finds a route that costs half as much (BENCHMARKS.md, issue 18).
     let line_used = matches!(line, Some(Ok(_)));
-    let mut outcome = solve_rrt(ctx, task, rrt, &start, &seed_paths, line_used)?;
+    // rrtstar-rm, minimising RM: a third of the budget goes to short runs of rrtstar's own search (tip path length,
+    // plain CLIK samples), whose paths are more routes. In a cage or on a shelf the low-RM route is often in
+    // another passage than the one the RM-seeded trees commit to; the choice then has it (BENCHMARKS.md, issue 18).
+    let splittable = rrt.max_iterations.is_none_or(|i| i >= 3);
+    let length = (rrt.rm_aware
+        && rrt.objective == ObjectiveKind::ReflectedMass
+        && task.sense == RmSense::Minimize
+        && splittable)
+        .then(|| length_run_config(rrt));
+    let mut main = rrt.clone();
+    if length.is_some() {
+        main.time_limit = rrt.time_limit * (1.0 - LENGTH_RUN_SHARE);
+        main.max_iterations = rrt.max_iterations.map(|i| i - length_run_iterations(i));
+    }
+    // A failure names the request's budget, not the RM runs' share of it.
+    let mut outcome = solve_rrt(ctx, task, &main, &start, &seed_paths, line_used).map_err(|e| match e {
+        Error::Invalid(message) if length.is_some() => Error::Invalid(budget_named(&message, &main, rrt)),
+        other => other,
+    })?;
+    // Where the length runs find nothing in their share, the plan is what the RM runs found.
+    let length_outcome = length.and_then(|config| solve_rrt(ctx, task, &config, &start, &task.seed_paths, false).ok());
+    if let Some(extra) = &length_outcome {
+        outcome.report.planning_time_s += extra.report.planning_time_s;
+        outcome.report.iterations += extra.report.iterations;
+        outcome.report.connect_runs += extra.report.connect_runs;
+    }
     outcome.report.planning_time_s += seeding_time_s;
     let mut routes = vec![Route { name: "rrt", paths: vec![outcome.path], path_cost: outcome.path_cost }];
     // rrtstar-rm: the other runs' paths compete too. The choice is by the cumulative RM of the timed plan, which
@@ -99,6 +125,12 @@ pub fn solve(ctx: &Context, task: &Task, rrt: &RrtConfig, line_seed: bool, waypo
     if rrt.rm_aware {
         for path in std::mem::take(&mut outcome.other_paths) {
             routes.push(Route { name: "rrt-run", paths: vec![path], path_cost: f64::NAN });
+        }
+    }
+    if let Some(extra) = length_outcome {
+        routes.push(Route { name: "rrt-length", paths: vec![extra.path], path_cost: f64::NAN });
+        for path in extra.other_paths {
+            routes.push(Route { name: "rrt-length", paths: vec![path], path_cost: f64::NAN });
         }
     }
     let mut report = outcome.report;
@@ -116,6 +148,45 @@ pub fn solve(ctx: &Context, task: &Task, rrt: &RrtConfig, line_seed: bool, waypo
     }
     Ok(Solution { routes, report })
 }
+
+/// The share of rrtstar-rm's budget (time and iterations) that its path-length runs get, and how many they are:
+/// measured on the UR5 cage and shelf cells (BENCHMARKS.md, issue 18), more short runs find more passages —
+/// one run 0.92 × rrtstar's RM in the cage, two 0.84–0.87, three 0.83; half the budget instead of a third no
+/// better.
+const LENGTH_RUN_SHARE: f64 = 1.0 / 3.0;
+const LENGTH_RUNS: u32 = 3;
+
+/// The iterations of `total` (at least 3) that the length run gets: at least one, and the RM runs keep two.
+fn length_run_iterations(total: u64) -> u64 {
+    ((total as f64 * LENGTH_RUN_SHARE) as u64).clamp(1, total.saturating_sub(2).max(1))
+}
+
+/// rrtstar's search within rrtstar-rm's share for it: the tip-path-length cost (β = 1), CLIK samples without the
+/// nullspace term, a random stream of its own, [`LENGTH_RUNS`] runs.
+fn length_run_config(rrt: &RrtConfig) -> RrtConfig {
+    RrtConfig {
+        beta: 1.0,
+        rm_aware: false,
+        runs: LENGTH_RUNS,
+        time_limit: rrt.time_limit * LENGTH_RUN_SHARE,
+        max_iterations: rrt.max_iterations.map(length_run_iterations),
+        seed: rrt.seed.wrapping_add(LENGTH_RUN_STREAM),
+        ..rrt.clone()
+    }
+}
+
+/// `message` (of [`solve_rrt`] within `share`) with the budget it names said as `whole`'s.
+fn budget_named(message: &str, share: &RrtConfig, whole: &RrtConfig) -> String {
+    let time = |rrt: &RrtConfig| format!("{} s of planning", rrt.time_limit);
+    let message = message.replacen(&time(share), &time(whole), 1);
+    match (share.max_iterations, whole.max_iterations) {
+        (Some(part), Some(all)) => message.replacen(&format!("{part} iterations"), &format!("{all} iterations"), 1),
+        _ => message,
+    }
+}
+
+/// Offset of the length run's seed from the request's.
+const LENGTH_RUN_STREAM: u64 = 7919;
 
 /// The request of one RRT* session from `start`, with `seed_paths` in the tree (of the first run only where
 /// `seeds_in_first_run_only`).
