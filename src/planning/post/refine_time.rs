@@ -48,7 +48,8 @@ pub fn shorten(
         }
         fn accept(&mut self, q: &[Vec<f64>]) -> bool {
             // The duration is steep across the path (a longer tip path) and flat along the few shapes that lower
-            // RM: most first steps overshoot, and the estimate refuses them for a fiftieth of a full timing.
+            // RM: most first steps overshoot, and the estimate (no collision checks, no 1 ms verification, half the
+            // grid) refuses them before a full timing is spent on them.
             let Some(estimate) = (self.estimate)(q).filter(|e| *e < self.best.2) else { return false };
             match (self.duration)(q) {
                 Some(d) if d < self.best.1 => {
