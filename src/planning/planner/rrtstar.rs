@@ -106,10 +106,7 @@ pub fn solve(ctx: &Context, task: &Task, rrt: &RrtConfig, line_seed: bool, waypo
         main.max_iterations = rrt.max_iterations.map(|i| i - length_run_iterations(i));
     }
     // A failure names the request's budget, not the RM runs' share of it.
-    let mut outcome = solve_rrt(ctx, task, &main, &start, &seed_paths, line_used).map_err(|e| match e {
-        Error::Invalid(message) if length.is_some() => Error::Invalid(budget_named(&message, &main, rrt)),
-        other => other,
-    })?;
+    let mut outcome = solve_rrt_share(ctx, task, &main, rrt, &start, &seed_paths, line_used)?;
     // Where the length runs find nothing in their share, the plan is what the RM runs found.
     let length_outcome = length.and_then(|config| solve_rrt(ctx, task, &config, &start, &task.seed_paths, false).ok());
     if let Some(extra) = &length_outcome {
@@ -172,16 +169,6 @@ fn length_run_config(rrt: &RrtConfig) -> RrtConfig {
         max_iterations: rrt.max_iterations.map(length_run_iterations),
         seed: rrt.seed.wrapping_add(LENGTH_RUN_STREAM),
         ..rrt.clone()
-    }
-}
-
-/// `message` (of [`solve_rrt`] within `share`) with the budget it names said as `whole`'s.
-fn budget_named(message: &str, share: &RrtConfig, whole: &RrtConfig) -> String {
-    let time = |rrt: &RrtConfig| format!("{} s of planning", rrt.time_limit);
-    let message = message.replacen(&time(share), &time(whole), 1);
-    match (share.max_iterations, whole.max_iterations) {
-        (Some(part), Some(all)) => message.replacen(&format!("{part} iterations"), &format!("{all} iterations"), 1),
-        _ => message,
     }
 }
 
@@ -296,6 +283,19 @@ pub fn solve_rrt(
     seed_paths: &[JointTrajectory],
     seeds_in_first_run_only: bool,
 ) -> Result<RrtOutcome> {
+    solve_rrt_share(ctx, task, rrt, rrt, start, seed_paths, seeds_in_first_run_only)
+}
+
+/// [`solve_rrt`] within `rrt`, a share of the request's budget `whole`, which a failure names.
+fn solve_rrt_share(
+    ctx: &Context,
+    task: &Task,
+    rrt: &RrtConfig,
+    whole: &RrtConfig,
+    start: &[f64],
+    seed_paths: &[JointTrajectory],
+    seeds_in_first_run_only: bool,
+) -> Result<RrtOutcome> {
     let joint_names = ctx.model.joint_names();
     for seed_path in seed_paths {
         seed_path.check_joints(&joint_names).map_err(|e| Error::Invalid(format!("seed path: {e}")))?;
@@ -311,11 +311,11 @@ pub fn solve_rrt(
             false => String::new(),
         };
         // Name the budget that ran out.
-        let budget = match rrt.max_iterations {
-            Some(i) if result.iterations >= i => format!("{i} iterations"),
+        let budget = match (rrt.max_iterations, whole.max_iterations) {
+            (Some(i), Some(all)) if result.iterations >= i => format!("{all} iterations"),
             // The session plans up to ten times its budget for a first solution (OMPL's way: solve, then
             // improve for the budget).
-            _ => format!("{} s of planning, nor in ten times that for a first solution", rrt.time_limit),
+            _ => format!("{} s of planning, nor in ten times that for a first solution", whole.time_limit),
         };
         return Err(Error::Invalid(format!("no solution within {budget}{closest}")));
     }

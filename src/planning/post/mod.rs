@@ -111,13 +111,14 @@ impl Stage {
                 (route.trajectory, route.timing, route.motion) = (trajectory, Some(report), Some(motion));
             }
             Stage::SpeedLimit(limit) | Stage::RefineTime(limit) => {
-                let mut positions = std::mem::take(&mut route.trajectory.positions);
-                if let Stage::RefineTime(limit) = self {
-                    let report;
-                    (positions, report) = refined_for_time(ctx, positions, limit)?;
-                    route.time_refinement = Some(report);
-                }
-                let (timed, profile, report, motion) = speed_limited(ctx, &positions, limit)?;
+                let (timed, profile, report, motion) = match self {
+                    Stage::RefineTime(_) => {
+                        let (timed, refinement) = refined_for_time(ctx, &route.trajectory.positions, limit)?;
+                        route.time_refinement = Some(refinement);
+                        timed
+                    }
+                    _ => speed_limited(ctx, &route.trajectory.positions, limit)?,
+                };
                 route.trajectory = timed;
                 route.iso15066 = Some(profile);
                 route.timing = Some(report);
@@ -261,43 +262,44 @@ fn refined(ctx: &Context, task: &Task, trajectory: &TimedTrajectory) -> Result<(
 
 /// The path through all of `positions`, smoothed and timed again within the joint limits and the permissible speed
 /// of `limit`, resampled at as many waypoints.
-pub fn speed_limited(
-    ctx: &Context,
-    positions: &[Vec<f64>],
-    limit: &SpeedLimit,
-) -> Result<(TimedTrajectory, SpeedProfile, TimingReport, Motion)> {
+pub fn speed_limited(ctx: &Context, positions: &[Vec<f64>], limit: &SpeedLimit) -> Result<SpeedLimited> {
     let (curve, shape) = smoothed(ctx, positions)?;
     time_with_speed_limit(&ctx.model, &curve, shape, &ctx.timing, limit, positions.len())
 }
 
-/// `positions` moved by the cycle-time refinement ([`refine_time::shorten`]): each probe's spline timed
-/// unchecked on the estimate's grid, each step's as [`speed_limited`] times it (its spline checked in the
-/// context's world; one that fails a check is refused, not stopped at every waypoint).
+/// What [`speed_limited`] gives.
+type SpeedLimited = (TimedTrajectory, SpeedProfile, TimingReport, Motion);
+
+/// `positions` moved by the cycle-time refinement ([`refine_time::shorten`]) and timed as [`speed_limited`] times
+/// them: each probe's spline timed unchecked on the estimate's grid, each step's checked in the context's world
+/// (one that fails a check is refused, not stopped at every waypoint) and timed in full; the best step's timing
+/// is the result.
 fn refined_for_time(
     ctx: &Context,
-    positions: Vec<Vec<f64>>,
+    positions: &[Vec<f64>],
     limit: &SpeedLimit,
-) -> Result<(Vec<Vec<f64>>, TimeRefineReport)> {
+) -> Result<(SpeedLimited, TimeRefineReport)> {
     let started = std::time::Instant::now();
     let mut estimate = |q: &[Vec<f64>]| -> Option<f64> {
         let (curve, shape) = timing::smooth(q, &ctx.lower, &ctx.upper, MOTION_RESOLUTION, &mut |_| true).ok()?;
         speed_limit::speed_limited_duration_estimate(&ctx.model, &curve, shape, &ctx.timing, limit).ok()
     };
-    let mut duration = |q: &[Vec<f64>]| -> Option<f64> {
+    let mut duration = |q: &[Vec<f64>]| -> Option<(f64, SpeedLimited)> {
         let (curve, shape) = smoothed(ctx, q).ok()?;
         if shape != Shape::CubicSpline {
             return None;
         }
-        let waypoints = q.len();
-        time_with_speed_limit(&ctx.model, &curve, shape, &ctx.timing, limit, waypoints).ok().map(|t| t.1.duration_s)
+        let timed = time_with_speed_limit(&ctx.model, &curve, shape, &ctx.timing, limit, q.len()).ok()?;
+        Some((timed.1.duration_s, timed))
     };
-    let (refined, before, after, accepted_steps) =
-        match refine_time::shorten(&positions, &refine_time::TIME_DESCENT, &mut estimate, &mut duration) {
-            Some(shortened) => shortened,
+    let (timed, before, after, accepted_steps) =
+        match refine_time::shorten(positions, &refine_time::TIME_DESCENT, &mut estimate, &mut duration) {
+            Some(s) => (s.timed, s.duration_before_s, s.duration_after_s, s.accepted_steps),
             None => {
                 // The input's spline failed a check: left as it is, to the speed limit's timing (its polyline).
-                let as_it_is = speed_limited(ctx, &positions, limit)?.1.duration_s;
-                (positions, as_it_is, as_it_is, 0)
+                let as_it_is = speed_limited(ctx, positions, limit)?;
+                let d = as_it_is.1.duration_s;
+                (as_it_is, d, d, 0)
             }
         };
     let report = TimeRefineReport {
@@ -307,7 +309,7 @@ fn refined_for_time(
         duration_after_s: after,
         time_s: started.elapsed().as_secs_f64(),
     };
-    Ok((refined, report))
+    Ok((timed, report))
 }
 
 /// Run `stages` on a planner path.

@@ -26,23 +26,35 @@ pub struct TimeRefineReport {
 pub const TIME_DESCENT: BumpDescent =
     BumpDescent { bumps: 6, iterations: 40, probe: 1e-3, step: 0.02, halvings: 8, quasi_newton: true };
 
-/// `positions` (the start and the last kept) moved by `descent` while `duration` (the full, checked timing;
-/// `None`: the waypoints fail a check) drops, each gradient from `estimate` (unchecked, cheaper). Returns the
-/// best waypoints, the durations before and after, and the steps kept; `None` where `positions` itself cannot be
-/// timed.
-pub fn shorten(
+/// What [`shorten`] gives: the best waypoints and what their full timing gave (`T`), the durations before and
+/// after, and the steps kept.
+pub struct Shortened<T> {
+    pub positions: Vec<Vec<f64>>,
+    pub timed: T,
+    pub duration_before_s: f64,
+    pub duration_after_s: f64,
+    pub accepted_steps: usize,
+}
+
+/// A full, checked timing of waypoints: their duration and what else it gave (`None`: they fail a check).
+pub type FullTiming<'c, T> = dyn FnMut(&[Vec<f64>]) -> Option<(f64, T)> + 'c;
+
+/// `positions` (the start and the last kept) moved by `descent` while `duration` (the full, checked timing: its
+/// duration and what else it gave; `None`: the waypoints fail a check) drops, each gradient from `estimate`
+/// (unchecked, cheaper). `None` where `positions` itself cannot be timed.
+pub fn shorten<T>(
     positions: &[Vec<f64>],
     descent: &BumpDescent,
     estimate: &mut dyn FnMut(&[Vec<f64>]) -> Option<f64>,
-    duration: &mut dyn FnMut(&[Vec<f64>]) -> Option<f64>,
-) -> Option<(Vec<Vec<f64>>, f64, f64, usize)> {
-    struct Duration<'c> {
+    duration: &mut FullTiming<'_, T>,
+) -> Option<Shortened<T>> {
+    struct Duration<'c, T> {
         estimate: &'c mut dyn FnMut(&[Vec<f64>]) -> Option<f64>,
-        duration: &'c mut dyn FnMut(&[Vec<f64>]) -> Option<f64>,
-        /// The best waypoints, their duration and their estimate.
-        best: (Vec<Vec<f64>>, f64, f64),
+        duration: &'c mut FullTiming<'c, T>,
+        /// The best waypoints, their duration, their estimate and their timing.
+        best: (Vec<Vec<f64>>, f64, f64, T),
     }
-    impl Costs for Duration<'_> {
+    impl<T> Costs for Duration<'_, T> {
         fn estimate(&mut self, q: &[Vec<f64>]) -> Option<f64> {
             (self.estimate)(q)
         }
@@ -52,20 +64,21 @@ pub fn shorten(
             // grid) refuses them before a full timing is spent on them.
             let Some(estimate) = (self.estimate)(q).filter(|e| *e < self.best.2) else { return false };
             match (self.duration)(q) {
-                Some(d) if d < self.best.1 => {
-                    self.best = (q.to_vec(), d, estimate);
+                Some((d, timed)) if d < self.best.1 => {
+                    self.best = (q.to_vec(), d, estimate, timed);
                     true
                 }
                 _ => false,
             }
         }
     }
-    let before = duration(positions)?;
+    let (before, timed) = duration(positions)?;
     let estimated = estimate(positions).unwrap_or(f64::INFINITY);
-    let mut costs = Duration { estimate, duration, best: (positions.to_vec(), before, estimated) };
+    let mut costs = Duration { estimate, duration, best: (positions.to_vec(), before, estimated, timed) };
     let at = bump_descent::arc_length_parameters(positions);
-    let kept = bump_descent::descend(positions, &at, descent, &mut costs);
-    Some((costs.best.0, before, costs.best.1, kept))
+    let accepted_steps = bump_descent::descend(positions, &at, descent, &mut costs);
+    let (positions, after, _, timed) = costs.best;
+    Some(Shortened { positions, timed, duration_before_s: before, duration_after_s: after, accepted_steps })
 }
 
 #[cfg(test)]
@@ -91,8 +104,10 @@ mod tests {
     fn the_path_leaves_a_slow_region_when_that_is_faster_and_keeps_its_ends() {
         let line: Vec<Vec<f64>> = (0..25).map(|k| vec![k as f64 / 24.0, 0.0]).collect();
         let before = travel_time(&line).unwrap();
-        let (mut estimate, mut duration) = (travel_time, travel_time);
-        let (best, from, after, kept) = shorten(&line, &TIME_DESCENT, &mut estimate, &mut duration).unwrap();
+        let (mut estimate, mut duration) = (travel_time, |q: &[Vec<f64>]| travel_time(q).map(|d| (d, ())));
+        let Shortened {
+            positions: best, duration_before_s: from, duration_after_s: after, accepted_steps: kept, ..
+        } = shorten(&line, &TIME_DESCENT, &mut estimate, &mut duration).unwrap();
         assert_eq!(from, before);
         assert!(kept > 0 && after < 0.95 * before, "{before} -> {after} in {kept} steps");
         assert_eq!(travel_time(&best), Some(after));
@@ -103,7 +118,7 @@ mod tests {
     #[test]
     fn an_untimable_input_gives_nothing() {
         let wall: Vec<Vec<f64>> = vec![vec![0.0, 0.0], vec![0.5, -1.0], vec![1.0, 0.0]];
-        let (mut estimate, mut duration) = (travel_time, travel_time);
+        let (mut estimate, mut duration) = (travel_time, |q: &[Vec<f64>]| travel_time(q).map(|d| (d, ())));
         assert!(shorten(&wall, &TIME_DESCENT, &mut estimate, &mut duration).is_none());
     }
 }
