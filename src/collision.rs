@@ -12,9 +12,15 @@ use crate::ffi::{bridge, scene_spec, RobotHandle};
 use crate::robot::RobotModel;
 use crate::scene::{robot_shapes, RobotShape, SceneFile, SceneObject};
 
-/// Joint travel (rad) between checked states of a motion, in every check of a plan: the RRT* session's motion
-/// validator, the Rust-side planners and post-processing.
+/// Joint travel (rad) between checked states of a motion while planning: the RRT* session's motion validator and
+/// the Rust-side planners' paths.
 pub const MOTION_RESOLUTION: f64 = 0.02;
+
+/// Joint travel (rad) between checked states of what a plan outputs: the post-processing's spline (or polyline)
+/// and every step of the refinements. Four times finer than planning: at 0.02 rad, 2 of 400 cell plans touched an
+/// obstacle between their checks (UR5 passage 13, Panda bin 02; BENCHMARKS.md, issue 18), which issue 18's check
+/// at 0.005 rad finds. A route that fails it falls back to its polyline, or out of the choice.
+pub const OUTPUT_RESOLUTION: f64 = 0.005;
 
 /// Which obstacles of a scene file to check.
 #[derive(Clone, Debug)]

@@ -106,34 +106,17 @@ pub fn solve(ctx: &Context, task: &Task, rrt: &RrtConfig, line_seed: bool, waypo
         main.max_iterations = rrt.max_iterations.map(|i| i - length_run_iterations(i));
     }
     // A failure names the request's budget, not the RM runs' share of it.
-    let mut outcome = solve_rrt_share(ctx, task, &main, rrt, &start, &seed_paths, line_used)?;
+    let rm_started = Instant::now();
+    let rm_outcome = solve_rrt_share(ctx, task, &main, rrt, &start, &seed_paths, line_used);
+    let rm_time_s = rm_started.elapsed().as_secs_f64();
     // Where the length runs find nothing in their share, the plan is what the RM runs found.
     let length_outcome = length.and_then(|config| solve_rrt(ctx, task, &config, &start, &task.seed_paths, false).ok());
-    if let Some(extra) = &length_outcome {
-        outcome.report.planning_time_s += extra.report.planning_time_s;
-        outcome.report.iterations += extra.report.iterations;
-        outcome.report.connect_runs += extra.report.connect_runs;
-    }
-    outcome.report.planning_time_s += seeding_time_s;
-    let mut routes = vec![Route { name: "rrt", paths: vec![outcome.path], path_cost: outcome.path_cost }];
-    // rrtstar-rm: the other runs' paths compete too. The choice is by the cumulative RM of the timed plan, which
-    // RRT*'s cost (RM per metre of tip travel) ranks differently where the arm turns its joints far for little tip
-    // travel; in the cells a run that RRT*'s cost ranked second was the better plan (BENCHMARKS.md, issue 18).
-    if rrt.rm_aware {
-        for path in std::mem::take(&mut outcome.other_paths) {
-            routes.push(Route { name: "rrt-run", paths: vec![path], path_cost: f64::NAN });
-        }
-    }
-    if let Some(extra) = length_outcome {
-        routes.push(Route { name: "rrt-length", paths: vec![extra.path], path_cost: f64::NAN });
-        for path in extra.other_paths {
-            routes.push(Route { name: "rrt-length", paths: vec![path], path_cost: f64::NAN });
-        }
-    }
-    let mut report = outcome.report;
+    let (mut routes, mut report, seed_costs) =
+        rrt_routes(rm_outcome, rm_time_s, length_outcome, rrt.rm_aware, rrt.beta)?;
+    report.planning_time_s += seeding_time_s;
     if let (Some(Ok(positions)), Some(mut line_report)) = (line, line_report.clone()) {
-        // The line is the last seed path.
-        line_report.path_cost = outcome.seed_costs.last().copied();
+        // The line is the last seed path (absent where the RM runs failed).
+        line_report.path_cost = seed_costs.last().copied();
         routes.push(Route {
             name: "line",
             paths: vec![positions],
@@ -144,6 +127,82 @@ pub fn solve(ctx: &Context, task: &Task, rrt: &RrtConfig, line_seed: bool, waypo
         report.line_seed = line_report;
     }
     Ok(Solution { routes, report })
+}
+
+/// `path`'s last state moved onto the tip goal where RRT* stopped short of it: OMPL's goal region takes any state
+/// within the goal tolerance (5 mm by default), and a steered state that lands inside it ends the path there
+/// rather than a goal sample (Panda passage 14, seed 3: 4.6 mm from the goal position; BENCHMARKS.md, issue 18).
+/// Plain CLIK from that state to the goal (and its orientation), kept where the last motion to it is
+/// collision-free; otherwise the path stays as it is, within the tolerance. A joint goal is reached exactly.
+fn settle_on_goal(ctx: &Context, task: &Task, path: &mut [Vec<f64>]) {
+    let [.., previous, last] = path else { return };
+    if task.goal_joints.is_some() {
+        return;
+    }
+    let model = &*ctx.model;
+    let mut settings = ClikSettings::new(model);
+    settings.orientation = task.goal_orientation.map(|(r, _)| r);
+    let mut ws = Workspace::new(model);
+    forward_kinematics(model, &mut ws, last);
+    let position_error = (point_position(&ws, &settings.point) - task.goal).norm();
+    let orientation_error = settings
+        .orientation
+        .map_or(0.0, |goal| crate::spatial::rotation_angle(&goal, &crate::kinematics::tip_pose(model, &ws).0));
+    if position_error <= settings.tolerance && orientation_error <= settings.orientation_tolerance {
+        return;
+    }
+    let mut q = vec![0.0; model.dof()];
+    let mut buffers = crate::clik::ClikWorkspace::new(model);
+    if crate::clik::solve(model, &mut buffers, last, &task.goal, &settings, &mut q).is_none() {
+        return;
+    }
+    if ctx.is_valid(&q) && matches!(ctx.world.motion_contact(previous, &q, &mut Vec::new()), Ok(None)) {
+        last.copy_from_slice(&q);
+    }
+}
+
+/// The routes of the RRT* runs, their report and RRT*'s costs of the seed paths: the RM runs' best path ("rrt"),
+/// rrtstar-rm's other runs ("rrt-run"), the length runs' paths ("rrt-length"). Where the RM runs found nothing and
+/// the length runs did (Panda passage 13, seed 3: the RM runs found nothing in four tries, BENCHMARKS.md, issue
+/// 18), the length runs' paths alone; the report then counts the RM runs' time (`rm_time_s`) but not their
+/// iterations, which a failed session does not return, and keeps the request's `beta`.
+fn rrt_routes(
+    rm: Result<RrtOutcome>,
+    rm_time_s: f64,
+    length: Option<RrtOutcome>,
+    rm_aware: bool,
+    beta: f64,
+) -> Result<(Vec<Route>, PlannerReport, Vec<f64>)> {
+    let route = |name, path| Route { name, paths: vec![path], path_cost: f64::NAN };
+    let length_routes =
+        |o: RrtOutcome| std::iter::once(o.path).chain(o.other_paths).map(move |p| route("rrt-length", p));
+    match (rm, length) {
+        (Err(e), None) => Err(e),
+        (Err(_), Some(length)) => {
+            let mut report = length.report.clone();
+            report.planning_time_s += rm_time_s;
+            report.beta = beta;
+            Ok((length_routes(length).collect(), report, Vec::new()))
+        }
+        (Ok(mut rm), length) => {
+            let mut report = rm.report.clone();
+            let mut routes = vec![Route { name: "rrt", paths: vec![rm.path], path_cost: rm.path_cost }];
+            // rrtstar-rm: the other runs' paths compete too. The choice is by the cumulative RM of the timed plan,
+            // which RRT*'s cost (RM per metre of tip travel) ranks differently where the arm turns its joints far
+            // for little tip travel; in the cells a run that RRT*'s cost ranked second was the better plan
+            // (BENCHMARKS.md, issue 18).
+            if rm_aware {
+                routes.extend(std::mem::take(&mut rm.other_paths).into_iter().map(|p| route("rrt-run", p)));
+            }
+            if let Some(extra) = length {
+                report.planning_time_s += extra.report.planning_time_s;
+                report.iterations += extra.report.iterations;
+                report.connect_runs += extra.report.connect_runs;
+                routes.extend(length_routes(extra));
+            }
+            Ok((routes, report, rm.seed_costs))
+        }
+    }
 }
 
 /// The share of rrtstar-rm's budget (time and iterations) that its path-length runs get, and how many they are:
@@ -326,12 +385,15 @@ fn solve_rrt_share(
         ctx.model.unwrap_path(start, &mut path);
         path
     };
-    let path = unwrapped(&result.path);
+    let mut path = unwrapped(&result.path);
+    settle_on_goal(ctx, task, &mut path);
     let mut other_paths = Vec::new();
     let mut offset = 0;
     for &states in &result.other_path_states {
         let end = offset + states as usize * dof;
-        other_paths.push(unwrapped(&result.other_paths[offset..end]));
+        let mut other = unwrapped(&result.other_paths[offset..end]);
+        settle_on_goal(ctx, task, &mut other);
+        other_paths.push(other);
         offset = end;
     }
     Ok(RrtOutcome {
@@ -349,4 +411,103 @@ fn solve_rrt_share(
             ..PlannerReport::default()
         },
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn outcome(first: f64, others: usize, iterations: u64) -> RrtOutcome {
+        RrtOutcome {
+            path: vec![vec![first; 2]; 3],
+            path_cost: first,
+            seed_costs: vec![first + 1.0],
+            other_paths: (0..others).map(|k| vec![vec![first + k as f64 + 1.0; 2]; 3]).collect(),
+            report: PlannerReport { planning_time_s: 0.5, beta: 1.0, iterations, ..PlannerReport::default() },
+        }
+    }
+
+    fn names(routes: &[Route]) -> Vec<&'static str> {
+        routes.iter().map(|r| r.name).collect()
+    }
+
+    #[test]
+    fn every_run_is_a_route_and_the_budget_is_counted_once() {
+        let (routes, report, seed_costs) =
+            rrt_routes(Ok(outcome(1.0, 1, 300)), 0.6, Some(outcome(5.0, 2, 100)), true, 0.2).unwrap();
+        assert_eq!(names(&routes), ["rrt", "rrt-run", "rrt-length", "rrt-length", "rrt-length"]);
+        assert_eq!(routes[0].path_cost, 1.0);
+        assert!(routes[1..].iter().all(|r| r.path_cost.is_nan()));
+        assert_eq!(routes[2].paths[0][0][0], 5.0);
+        assert_eq!((report.iterations, report.planning_time_s, report.beta), (400, 1.0, 1.0));
+        assert_eq!(seed_costs, [2.0]);
+        // rrtstar keeps its other runs' paths to itself.
+        let (routes, ..) = rrt_routes(Ok(outcome(1.0, 1, 300)), 0.6, None, false, 1.0).unwrap();
+        assert_eq!(names(&routes), ["rrt"]);
+    }
+
+    #[test]
+    fn a_path_that_stops_short_of_the_goal_is_settled_on_it() {
+        use crate::planning::context::ContextSpec;
+        use crate::planning::task::PAPER_START;
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let spec = ContextSpec {
+            urdf: root.join("robots/ur5.urdf"),
+            scene: Some(root.join("robots/ur5_paper_scene.json")),
+            ..ContextSpec::default()
+        };
+        let ctx = Context::load(&spec).unwrap();
+        let model = &*ctx.model;
+        let tip_of = |q: &[f64]| {
+            let mut ws = Workspace::new(model);
+            forward_kinematics(model, &mut ws, q);
+            (point_position(&ws, &model.tip_point()), crate::kinematics::tip_pose(model, &ws).0)
+        };
+        let (tip, rotation) = tip_of(&PAPER_START);
+        let mut previous = PAPER_START.to_vec();
+        previous[0] -= 0.05;
+        // The path ends 3 mm short of the goal, within the 5 mm goal region.
+        let goal = tip + Vector3::new(0.003, 0.0, 0.0);
+        let mut task = Task {
+            start_candidates: vec![previous.clone()],
+            goal,
+            goal_tolerance: 0.005,
+            goal_orientation: Some((rotation, 0.01)),
+            goal_joints: None,
+            direction: Vector3::x(),
+            sense: RmSense::Minimize,
+            seed_paths: Vec::new(),
+            workspace: None,
+        };
+        for orientation in [true, false] {
+            task.goal_orientation = orientation.then_some((rotation, 0.01));
+            let mut path = vec![previous.clone(), PAPER_START.to_vec()];
+            settle_on_goal(&ctx, &task, &mut path);
+            assert_eq!(path[0], previous);
+            let (end, end_rotation) = tip_of(&path[1]);
+            assert!((end - goal).norm() <= 1e-4, "{}", (end - goal).norm());
+            if orientation {
+                assert!(crate::spatial::rotation_angle(&rotation, &end_rotation) <= 1e-3);
+            }
+        }
+        // A joint goal is the planner's to reach exactly: the path is left as it is.
+        task.goal_joints = Some(PAPER_START.to_vec());
+        let mut path = vec![previous.clone(), PAPER_START.to_vec()];
+        settle_on_goal(&ctx, &task, &mut path);
+        assert_eq!(path[1], PAPER_START.to_vec());
+    }
+
+    #[test]
+    fn the_length_runs_make_the_plan_where_the_rm_runs_found_nothing() {
+        let failed = || Err(Error::Invalid("no solution within 0.9 s".into()));
+        let (routes, report, seed_costs) = rrt_routes(failed(), 0.25, Some(outcome(5.0, 1, 100)), true, 0.2).unwrap();
+        assert_eq!(names(&routes), ["rrt-length", "rrt-length"]);
+        assert!(routes.iter().all(|r| r.path_cost.is_nan()));
+        // The RM runs' time counts; the plan's beta is the request's.
+        assert_eq!((report.iterations, report.planning_time_s, report.beta), (100, 0.75, 0.2));
+        assert!(seed_costs.is_empty());
+        // Without a length run's path the RM runs' failure is the plan's.
+        let error = rrt_routes(failed(), 0.6, None, true, 0.2).err().unwrap();
+        assert_eq!(error.to_string(), Error::Invalid("no solution within 0.9 s".into()).to_string());
+    }
 }

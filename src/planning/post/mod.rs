@@ -11,7 +11,7 @@ pub mod speed_limit;
 pub mod time_optimal;
 pub mod timing;
 
-use crate::collision::MOTION_RESOLUTION;
+use crate::collision::{MOTION_RESOLUTION, OUTPUT_RESOLUTION};
 use crate::error::{Error, Result};
 use crate::planning::context::Context;
 use crate::planning::options::{PostConfig, TimingMethod};
@@ -145,9 +145,9 @@ fn shortcut(ctx: &Context, nodes: &[Vec<f64>], limit: &SpeedLimit) -> Result<Vec
 }
 
 /// The natural cubic spline through `positions` (the polyline where it fails a check), checked in the context's
-/// world every [`MOTION_RESOLUTION`].
+/// world every [`OUTPUT_RESOLUTION`].
 fn smoothed(ctx: &Context, positions: &[Vec<f64>]) -> Result<(timing::Curve, Shape)> {
-    timing::smooth(positions, &ctx.lower, &ctx.upper, MOTION_RESOLUTION, &mut |q: &[f64]| ctx.is_valid(q))
+    timing::smooth(positions, &ctx.lower, &ctx.upper, OUTPUT_RESOLUTION, &mut |q: &[f64]| ctx.is_valid(q))
 }
 
 /// What [`refined_by`] gives: the refined trajectory, the refinement's report, and its timing's report and

@@ -89,7 +89,7 @@ impl RefineSettings {
             goal_tolerance,
             smoothness_weight: Self::DEFAULT_SMOOTHNESS_WEIGHT,
             max_iterations: Self::DEFAULT_MAX_ITERATIONS,
-            check_resolution: crate::collision::MOTION_RESOLUTION,
+            check_resolution: crate::collision::OUTPUT_RESOLUTION,
             fixed_timing: true,
             smoothness_dt: None,
             hold_goal: false,
