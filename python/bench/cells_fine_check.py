@@ -3,7 +3,7 @@ robots/cells/tasks.json planned by rrtstar and rrtstar-rm (seed 1, default budge
 the continuous trajectory checked at 0.005 rad — every 1 ms sample, and straight joint motions between samples
 cut into pieces of at most 0.005 rad — for contacts in the cell's scene (the task's collision model) and for the
 joint limits; also the goal errors. Through the command line (`cargo build --release` first) and the Python module
-(`target/pyenv`, as scripts/test.sh builds it). ~12 minutes on 2 cores.
+(`target/pyenv`, as scripts/test.sh builds it). ~13 minutes on 2 cores.
 
     target/pyenv/bin/python python/bench/cells_fine_check.py [--cell TEXT] [--seed S]
 """
