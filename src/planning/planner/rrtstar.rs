@@ -178,21 +178,21 @@ fn rrt_routes(
         |o: RrtOutcome| std::iter::once(o.path).chain(o.other_paths).map(move |p| route("rrt-length", p));
     match (rm, length) {
         (Err(e), None) => Err(e),
-        (Err(_), Some(length)) => {
-            let mut report = length.report.clone();
+        (Err(_), Some(mut length)) => {
+            let mut report = std::mem::take(&mut length.report);
             report.planning_time_s += rm_time_s;
             report.beta = beta;
             Ok((length_routes(length).collect(), report, Vec::new()))
         }
-        (Ok(mut rm), length) => {
-            let mut report = rm.report.clone();
-            let mut routes = vec![Route { name: "rrt", paths: vec![rm.path], path_cost: rm.path_cost }];
+        (Ok(rm), length) => {
+            let RrtOutcome { path, path_cost, seed_costs, other_paths, mut report } = rm;
+            let mut routes = vec![Route { name: "rrt", paths: vec![path], path_cost }];
             // rrtstar-rm: the other runs' paths compete too. The choice is by the cumulative RM of the timed plan,
             // which RRT*'s cost (RM per metre of tip travel) ranks differently where the arm turns its joints far
             // for little tip travel; in the cells a run that RRT*'s cost ranked second was the better plan
             // (BENCHMARKS.md, issue 18).
             if rm_aware {
-                routes.extend(std::mem::take(&mut rm.other_paths).into_iter().map(|p| route("rrt-run", p)));
+                routes.extend(other_paths.into_iter().map(|p| route("rrt-run", p)));
             }
             if let Some(extra) = length {
                 report.planning_time_s += extra.report.planning_time_s;
@@ -200,7 +200,7 @@ fn rrt_routes(
                 report.connect_runs += extra.report.connect_runs;
                 routes.extend(length_routes(extra));
             }
-            Ok((routes, report, rm.seed_costs))
+            Ok((routes, report, seed_costs))
         }
     }
 }
