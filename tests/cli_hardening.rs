@@ -127,6 +127,10 @@ fn sizes_and_budgets_are_bounded() {
         let v: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
         assert_eq!(v["iterations"], 300, "--runs {runs}");
     }
+    // Limits in the wrong unit would time a motion of years and check it every millisecond: refused.
+    for tiny in [["--velocity-scaling", "1e-9"], ["--max-acceleration", "1e-9"]] {
+        assert_error(&paper_plan(&ur5, &scene, o, &tiny), "too small for this path");
+    }
     assert_error(&paper_plan(&ur5, &scene, o, &["--runs", "0"]), "number of runs");
     assert_error(&paper_plan(&ur5, &scene, o, &["--runs", "1000"]), "number of runs");
     // "no solution" names the budget that ran out: the UR5's narrow passage, which neither RRT* nor the

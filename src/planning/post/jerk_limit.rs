@@ -24,7 +24,7 @@ use std::sync::Arc;
 
 use crate::error::{Error, Result};
 use crate::planning::post::time_optimal::{
-    fit, speed_caps, uniform_times, Grid, TimeLaw, TimingReport, AT_LIMIT, CHECK_STEP,
+    fit, refuse_overlong, speed_caps, uniform_times, Grid, TimeLaw, TimingReport, AT_LIMIT, CHECK_STEP,
 };
 use crate::planning::post::timing::{Curve, Shape, TimingLimits};
 
@@ -390,6 +390,7 @@ fn smooth_law(
     // The final check at the output's instants: every millisecond and the waypoints.
     for _ in 0..=MAX_BUMPS {
         let duration = smoothing.duration();
+        refuse_overlong(duration)?;
         let steps = (duration / CHECK_STEP).ceil() as usize;
         let dense = (0..=steps).map(|i| (i as f64 * CHECK_STEP).min(duration));
         let (dense_ratios, at_limit) = ratios(curve, grid, law, &smoothing, limits, max_jerk, dense);

@@ -204,7 +204,7 @@ fn time_curve(
             Ok((trajectory, report, Some(motion)))
         }
         TimingMethod::Trapezoid => {
-            let (trajectory, report) = timing::trapezoid(curve, shape, &ctx.timing, waypoints, &ctx.lower, &ctx.upper);
+            let (trajectory, report) = timing::trapezoid(curve, shape, &ctx.timing, waypoints, &ctx.lower, &ctx.upper)?;
             Ok((trajectory, report, None))
         }
     }

@@ -31,6 +31,10 @@ use crate::planning::post::timing::{Curve, Shape, TimedTrajectory, TimingLimits}
 pub const GRID: usize = 1000;
 /// The dense check's time step (s).
 pub const CHECK_STEP: f64 = 1e-3;
+/// The longest motion any timing gives (s): the dense check samples every [`CHECK_STEP`], so limits or scalings
+/// given in the wrong unit (`--velocity-scaling 1e-9`: a motion of years) would check for hours; no arm motion
+/// that a cell runs lasts an hour.
+pub const MAX_DURATION_S: f64 = 3600.0;
 /// A joint counts as at its limit from this fraction of it on.
 pub const AT_LIMIT: f64 = 0.99;
 /// Relative excess tolerated from rounding before a piece's caps are lowered.
@@ -398,6 +402,7 @@ impl TimeLaw {
         if !duration.is_finite() {
             return Err(Error::Invalid("the timing has no finite duration".into()));
         }
+        refuse_overlong(duration)?;
         Ok(TimeLaw { times, x: x.to_vec(), lengths, duration })
     }
 
@@ -506,6 +511,17 @@ pub struct TimingReport {
     pub time_optimal_duration_s: f64,
     /// Wall time of the timing, the check included (s).
     pub time_s: f64,
+}
+
+/// An error where a timing lasts more than [`MAX_DURATION_S`].
+pub fn refuse_overlong(duration: f64) -> Result<()> {
+    if duration > MAX_DURATION_S {
+        return Err(Error::Invalid(format!(
+            "the timed motion would last {duration:.0} s, more than {MAX_DURATION_S:.0} s: the joint speed, \
+             acceleration or jerk limits (or their scalings) are too small for this path"
+        )));
+    }
+    Ok(())
 }
 
 /// Joint speed and acceleration along a timed curve: `state(t)` = (segment, offset, ṡ, s̈).
@@ -672,6 +688,20 @@ mod tests {
         // Short: a triangle of 2 sqrt(L / a).
         let (_, report) = timed(&[vec![0.0], vec![0.1]], &limits(&[1.0], &[1.0]), 10);
         assert!((report.duration_s - 2.0 * 0.1_f64.sqrt()).abs() < 1e-3, "{}", report.duration_s);
+    }
+
+    #[test]
+    fn limits_too_small_for_the_path_are_an_error_not_a_check_of_years() {
+        // 1 rad at 1e-6 rad/s²: a triangle of 2000 s is timed; at 1e-7, 6325 s is refused, by both timings.
+        let n = 1;
+        let (curve, shape) = smooth(&[vec![0.0], vec![1.0]], &[-INF], &[INF], 0.01, &mut free).unwrap();
+        let (_, report) = timed(&[vec![0.0], vec![1.0]], &limits(&[1.0], &[1e-6]), 10);
+        assert!((report.duration_s - 2000.0).abs() < 1.0, "{}", report.duration_s);
+        let slow = limits(&[1.0], &[1e-7]);
+        let refused = time_optimal(&curve, shape, &slow, 10, &vec![-INF; n], &vec![INF; n]).unwrap_err();
+        assert!(refused.to_string().contains("more than 3600 s"), "{refused}");
+        let refused = crate::planning::post::timing::trapezoid(&curve, shape, &slow, 10, &[-INF], &[INF]).unwrap_err();
+        assert!(refused.to_string().contains("too small for this path"), "{refused}");
     }
 
     #[test]

@@ -26,7 +26,7 @@
 //! time. It is therefore timed segment by segment, each rest to rest with its own trapezoid (straight segments have
 //! no curvature): slower, but within the limits everywhere. The spline, when it passes, has no corners.
 
-use crate::planning::post::time_optimal::{check, time_law, TimingReport};
+use crate::planning::post::time_optimal::{check, refuse_overlong, time_law, TimingReport};
 use crate::Error;
 
 /// Per-joint speed and acceleration limits (rad/s, rad/s², or m/s, m/s² for prismatic joints); all `> 0`.
@@ -77,7 +77,7 @@ pub fn smooth_and_time(
 ) -> Result<(TimedTrajectory, Shape), Error> {
     check_inputs(path, lower, upper, limits, waypoints, check_resolution)?;
     let (curve, shape) = smooth(path, lower, upper, check_resolution, is_valid)?;
-    let (trajectory, _) = trapezoid(&curve, shape, limits, waypoints, lower, upper);
+    let (trajectory, _) = trapezoid(&curve, shape, limits, waypoints, lower, upper)?;
     Ok((trajectory, shape))
 }
 
@@ -90,7 +90,7 @@ pub fn trapezoid(
     waypoints: usize,
     lower: &[f64],
     upper: &[f64],
-) -> (TimedTrajectory, TimingReport) {
+) -> Result<(TimedTrajectory, TimingReport), Error> {
     let started = std::time::Instant::now();
     let timing = match shape {
         Shape::CubicSpline => {
@@ -98,6 +98,7 @@ pub fn trapezoid(
         }
         Shape::Linear => Timing::rest_at_corners(curve, limits),
     };
+    refuse_overlong(timing.duration)?;
     let trajectory = resample(curve, &timing, waypoints, lower, upper);
     let mut report = check(curve, limits, timing.duration, waypoints, &mut |t| {
         let (s, s_dot, s_ddot) = timing.state(t);
@@ -108,7 +109,7 @@ pub fn trapezoid(
     report.time_s = started.elapsed().as_secs_f64();
     // What the same path takes at the fastest timing, for comparison (NaN where that timing fails).
     report.time_optimal_duration_s = time_law(curve, shape, limits).map_or(f64::NAN, |(_, law)| law.duration);
-    (trajectory, report)
+    Ok((trajectory, report))
 }
 
 /// Steps 1–2 alone: the natural cubic spline through the nodes of `path` (duplicates dropped), or the polyline
