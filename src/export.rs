@@ -392,11 +392,11 @@ mod tests {
         }
         assert!(export(&seven, ExportFormat::UrScript).unwrap_err().to_string().contains("six-joint"));
         // The check catches what a broken program would have.
-        for broken in [script.replace("end\n", ""), script.replace("servoj([", "servoj(["), script.replacen(']', "", 1)]
+        for broken in
+            [script.replace("end\n", ""), script.replacen("servoj([", "servoj(", 1), script.replacen(']', "", 1)]
         {
-            if broken != script {
-                assert!(check_urscript(&broken).is_err());
-            }
+            assert_ne!(broken, script);
+            assert!(check_urscript(&broken).is_err(), "{broken}");
         }
         assert!(check_urscript("def f():\n  servoj([1, 2, nan, 4, 5, 6], t=0.008)\nend\n").is_err());
     }

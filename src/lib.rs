@@ -11,6 +11,8 @@
 
 // Numeric kernels index several arrays by joint number; iterator chains would hide that.
 #![allow(clippy::needless_range_loop)]
+// `!(x > 0.0)` on purpose: it refuses NaN where `x <= 0.0` would let it through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod batch;
 pub mod clearance;

@@ -1,5 +1,8 @@
 //! The `rmplan` command line. Errors are one line on stderr and exit code 2.
 
+// `!(x > 0.0)` on purpose: it refuses NaN where `x <= 0.0` would let it through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 mod cli;
 
 fn main() {

@@ -77,8 +77,8 @@ fn check_samples_keep_the_limits(controller: &Value, rate: f64) {
     assert_eq!(v[0], vec![0.0; 6], "at rest at the start");
     assert_eq!(*v.last().unwrap(), vec![0.0; 6], "at rest at the end");
     for k in 1..times.len() {
-        for j in 0..6 {
-            let speed = (q[k][j] - q[k - 1][j]).abs() / period;
+        for (j, (now, before)) in q[k].iter().zip(&q[k - 1]).enumerate() {
+            let speed = (now - before).abs() / period;
             assert!(speed <= UR5_SPEED * (1.0 + 1e-6), "between samples {} and {k}, joint {j}: {speed}", k - 1);
         }
     }

@@ -175,7 +175,7 @@ fn the_panda_models_guided_samples_reach_the_goal_and_rm_guidance_lowers_rm() {
 /// `u`) of a batch of 32 from `start`.
 fn check_guided(shipped: &Shipped, start: &[f64], goal: Vector3<f64>, u: Vector3<f64>) -> Vec<(usize, f64)> {
     let Shipped { robot, model, device, .. } = shipped;
-    let mut ws = Workspace::new(&robot);
+    let mut ws = Workspace::new(robot);
     let tip = robot.tip_point();
     let mut summary = Vec::new();
     for rm in [
@@ -193,12 +193,12 @@ fn check_guided(shipped: &Shipped, start: &[f64], goal: Vector3<f64>, u: Vector3
         let mut reached = 0;
         let mut rm_sum = 0.0;
         for path in &batch.trajectories {
-            forward_kinematics(&robot, &mut ws, path.last().unwrap());
+            forward_kinematics(robot, &mut ws, path.last().unwrap());
             if (point_position(&ws, &tip) - goal).norm() < 0.05 {
                 reached += 1;
             }
             for q in path {
-                rm_sum += rmplan::reflected_mass(&robot, &mut ws, q, &u, &tip, &Default::default()).unwrap().value;
+                rm_sum += rmplan::reflected_mass(robot, &mut ws, q, &u, &tip, &Default::default()).unwrap().value;
             }
         }
         summary.push((reached, rm_sum / batch.trajectories.len() as f64));

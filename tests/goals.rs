@@ -78,8 +78,7 @@ fn the_panda_reaches_a_pose_goal() {
     let start = vec![0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785];
     // A goal pose of a configuration the Panda can be in: its tip pose.
     let goal_q = [0.5, 0.2, 0.1, -1.8, 0.0, 2.1, 0.6];
-    let mut model_spec = rmplan::urdf::ChainSpec::default();
-    model_spec.tip = Some("panda_hand_tcp".into());
+    let model_spec = rmplan::urdf::ChainSpec { tip: Some("panda_hand_tcp".into()), ..Default::default() };
     let model = rmplan::robot::RobotModel::from_urdf_file(&urdf, &model_spec).unwrap();
     let (rotation, position) = tip_pose_batch(&model, &goal_q).unwrap()[0];
     for planner in [Planner::RrtStar, Planner::RrtStarRm, Planner::ClikRm] {

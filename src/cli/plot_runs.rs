@@ -97,7 +97,8 @@ fn draw_bands(area: &Area, groups: &[RunGroup], text: bool) -> DrawResult {
     let stats: Vec<Vec<(f64, f64)>> = groups.iter().map(|g| waypoint_stats(&g.rm)).collect();
     let last = stats.iter().map(|s| s.len()).max().unwrap_or(2).max(2) as f64 - 1.0;
     let top = stats.iter().flatten().map(|(m, s)| m + 2.0 * s).fold(0.0, f64::max);
-    let bottom = stats.iter().flatten().map(|(m, s)| m - 2.0 * s).fold(f64::INFINITY, f64::min).min(0.0).max(0.0);
+    // RM is a mass: the axis starts at 0, and the bands' lower edges (mean − 2σ) are cut there.
+    let bottom = 0.0;
     let top = if top > 0.0 { top * (1.1 + 0.07 * groups.len() as f64) } else { 1.0 };
     let mut builder = ChartBuilder::on(area);
     builder.margin(20);

@@ -226,7 +226,7 @@ impl DatasetSpec {
                 self.horizon
             )));
         }
-        if self.horizon < 8 || self.horizon > MAX_HORIZON || self.horizon % 4 != 0 {
+        if self.horizon < 8 || self.horizon > MAX_HORIZON || !self.horizon.is_multiple_of(4) {
             return Err(Error::Invalid(format!(
                 "--horizon must be a multiple of 4 in 8..{MAX_HORIZON} (the U-Net halves it twice), got {}",
                 self.horizon
@@ -371,6 +371,10 @@ fn attempt(
     Ok([start, reached])
 }
 
+/// One generated trajectory: its joint values (flat, horizon × joints), its start and goal tip positions, and its
+/// attempt's statistics.
+type Generated = (Vec<f32>, [Vector3<f64>; 2], DatasetStats);
+
 /// Generate the data set. `progress` is called once per finished trajectory (from any thread).
 pub fn generate(spec: &DatasetSpec, progress: &(dyn Fn() + Sync)) -> Result<(TrajectoryDataset, DatasetStats)> {
     spec.validate()?;
@@ -387,7 +391,7 @@ pub fn generate(spec: &DatasetSpec, progress: &(dyn Fn() + Sync)) -> Result<(Tra
     };
     make_checker()?; // errors (bad scene, no collision shapes) before the threads start
     let (n, h) = (model.dof(), spec.horizon);
-    let results: Vec<Result<(Vec<f32>, [Vector3<f64>; 2], DatasetStats)>> = (0..spec.count)
+    let results: Vec<Result<Generated>> = (0..spec.count)
         .into_par_iter()
         .map_init(
             || {

@@ -144,7 +144,7 @@ impl DiffusionModel {
         if network.dof != data.info.dof() {
             return Err(Error::Invalid(format!("network for {} joints, data has {}", network.dof, data.info.dof())));
         }
-        if data.info.horizon % network.horizon_divisor() != 0 {
+        if !data.info.horizon.is_multiple_of(network.horizon_divisor()) {
             return Err(Error::Invalid(format!(
                 "the horizon ({}) must be a multiple of {}",
                 data.info.horizon,
@@ -208,7 +208,7 @@ impl DiffusionModel {
         let consistent = info.network.dof == n
             && info.normalization.is_consistent(n)
             && (2..=MAX_HORIZON).contains(&info.horizon)
-            && info.horizon % info.network.horizon_divisor() == 0
+            && info.horizon.is_multiple_of(info.network.horizon_divisor())
             && (1..=1000).contains(&info.diffusion_steps)
             && info.rm_guidance.is_none_or(|w| w.is_finite() && w >= 0.0);
         if !consistent {

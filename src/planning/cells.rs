@@ -99,8 +99,11 @@ mod tests {
         Path::new(env!("CARGO_MANIFEST_DIR"))
     }
 
+    /// What a group of tasks shares, so that it plans in one context: URDF, tip link, collision shapes, scene.
+    type ContextKey = (String, Option<String>, Option<String>, String);
+
     /// The tasks grouped by the context they plan in (robot, tip, collision shapes, scene): one load each.
-    fn by_context(tasks: &[CellTask]) -> BTreeMap<(String, Option<String>, Option<String>, String), Vec<&CellTask>> {
+    fn by_context(tasks: &[CellTask]) -> BTreeMap<ContextKey, Vec<&CellTask>> {
         let mut groups: BTreeMap<_, Vec<&CellTask>> = BTreeMap::new();
         for t in tasks {
             let key = (t.urdf.clone(), t.tip.clone(), t.collision.clone(), t.scene.clone());

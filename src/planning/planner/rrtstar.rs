@@ -399,7 +399,7 @@ fn solve_rrt_share(
     Ok(RrtOutcome {
         path,
         path_cost: result.best_cost,
-        seed_costs: result.seed_costs.iter().copied().collect(),
+        seed_costs: result.seed_costs.to_vec(),
         other_paths,
         report: PlannerReport {
             planning_time_s: result.planning_time,

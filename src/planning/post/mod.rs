@@ -47,6 +47,9 @@ pub enum Stage {
     RefineTime(SpeedLimit),
 }
 
+/// A timing's report and the continuous motion it timed.
+type TimedReport = (TimingReport, Motion);
+
 /// A route as the stages leave it.
 #[derive(Clone, Debug)]
 pub struct Processed {
@@ -217,10 +220,10 @@ fn refined_retimed(
     task: &Task,
     trajectory: &TimedTrajectory,
     max_slowdown: f64,
-) -> Result<(TimedTrajectory, Option<(TimingReport, Motion)>, RefineReport)> {
+) -> Result<(TimedTrajectory, Option<TimedReport>, RefineReport)> {
     let settings = RefineSettings { max_slowdown, ..refine_settings(task) };
     let waypoints = trajectory.positions.len();
-    let mut retime = |positions: &[Vec<f64>]| -> Result<(TimedTrajectory, (TimingReport, Motion))> {
+    let mut retime = |positions: &[Vec<f64>]| -> Result<(TimedTrajectory, TimedReport)> {
         let (curve, shape) = smoothed(ctx, positions)?;
         if shape != Shape::CubicSpline {
             // Stopping at every waypoint is no refinement.

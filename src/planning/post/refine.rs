@@ -39,6 +39,13 @@ use crate::objective::{RmNormalization, RmSense};
 use crate::planning::post::bump_descent::{self, BumpDescent, Costs};
 use crate::planning::post::timing::{TimedTrajectory, TimingLimits};
 use crate::reflected_mass::{reflected_mass, reflected_mass_gradient, RmOptions};
+
+/// Waypoints smoothed, checked and timed in full, with what that timing also gives (its report and motion).
+pub type Retime<'a, T> = dyn FnMut(&[Vec<f64>]) -> Result<(TimedTrajectory, T)> + 'a;
+/// Waypoints timed unchecked on a coarse grid: a probe's estimate.
+pub type Estimate<'a> = dyn FnMut(&[Vec<f64>]) -> Result<TimedTrajectory> + 'a;
+/// The best trajectory so far, what its timing gave, and its score.
+type Best<T> = (TimedTrajectory, Option<T>, Score);
 use crate::robot::RobotModel;
 use crate::workspace::Workspace;
 
@@ -225,8 +232,8 @@ pub fn refine_retimed<T: Clone>(
     limits: &TimingLimits,
     settings: &RefineSettings,
     is_valid: &mut dyn FnMut(&[f64]) -> bool,
-    retime: &mut dyn FnMut(&[Vec<f64>]) -> Result<(TimedTrajectory, T)>,
-    estimate: &mut dyn FnMut(&[Vec<f64>]) -> Result<TimedTrajectory>,
+    retime: &mut Retime<'_, T>,
+    estimate: &mut Estimate<'_>,
 ) -> Result<(TimedTrajectory, Option<T>, RefineReport)> {
     let t0 = std::time::Instant::now();
     let duration = trajectory.times[trajectory.times.len() - 1];
@@ -313,16 +320,16 @@ const POLISH: BumpDescent =
 fn polish<T: Clone>(
     scorer: &mut Refiner,
     fits: &dyn Fn(&Score, &TimedTrajectory, &Score) -> bool,
-    retime: &mut dyn FnMut(&[Vec<f64>]) -> Result<(TimedTrajectory, T)>,
-    estimate: &mut dyn FnMut(&[Vec<f64>]) -> Result<TimedTrajectory>,
-    best: (TimedTrajectory, Option<T>, Score),
-) -> Result<((TimedTrajectory, Option<T>, Score), usize)> {
+    retime: &mut Retime<'_, T>,
+    estimate: &mut Estimate<'_>,
+    best: Best<T>,
+) -> Result<(Best<T>, usize)> {
     struct RetimedRm<'s, 'a, T> {
         scorer: &'s mut Refiner<'a>,
         fits: &'s dyn Fn(&Score, &TimedTrajectory, &Score) -> bool,
-        retime: &'s mut dyn FnMut(&[Vec<f64>]) -> Result<(TimedTrajectory, T)>,
-        estimate: &'s mut dyn FnMut(&[Vec<f64>]) -> Result<TimedTrajectory>,
-        best: (TimedTrajectory, Option<T>, Score),
+        retime: &'s mut Retime<'s, T>,
+        estimate: &'s mut Estimate<'s>,
+        best: Best<T>,
     }
     impl<T> Costs for RetimedRm<'_, '_, T> {
         fn estimate(&mut self, q: &[Vec<f64>]) -> Option<f64> {
@@ -403,7 +410,7 @@ impl<'a> Refiner<'a> {
         }
         let dt = trajectory.times[count - 1] / (count - 1) as f64;
         let uniform = trajectory.times.iter().enumerate().all(|(k, t)| (t - dt * k as f64).abs() <= 1e-9 * (1.0 + t));
-        if !(dt > 0.0 && dt.is_finite()) || !uniform {
+        if !(dt > 0.0 && dt.is_finite() && uniform) {
             return Err(Error::Invalid("refinement needs waypoints uniform in time".into()));
         }
         if limits.max_velocity.len() != n || limits.max_acceleration.len() != n {

@@ -153,6 +153,9 @@ pub fn speed_caps(curve: &Curve, shape: Shape, grid: &Grid, limits: &TimingLimit
     cap
 }
 
+/// A bound of [`PieceConstraints`] on a piece's `u`: (p, q) of `p x0 + q`.
+type Line = (f64, f64);
+
 /// The acceleration limits of every piece as bounds on its `u` given its start `x0`: lines `u ≥ p x0 + q`
 /// (lower) and `u ≤ p x0 + q` (upper). At the start `|θ'₀ u + θ''₀ x0| ≤ A`; at the end, with
 /// `x1 = x0 + 2Δu`, `|θ'₁ u + θ''₁ x1| = |(θ'₁ + 2Δ θ''₁) u + θ''₁ x0| ≤ A`. Made once per timing: they depend
@@ -228,7 +231,7 @@ impl PieceConstraints {
         }
     }
 
-    fn lines(&self, g: usize) -> (&[(f64, f64)], &[(f64, f64)]) {
+    fn lines(&self, g: usize) -> (&[Line], &[Line]) {
         let start = g * self.stride;
         (&self.lower[start..start + self.lower_count[g]], &self.upper[start..start + self.upper_count[g]])
     }
@@ -272,7 +275,6 @@ impl PieceConstraints {
             x = next.max(0.0);
         }
         // Rounding: fall back to the last point known feasible from below.
-        let mut x = x;
         while x > 0.0 && f(x).0 > 1e-12 * (1.0 + x) {
             x *= 1.0 - 1e-9;
             if x < 1e-300 {
