@@ -13,7 +13,7 @@ use crate::planning::context::Context;
 use crate::planning::planner::diffusion::DiffusionReport;
 use crate::planning::planner::hybrid::HybridReport;
 use crate::planning::planner::rrtstar::LineSeedReport;
-use crate::planning::planner::{PlannerReport, Route};
+use crate::planning::planner::PlannerReport;
 use crate::planning::post::motion::Motion;
 use crate::planning::post::refine::RefineReport;
 use crate::planning::post::refine_time::TimeRefineReport;
@@ -153,7 +153,9 @@ fn is_zero(value: &u32) -> bool {
 pub struct Origin<'a> {
     pub planner: &'static str,
     pub seed: u64,
-    pub route: &'a Route,
+    /// The planner's cost of the path that was post-processed (NaN for a fallback path, whose cost the planner
+    /// did not report).
+    pub path_cost: f64,
     pub report: &'a PlannerReport,
 }
 
@@ -193,7 +195,7 @@ pub fn evaluate(ctx: &Context, task: &Task, origin: &Origin, processed: Processe
         iterations: report.iterations,
         tree_size: report.tree_size,
         connect_runs: report.connect_runs,
-        path_cost: origin.route.path_cost,
+        path_cost: origin.path_cost,
         diffusion: report.diffusion.clone(),
         refinement: processed.refinement,
         time_refinement: processed.time_refinement,

@@ -181,8 +181,9 @@ fn finish(ctx: &Context, task: &Task, config: &PlanConfig, solution: Solution) -
     let outcomes: Vec<Result<Plan>> = routes
         .iter()
         .map(|route| {
-            let processed = post_stages::run_first(ctx, task, &stages, &route.paths)?;
-            let origin = Origin { planner: config.planner.name(), seed: config.seed, route, report: &report };
+            let (used, processed) = post_stages::run_first(ctx, task, &stages, &route.paths)?;
+            let path_cost = if used == 0 { route.path_cost } else { f64::NAN };
+            let origin = Origin { planner: config.planner.name(), seed: config.seed, path_cost, report: &report };
             evaluate(ctx, task, &origin, processed)
         })
         .collect();

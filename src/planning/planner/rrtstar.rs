@@ -190,9 +190,14 @@ fn rrt_routes(
             // rrtstar-rm: the other runs' paths compete too. The choice is by the cumulative RM of the timed plan,
             // which RRT*'s cost (RM per metre of tip travel) ranks differently where the arm turns its joints far
             // for little tip travel; in the cells a run that RRT*'s cost ranked second was the better plan
-            // (BENCHMARKS.md, issue 18).
+            // (BENCHMARKS.md, issue 18). rrtstar keeps them as fallbacks of its one route, tried only where its
+            // path fails the post-processing: RRT* checks its motions every 0.02 rad, the output every 0.005 rad,
+            // and a path can touch an obstacle in between (UR5 shelf 17, seed 3: "neither the smoothed nor the
+            // piecewise-linear path is valid").
             if rm_aware {
                 routes.extend(other_paths.into_iter().map(|p| route("rrt-run", p)));
+            } else {
+                routes[0].paths.extend(other_paths);
             }
             if let Some(extra) = length {
                 report.planning_time_s += extra.report.planning_time_s;
@@ -441,9 +446,11 @@ mod tests {
         assert_eq!(routes[2].paths[0][0][0], 5.0);
         assert_eq!((report.iterations, report.planning_time_s, report.beta), (400, 1.0, 1.0));
         assert_eq!(seed_costs, [2.0]);
-        // rrtstar keeps its other runs' paths to itself.
-        let (routes, ..) = rrt_routes(Ok(outcome(1.0, 1, 300)), 0.6, None, false, 1.0).unwrap();
+        // rrtstar keeps its other runs' paths to itself: fallbacks of its route, after its own path.
+        let (routes, ..) = rrt_routes(Ok(outcome(1.0, 2, 300)), 0.6, None, false, 1.0).unwrap();
         assert_eq!(names(&routes), ["rrt"]);
+        let firsts: Vec<f64> = routes[0].paths.iter().map(|p| p[0][0]).collect();
+        assert_eq!(firsts, [1.0, 2.0, 3.0]);
     }
 
     #[test]

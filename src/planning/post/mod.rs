@@ -334,12 +334,12 @@ pub fn run(ctx: &Context, task: &Task, stages: &[Stage], path_nodes: Vec<Vec<f64
     Ok(route)
 }
 
-/// Run `stages` on the first of `paths` that passes them all; the last failure where none does.
-pub fn run_first(ctx: &Context, task: &Task, stages: &[Stage], paths: &[Vec<Vec<f64>>]) -> Result<Processed> {
+/// Run `stages` on the first of `paths` that passes them all, with its index; the last failure where none does.
+pub fn run_first(ctx: &Context, task: &Task, stages: &[Stage], paths: &[Vec<Vec<f64>>]) -> Result<(usize, Processed)> {
     let mut failure = Error::Invalid("the planner gave no path".into());
-    for path in paths {
+    for (index, path) in paths.iter().enumerate() {
         match run(ctx, task, stages, path.clone()) {
-            Ok(route) => return Ok(route),
+            Ok(route) => return Ok((index, route)),
             Err(e) => failure = e,
         }
     }

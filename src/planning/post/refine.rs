@@ -39,6 +39,8 @@ use crate::objective::{RmNormalization, RmSense};
 use crate::planning::post::bump_descent::{self, BumpDescent, Costs};
 use crate::planning::post::timing::{TimedTrajectory, TimingLimits};
 use crate::reflected_mass::{reflected_mass, reflected_mass_gradient, RmOptions};
+use crate::robot::RobotModel;
+use crate::workspace::Workspace;
 
 /// Waypoints smoothed, checked and timed in full, with what that timing also gives (its report and motion).
 pub type Retime<'a, T> = dyn FnMut(&[Vec<f64>]) -> Result<(TimedTrajectory, T)> + 'a;
@@ -46,8 +48,6 @@ pub type Retime<'a, T> = dyn FnMut(&[Vec<f64>]) -> Result<(TimedTrajectory, T)> 
 pub type Estimate<'a> = dyn FnMut(&[Vec<f64>]) -> Result<TimedTrajectory> + 'a;
 /// The best trajectory so far, what its timing gave, and its score.
 type Best<T> = (TimedTrajectory, Option<T>, Score);
-use crate::robot::RobotModel;
-use crate::workspace::Workspace;
 
 /// What refinement optimises and keeps.
 #[derive(Clone, Debug)]
