@@ -76,7 +76,7 @@ pub struct Plan {
     /// budget, or (rrtstar-rm's second run) the run explores without the line seed (absent where none was).
     #[serde(skip_serializing_if = "is_zero")]
     pub connect_runs: u32,
-    /// RRT*'s cost of its path; absent for the planners without RRT*.
+    /// RRT*'s cost of its path; absent for the planners without RRT* and for a fallback path (rrtstar's other runs).
     #[serde(skip_serializing_if = "not_finite")]
     pub path_cost: f64,
     /// The diffusion planners' batch: valid samples, goal correction, batch time.
@@ -154,7 +154,7 @@ pub struct Origin<'a> {
     pub planner: &'static str,
     pub seed: u64,
     /// The planner's cost of the path that was post-processed (NaN for a fallback path, whose cost the planner
-    /// did not report).
+    /// does not report).
     pub path_cost: f64,
     pub report: &'a PlannerReport,
 }
