@@ -13,10 +13,11 @@ use crate::objective::RmSense;
 use crate::planning::context::{Context, ContextSpec};
 use crate::planning::evaluate::{evaluate, set_trajectory, Origin, Plan, RouteScore};
 use crate::planning::options::{ObjectiveKind, PlanConfig, PlanOptions};
-use crate::planning::planner::{self, Solution};
+use crate::planning::planner::{self, PlannerReport, Route, Solution};
+use crate::planning::post::refine::RefineSettings;
 use crate::planning::post::speed_limit::{SpeedLimit, SpeedProfile};
 use crate::planning::post::timing::TimedTrajectory;
-use crate::planning::post::{self as post_stages, chain};
+use crate::planning::post::{self as post_stages, chain, Stage};
 use crate::planning::select::select;
 use crate::planning::start;
 use crate::planning::task::{GoalKind, Start, Task};
@@ -174,25 +175,85 @@ pub fn plan_in(ctx: &Context, spec: &PlanSpec) -> Result<Plan> {
     Ok(plan)
 }
 
-/// Post-process and evaluate every route, keep the best.
+/// Where several routes compete with a refinement, how many of the best after a screening search are refined again
+/// in full (hybrid's two routes both: the plan is never worse than its best seed refined on its own).
+const FULLY_REFINED_ROUTES: usize = 2;
+
+/// Post-process and evaluate every route, keep the best. Where several routes compete and the stages have a
+/// refinement, the routes are refined with a screening search and the best [`FULLY_REFINED_ROUTES`] again in full
+/// (their first generations are the screening's, so a full search is never worse): it costs ~1.5 s a route.
 fn finish(ctx: &Context, task: &Task, config: &PlanConfig, solution: Solution) -> Result<Plan> {
     let stages = chain(&config.post);
+    let screened = if solution.routes.len() > 1 { post_stages::screening(&stages) } else { None };
     let Solution { routes, mut report } = solution;
-    let outcomes: Vec<Result<Plan>> = routes
-        .iter()
-        .map(|route| {
-            let (used, processed) = post_stages::run_first(ctx, task, &stages, &route.paths)?;
-            let path_cost = if used == 0 { route.path_cost } else { f64::NAN };
-            let origin = Origin { planner: config.planner.name(), seed: config.seed, path_cost, report: &report };
-            evaluate(ctx, task, &origin, processed)
-        })
-        .collect();
+    // A route's plan through `stages`, and which of its paths it came from.
+    let process = |route: &Route, stages: &[Stage], report: &PlannerReport| -> (usize, Result<Plan>) {
+        match post_stages::run_first(ctx, task, stages, &route.paths) {
+            Ok((used, processed)) => {
+                let path_cost = if used == 0 { route.path_cost } else { f64::NAN };
+                let origin = Origin { planner: config.planner.name(), seed: config.seed, path_cost, report };
+                (used, evaluate(ctx, task, &origin, processed))
+            }
+            Err(e) => (0, Err(e)),
+        }
+    };
+    let first_stages = screened.as_deref().unwrap_or(&stages);
+    let mut outcomes: Vec<Result<Plan>> = Vec::with_capacity(routes.len());
+    let mut used_paths: Vec<usize> = Vec::with_capacity(routes.len());
+    for (i, route) in routes.iter().enumerate() {
+        // A route that is another's paths (rrtstar-rm's tree kept its line seed as it was) is post-processed once:
+        // the stages are deterministic, and the refinement is the costly one.
+        let same = (0..i).find(|&j| routes[j].paths == route.paths && outcomes[j].is_ok());
+        let (used, outcome) = match same {
+            Some(j) => {
+                let mut plan = outcomes[j].as_ref().expect("an Ok outcome").clone();
+                plan.path_cost = if used_paths[j] == 0 { route.path_cost } else { f64::NAN };
+                (used_paths[j], Ok(plan))
+            }
+            None => process(route, first_stages, &report),
+        };
+        used_paths.push(used);
+        outcomes.push(outcome);
+    }
     // The routes compete on what the planner optimised: the cumulative RM, or with the cycle-time objective the
     // duration (timed within the permissible speed).
     let (score, sense): (fn(&Plan) -> f64, RmSense) = match config.objective() {
         ObjectiveKind::CycleTime => (|p| p.duration_s, RmSense::Minimize),
         _ => (|p| p.cumulative_rm, task.sense),
     };
+    if screened.is_some() {
+        // The best screened routes again in full; the rest keep their screening (never better than in full).
+        // Lower is better; failed and unscored routes last.
+        let rank = |plan: &Plan| match score(plan) {
+            v if !v.is_finite() => f64::INFINITY,
+            v if sense == RmSense::Maximize => -v,
+            v => v,
+        };
+        let key = |outcome: &Result<Plan>| outcome.as_ref().map_or(f64::INFINITY, rank);
+        let mut ranked: Vec<usize> = (0..routes.len()).filter(|&i| key(&outcomes[i]).is_finite()).collect();
+        ranked.sort_by(|&a, &b| key(&outcomes[a]).total_cmp(&key(&outcomes[b])));
+        let mut refined: Vec<usize> = Vec::new();
+        for &i in &ranked {
+            // A twin of a route refined in full already (the same paths) takes its plan; others count.
+            if let Some(&j) = refined.iter().find(|&&j| routes[j].paths == routes[i].paths) {
+                if let Ok(plan) = &outcomes[j] {
+                    let mut plan = plan.clone();
+                    plan.path_cost = if used_paths[j] == 0 { routes[i].path_cost } else { f64::NAN };
+                    outcomes[i] = Ok(plan);
+                }
+                continue;
+            }
+            if refined.len() == FULLY_REFINED_ROUTES {
+                break;
+            }
+            if let (_, Ok(full)) = process(&routes[i], &stages, &report) {
+                if rank(&full) <= key(&outcomes[i]) {
+                    outcomes[i] = Ok(full);
+                }
+            }
+            refined.push(i);
+        }
+    }
     let scores: Vec<(&'static str, f64)> =
         routes.iter().zip(&outcomes).map(|(route, plan)| (route.name, plan.as_ref().map_or(f64::NAN, score))).collect();
     let (chosen, mut plan) = select(outcomes, score, sense)?;
@@ -234,8 +295,15 @@ pub fn refine_plan(ctx: &Context, spec: &PlanSpec, plan: &Plan) -> Result<Plan> 
     let mut out = plan.clone();
     let (checked, motion) = (out.timing.take(), out.motion.take());
     let method = config.post.timing;
-    let refined =
-        post_stages::refined_by(ctx, &task, &trajectory, checked, motion, method, config.post.refine_slowdown)?;
+    let refined = post_stages::refined_by(
+        ctx,
+        &task,
+        &trajectory,
+        (checked, motion),
+        method,
+        config.post.refine_slowdown,
+        RefineSettings::DEFAULT_SEARCH_GENERATIONS,
+    )?;
     (out.refinement, out.timing) = (Some(refined.report), refined.timing);
     set_trajectory(&mut out, ctx, &task, refined.trajectory, refined.motion)?;
     out.planning_time_s += t0.elapsed().as_secs_f64();

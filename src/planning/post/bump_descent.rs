@@ -57,6 +57,13 @@ pub fn index_parameters(count: usize) -> Vec<f64> {
     (0..count).map(|k| k as f64 / last).collect()
 }
 
+/// The weight of interior bump `c` of `bumps` at `u` (0 to 1 along the path): hats of width `2 / (bumps + 1)`,
+/// zero at both ends, summing to 1 between the first and the last bump's peak.
+pub fn hat(c: usize, bumps: usize, u: f64) -> f64 {
+    let width = 1.0 / (bumps + 1) as f64;
+    (1.0 - (u - (c + 1) as f64 * width).abs() / width).max(0.0)
+}
+
 /// Descend from `positions`, whose bumps are hats over `at` (each waypoint's place along the path, 0 to 1:
 /// [`arc_length_parameters`] or [`index_parameters`]); returns the number of steps `costs` accepted (the best
 /// lies with it).
@@ -67,11 +74,7 @@ pub fn descend(positions: &[Vec<f64>], at: &[f64], settings: &BumpDescent, costs
     }
     let n = positions[0].len();
     let bumps = settings.bumps;
-    let bump = |c: usize, k: usize| {
-        let u = at[k];
-        let width = 1.0 / (bumps + 1) as f64;
-        (1.0 - (u - (c + 1) as f64 * width).abs() / width).max(0.0)
-    };
+    let bump = |c: usize, k: usize| hat(c, bumps, at[k]);
     let moved = |base: &[Vec<f64>], direction: &[Vec<f64>], scale: f64| -> Vec<Vec<f64>> {
         let mut q = base.to_vec();
         for (k, qk) in q.iter_mut().enumerate().take(count - 1).skip(1) {

@@ -2,6 +2,8 @@
 //! as the stage before left it. The chain is built from the request once ([`chain`]) and run on every route.
 
 pub mod bump_descent;
+pub mod cma_search;
+pub mod goal_projection;
 pub mod jerk_limit;
 pub mod motion;
 pub mod refine;
@@ -18,6 +20,8 @@ use crate::planning::options::{PostConfig, TimingMethod};
 use crate::planning::post::motion::Motion;
 use crate::planning::task::Task;
 
+use self::cma_search::{CmaSearch, GoalProjection};
+use self::goal_projection::GoalProjector;
 use self::refine::{RefineReport, RefineSettings};
 use self::refine_time::TimeRefineReport;
 use self::speed_limit::{time_with_speed_limit, SpeedLimit, SpeedProfile};
@@ -36,7 +40,7 @@ pub enum Stage {
     SmoothAndTime { waypoints: usize, timing: TimingMethod },
     /// The RM-aware refinement of the timed trajectory (`refine`); at time-optimal timing the refined path is
     /// re-timed inside its loop, so that the RM it reports is the RM at that timing.
-    Refine { timing: TimingMethod, max_slowdown: f64 },
+    Refine { timing: TimingMethod, max_slowdown: f64, search: Search },
     /// The time-optimal motion re-timed within the context's jerk limits too (`jerk_limit`), resampled at as many
     /// waypoints.
     JerkLimit,
@@ -44,7 +48,28 @@ pub enum Stage {
     SpeedLimit(SpeedLimit),
     /// With the cycle-time objective and `--refine`: the waypoints moved while the path's duration within the
     /// permissible speed drops (`refine_time`), then timed within it as [`Stage::SpeedLimit`] does.
-    RefineTime(SpeedLimit),
+    RefineTime(SpeedLimit, Search),
+}
+
+/// How long the refinements' last search runs ([`cma_search`]): in full, or a few generations to screen routes
+/// against each other (the first generations of a full search are the same, so the full one is never worse).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Search {
+    Full,
+    Screening,
+}
+
+impl Search {
+    /// Generations of a screening search: where several routes compete, each is refined with these, and the chosen
+    /// one again in full (BENCHMARKS.md, issue 17's fourth round).
+    pub const SCREENING_GENERATIONS: usize = 40;
+
+    fn generations(self, full: usize) -> usize {
+        match self {
+            Search::Full => full,
+            Search::Screening => full.min(Self::SCREENING_GENERATIONS),
+        }
+    }
 }
 
 /// A timing's report and the continuous motion it timed.
@@ -74,17 +99,37 @@ pub fn chain(post: &PostConfig) -> Vec<Stage> {
     }
     stages.push(Stage::SmoothAndTime { waypoints: post.waypoints, timing: post.timing });
     if post.refine {
-        stages.push(Stage::Refine { timing: post.timing, max_slowdown: post.refine_slowdown });
+        stages.push(Stage::Refine { timing: post.timing, max_slowdown: post.refine_slowdown, search: Search::Full });
     }
     if post.jerk_limit {
         stages.push(Stage::JerkLimit);
     }
     match (post.refine_time, post.speed_limit) {
-        (Some(limit), _) => stages.push(Stage::RefineTime(limit)),
+        (Some(limit), _) => stages.push(Stage::RefineTime(limit, Search::Full)),
         (None, Some(limit)) => stages.push(Stage::SpeedLimit(limit)),
         (None, None) => {}
     }
     stages
+}
+
+/// `stages` with their searches cut to [`Search::Screening`]; `None` where none has a search.
+pub fn screening(stages: &[Stage]) -> Option<Vec<Stage>> {
+    let mut any = false;
+    let screened = stages
+        .iter()
+        .map(|stage| match stage {
+            Stage::Refine { timing, max_slowdown, .. } => {
+                any = true;
+                Stage::Refine { timing: *timing, max_slowdown: *max_slowdown, search: Search::Screening }
+            }
+            Stage::RefineTime(limit, _) => {
+                any = true;
+                Stage::RefineTime(*limit, Search::Screening)
+            }
+            other => other.clone(),
+        })
+        .collect();
+    any.then_some(screened)
 }
 
 impl Stage {
@@ -100,9 +145,11 @@ impl Stage {
                 let (trajectory, report, motion) = time_curve(ctx, &curve, shape, *timing, *waypoints)?;
                 (route.trajectory, route.shape, route.timing, route.motion) = (trajectory, shape, Some(report), motion);
             }
-            Stage::Refine { timing, max_slowdown } => {
+            Stage::Refine { timing, max_slowdown, search } => {
                 let (checked, motion) = (route.timing.take(), route.motion.take());
-                let refined = refined_by(ctx, task, &route.trajectory, checked, motion, *timing, *max_slowdown)?;
+                let generations = search.generations(RefineSettings::DEFAULT_SEARCH_GENERATIONS);
+                let refined =
+                    refined_by(ctx, task, &route.trajectory, (checked, motion), *timing, *max_slowdown, generations)?;
                 (route.trajectory, route.refinement, route.timing, route.motion) =
                     (refined.trajectory, Some(refined.report), refined.timing, refined.motion);
             }
@@ -113,10 +160,15 @@ impl Stage {
                 let (trajectory, report, motion) = motion.jerk_limited(max_jerk, route.trajectory.positions.len())?;
                 (route.trajectory, route.timing, route.motion) = (trajectory, Some(report), Some(motion));
             }
-            Stage::SpeedLimit(limit) | Stage::RefineTime(limit) => {
+            Stage::SpeedLimit(limit) | Stage::RefineTime(limit, _) => {
                 let (timed, profile, report, motion) = match self {
-                    Stage::RefineTime(_) => {
-                        let (timed, refinement) = refined_for_time(ctx, &route.trajectory.positions, limit)?;
+                    Stage::RefineTime(_, search) => {
+                        let search = CmaSearch {
+                            generations: search.generations(refine_time::TIME_SEARCH.generations),
+                            ..refine_time::TIME_SEARCH
+                        };
+                        let (timed, refinement) =
+                            refined_for_time(ctx, task, &route.trajectory.positions, limit, &search)?;
                         route.time_refinement = Some(refinement);
                         timed
                     }
@@ -162,7 +214,7 @@ pub struct Refined {
     pub motion: Option<Motion>,
 }
 
-/// `trajectory` (timed by `method`, with the report `checked` and the motion `motion` of that timing) refined as
+/// `trajectory` (timed by `method`; `timed`: the report and the continuous motion of that timing) refined as
 /// `--refine` does at that timing: at time-optimal timing the re-timing's report and motion (or the input's
 /// where no round was kept); none at the trapezoid's fixed times, where only the new waypoints' differences are
 /// checked and no continuous motion is kept.
@@ -170,18 +222,19 @@ pub fn refined_by(
     ctx: &Context,
     task: &Task,
     trajectory: &TimedTrajectory,
-    checked: Option<TimingReport>,
-    motion: Option<Motion>,
+    timed: (Option<TimingReport>, Option<Motion>),
     method: TimingMethod,
     max_slowdown: f64,
+    search_generations: usize,
 ) -> Result<Refined> {
+    let (checked, motion) = timed;
     match method {
         TimingMethod::Trapezoid => {
             let (refined, report) = refined(ctx, task, trajectory)?;
             Ok(Refined { trajectory: refined, report, timing: None, motion: None })
         }
         TimingMethod::TimeOptimal => {
-            let (refined, said, report) = refined_retimed(ctx, task, trajectory, max_slowdown)?;
+            let (refined, said, report) = refined_retimed(ctx, task, trajectory, max_slowdown, search_generations)?;
             let (timing, motion) = match said {
                 Some((timing, motion)) => (Some(timing), Some(motion)),
                 None => (checked, motion),
@@ -220,8 +273,9 @@ fn refined_retimed(
     task: &Task,
     trajectory: &TimedTrajectory,
     max_slowdown: f64,
+    search_generations: usize,
 ) -> Result<(TimedTrajectory, Option<TimedReport>, RefineReport)> {
-    let settings = RefineSettings { max_slowdown, ..refine_settings(task) };
+    let settings = RefineSettings { max_slowdown, search_generations, ..refine_settings(task) };
     let waypoints = trajectory.positions.len();
     let mut retime = |positions: &[Vec<f64>]| -> Result<(TimedTrajectory, TimedReport)> {
         let (curve, shape) = smoothed(ctx, positions)?;
@@ -233,9 +287,12 @@ fn refined_retimed(
             time_optimal::time_optimal_motion(&curve, shape, &ctx.timing, waypoints, &ctx.lower, &ctx.upper)?;
         Ok((trajectory, (report, motion)))
     };
-    // The polish's probes: the same spline and time law, without the collision and limit checks.
+    // The polish's samples: the same spline and time law on a coarser grid, without the collision checks.
     let mut estimate = |positions: &[Vec<f64>]| -> Result<TimedTrajectory> {
         let (curve, shape) = timing::smooth(positions, &ctx.lower, &ctx.upper, MOTION_RESOLUTION, &mut |_| true)?;
+        if shape != Shape::CubicSpline {
+            return Err(Error::Invalid("the refined waypoints' spline leaves the joint limits".into()));
+        }
         time_optimal::time_optimal_estimate(&curve, shape, &ctx.timing, waypoints, &ctx.lower, &ctx.upper)
     };
     refine::refine_retimed(
@@ -279,10 +336,21 @@ type SpeedLimited = (TimedTrajectory, SpeedProfile, TimingReport, Motion);
 /// is the result.
 fn refined_for_time(
     ctx: &Context,
+    task: &Task,
     positions: &[Vec<f64>],
     limit: &SpeedLimit,
+    search: &CmaSearch,
 ) -> Result<(SpeedLimited, TimeRefineReport)> {
     let started = std::time::Instant::now();
+    // Where the goal is a tip position, the last waypoint may move in its nullspace and is put back on it.
+    let mut projector = positions.last().map(|last| {
+        let mut projector = GoalProjector::new(&ctx.model, task.goal, task.goal_tolerance);
+        let bound = task.goal_tolerance.min(projector.error(last).max(refine::GOAL_SLACK));
+        GoalProjector::new(&ctx.model, task.goal, bound)
+    });
+    let mut project = |q: &mut [f64]| projector.as_mut().is_some_and(|p| p.project(q));
+    let holds_goal = task.goal_orientation.is_some() || task.goal_joints.is_some();
+    let goal: Option<&mut GoalProjection<'_>> = if holds_goal { None } else { Some(&mut project) };
     let mut estimate = |q: &[Vec<f64>]| -> Option<f64> {
         let (curve, shape) = timing::smooth(q, &ctx.lower, &ctx.upper, MOTION_RESOLUTION, &mut |_| true).ok()?;
         speed_limit::speed_limited_duration_estimate(&ctx.model, &curve, shape, &ctx.timing, limit).ok()
@@ -296,7 +364,7 @@ fn refined_for_time(
         Some((timed.1.duration_s, timed))
     };
     let (timed, before, after, accepted_steps) =
-        match refine_time::shorten(positions, &refine_time::TIME_DESCENT, &mut estimate, &mut duration) {
+        match refine_time::shorten(positions, &refine_time::TIME_DESCENT, search, &mut estimate, &mut duration, goal) {
             Some(s) => (s.timed, s.duration_before_s, s.duration_after_s, s.accepted_steps),
             None => {
                 // The input's spline failed a check: left as it is, to the speed limit's timing (its polyline).
@@ -371,7 +439,7 @@ mod tests {
             chain(&jerk),
             [
                 Stage::SmoothAndTime { waypoints: 48, timing },
-                Stage::Refine { timing, max_slowdown: 0.25 },
+                Stage::Refine { timing, max_slowdown: 0.25, search: Search::Full },
                 Stage::JerkLimit
             ]
         );
@@ -392,7 +460,7 @@ mod tests {
             [
                 Stage::Shortcut(limit),
                 Stage::SmoothAndTime { waypoints: 20, timing },
-                Stage::Refine { timing, max_slowdown: 0.1 },
+                Stage::Refine { timing, max_slowdown: 0.1, search: Search::Full },
                 Stage::SpeedLimit(limit)
             ]
         );
@@ -400,7 +468,25 @@ mod tests {
         let cycle_time = PostConfig { refine: false, refine_time: Some(limit), ..all.clone() };
         assert_eq!(
             chain(&cycle_time),
-            [Stage::Shortcut(limit), Stage::SmoothAndTime { waypoints: 20, timing }, Stage::RefineTime(limit)]
+            [
+                Stage::Shortcut(limit),
+                Stage::SmoothAndTime { waypoints: 20, timing },
+                Stage::RefineTime(limit, Search::Full)
+            ]
         );
+        // Screening cuts the refinements' searches and nothing else; without a refinement there is none.
+        assert_eq!(screening(&chain(&plain)), None);
+        assert_eq!(
+            screening(&chain(&all)).unwrap(),
+            [
+                Stage::Shortcut(limit),
+                Stage::SmoothAndTime { waypoints: 20, timing },
+                Stage::Refine { timing, max_slowdown: 0.1, search: Search::Screening },
+                Stage::SpeedLimit(limit)
+            ]
+        );
+        assert_eq!(screening(&chain(&cycle_time)).unwrap()[2], Stage::RefineTime(limit, Search::Screening));
+        assert_eq!(Search::Screening.generations(180), Search::SCREENING_GENERATIONS);
+        assert_eq!((Search::Full.generations(180), Search::Screening.generations(10)), (180, 10));
     }
 }

@@ -36,7 +36,9 @@ use crate::error::{Error, Result};
 use crate::kinematics::{forward_kinematics, point_jacobian, point_position};
 use crate::metrics::summed_squared_jerk;
 use crate::objective::{RmNormalization, RmSense};
-use crate::planning::post::bump_descent::{self, BumpDescent, Costs};
+use crate::planning::post::bump_descent::{self, Costs};
+use crate::planning::post::cma_search::{self, CmaSearch, GoalProjection};
+use crate::planning::post::goal_projection::GoalProjector;
 use crate::planning::post::timing::{TimedTrajectory, TimingLimits};
 use crate::reflected_mass::{reflected_mass, reflected_mass_gradient, RmOptions};
 use crate::robot::RobotModel;
@@ -75,6 +77,8 @@ pub struct RefineSettings {
     /// At time-optimal timing ([`refine_retimed`]): the refined plan may take this much longer (relative) than
     /// the input.
     pub max_slowdown: f64,
+    /// Generations of the last search ([`polish`]).
+    pub search_generations: usize,
 }
 
 impl RefineSettings {
@@ -87,6 +91,8 @@ impl RefineSettings {
     /// A refined plan may take 25% longer than its input at time-optimal timing: RM is not to be bought with
     /// much cycle time. The refined plans of Table I use all of it (BENCHMARKS.md, issue 17).
     pub const DEFAULT_MAX_SLOWDOWN: f64 = 0.25;
+    /// The last search's generations (its time: ~1.5 s of the ~1.8 s a refinement takes on the paper task).
+    pub const DEFAULT_SEARCH_GENERATIONS: usize = SEARCH.generations;
 
     pub fn new(direction: Vector3<f64>, sense: RmSense, goal: Vector3<f64>, goal_tolerance: f64) -> RefineSettings {
         RefineSettings {
@@ -101,6 +107,7 @@ impl RefineSettings {
             smoothness_dt: None,
             hold_goal: false,
             max_slowdown: Self::DEFAULT_MAX_SLOWDOWN,
+            search_generations: Self::DEFAULT_SEARCH_GENERATIONS,
         }
     }
 }
@@ -128,7 +135,7 @@ const MIN_STEP: f64 = 1e-7;
 /// Rounds of holding offending waypoints before a step is halved.
 const HOLD_ROUNDS: usize = 8;
 /// The tip may always be this close to the goal (the IK tolerance), even when it started closer.
-const GOAL_SLACK: f64 = 1e-4;
+pub const GOAL_SLACK: f64 = 1e-4;
 /// Refined waypoints keep the tip's linear Jacobian's smallest singular value at least this (m/rad), or what
 /// the trajectory had where that is less. The UR5 is at about 0.3 in the middle of its workspace.
 const SINGULARITY_MARGIN: f64 = 0.05;
@@ -223,8 +230,9 @@ const RETIMED_JERK_SHARE: f64 = 0.0005;
 /// the re-timed trajectory's cumulative RM (the paper's metric, measured at the new timing) is better and it takes
 /// at most `settings.max_slowdown` longer than the input. The jerk term only steers the descent: the bang-bang
 /// accelerations of a time-optimal timing give any re-timed trajectory a jerk of their own. A rejected round is
-/// tried again with a quarter of the iterations. Minimising, the rounds are followed by [`polish`], a descent on
-/// the re-timed metric itself, whose probes `estimate` times without checks. Returns the best re-timed
+/// tried again with a quarter of the iterations. Minimising, the rounds are followed by [`polish`], a search on
+/// the re-timed metric itself (seeded: the same input gives the same output), whose samples `estimate` times
+/// without checks and `is_valid` checks at their waypoints. Returns the best re-timed
 /// trajectory, what `retime` said of it (`None`: the input was kept), and the report (RM at the new timing).
 pub fn refine_retimed<T: Clone>(
     model: &RobotModel,
@@ -287,7 +295,8 @@ pub fn refine_retimed<T: Clone>(
     }
     if settings.sense == RmSense::Minimize {
         let steps;
-        (best, steps) = polish(&mut scorer, &fits, retime, estimate, best)?;
+        let max_duration = duration * (1.0 + settings.max_slowdown);
+        (best, steps) = polish(&mut scorer, &fits, max_duration, is_valid, retime, estimate, best)?;
         iterations += steps;
         accepted += steps;
     }
@@ -306,20 +315,30 @@ pub fn refine_retimed<T: Clone>(
     Ok((refined, said, report))
 }
 
-/// The descent of [`polish`]: six bumps per joint, six steps (more steps and bumps measured no better: BENCHMARKS.md,
-/// issue 17).
-const POLISH: BumpDescent =
-    BumpDescent { bumps: 6, iterations: 6, probe: 1e-3, step: 0.02, halvings: 3, quasi_newton: false };
+/// The search of [`polish`]: four bumps per joint (six and eight measured no better within the same number of
+/// samples), 180 generations of 15–17 samples, first steps of 10 mrad (BENCHMARKS.md, issue 17's fourth round).
+const SEARCH: CmaSearch = CmaSearch { bumps: 4, generations: 180, sigma: 0.01, check_every: 20, seed: 1 };
+/// The estimates keep their duration this much inside the allowance: the full timing's finer grid gives a
+/// slightly different duration.
+const SEARCH_MARGIN: f64 = 0.005;
+/// What an estimate adds, in kg of cumulative RM: per unit of relative duration beyond the allowance (the search
+/// trades about 2 kg of RM for it at the bound), and per waypoint that collides or is inadmissible.
+const OVERTIME_PENALTY: f64 = 1000.0;
+const INVALID_PENALTY: f64 = 10.0;
 
-/// The last part of [`refine_retimed`]: descent on the metric itself as the robot runs it. The descent's
-/// gradient is taken at fixed times and the re-timing changes how long the arm stays where; here the gradient
-/// is one of the re-timed cumulative RM ([`bump_descent`]), each probe timed by `estimate` (unchecked, on a
-/// coarser grid) and each step by `retime` (smoothed, checked, timed): a step is kept where that trajectory
-/// `fits` (lower RM, within the slowdown) against the best so far. The start and the last waypoint stay. Returns
-/// the best and the steps kept.
+/// The last part of [`refine_retimed`] (minimising): a search on the metric itself as the robot runs it. The
+/// rounds' gradient is taken at fixed times and the re-timing changes how long the arm stays where; here samples
+/// of the path ([`cma_search`]: bumps, and where the goal is a tip position a ramp whose end is projected back
+/// onto it) are costed at `estimate`'s timing (unchecked, on a coarser grid), with penalties for a duration past
+/// `max_duration` and for waypoints that collide or come near a singularity, and the best is checked by `retime`
+/// (smoothed, checked, timed) and kept where that trajectory `fits` (lower RM, within the slowdown) against the best so
+/// far, its waypoints admissible and its tip on the goal. The start stays. Returns the best and the candidates kept.
+#[allow(clippy::too_many_arguments)]
 fn polish<T: Clone>(
     scorer: &mut Refiner,
     fits: &dyn Fn(&Score, &TimedTrajectory, &Score) -> bool,
+    max_duration: f64,
+    is_valid: &mut dyn FnMut(&[f64]) -> bool,
     retime: &mut Retime<'_, T>,
     estimate: &mut Estimate<'_>,
     best: Best<T>,
@@ -327,19 +346,39 @@ fn polish<T: Clone>(
     struct RetimedRm<'s, 'a, T> {
         scorer: &'s mut Refiner<'a>,
         fits: &'s dyn Fn(&Score, &TimedTrajectory, &Score) -> bool,
+        is_valid: &'s mut dyn FnMut(&[f64]) -> bool,
         retime: &'s mut Retime<'s, T>,
         estimate: &'s mut Estimate<'s>,
+        max_duration: f64,
+        goal_bound: f64,
         best: Best<T>,
+    }
+    impl<T> RetimedRm<'_, '_, T> {
+        /// The cumulative RM of `positions` and how many of them collide or are inadmissible.
+        fn rm_and_offenders(&mut self, positions: &[Vec<f64>]) -> Option<(f64, usize)> {
+            let (mut rm, mut offenders) = (0.0, 0);
+            for q in positions {
+                let (m, admissible) = self.scorer.rm_and_admissible(q).ok()?;
+                rm += m;
+                offenders += usize::from(!admissible || !(self.is_valid)(q));
+            }
+            Some((rm, offenders))
+        }
     }
     impl<T> Costs for RetimedRm<'_, '_, T> {
         fn estimate(&mut self, q: &[Vec<f64>]) -> Option<f64> {
             let timed = (self.estimate)(q).ok()?;
-            self.scorer.score_timed(&timed).ok().map(|score| score.rm)
+            let (rm, offenders) = self.rm_and_offenders(&timed.positions)?;
+            let overtime = (timed.times[timed.times.len() - 1] / self.max_duration - 1.0).max(0.0);
+            Some(rm + OVERTIME_PENALTY * overtime + INVALID_PENALTY * offenders as f64)
         }
         fn accept(&mut self, q: &[Vec<f64>]) -> bool {
             let Ok((timed, said)) = (self.retime)(q) else { return false };
             let Ok(score) = self.scorer.score_timed(&timed) else { return false };
-            let kept = (self.fits)(&score, &timed, &self.best.2);
+            let on_goal = self.scorer.goal_error(&timed.positions[timed.positions.len() - 1]) <= self.goal_bound;
+            let kept = (self.fits)(&score, &timed, &self.best.2)
+                && on_goal
+                && self.rm_and_offenders(&timed.positions).is_some_and(|(_, offenders)| offenders == 0);
             if kept {
                 self.best = (timed, Some(said), score);
             }
@@ -347,9 +386,26 @@ fn polish<T: Clone>(
         }
     }
     let start = best.0.positions.clone();
-    let mut costs = RetimedRm { scorer, fits, retime, estimate, best };
+    let last = start.len() - 1;
+    let goal_bound = scorer.settings.goal_tolerance.min(scorer.goal_error(&start[last]).max(GOAL_SLACK));
+    let least = start.iter().map(|q| scorer.manipulability(q)).fold(f64::INFINITY, f64::min);
+    scorer.manipulability_bound = least.min(SINGULARITY_MARGIN);
+    let mut projector = GoalProjector::new(scorer.model, scorer.settings.goal, goal_bound);
+    let mut project = |q: &mut [f64]| projector.project(q);
+    let goal: Option<&mut GoalProjection<'_>> = if scorer.settings.hold_goal { None } else { Some(&mut project) };
+    let mut costs = RetimedRm {
+        scorer,
+        fits,
+        is_valid,
+        retime,
+        estimate,
+        max_duration: max_duration * (1.0 - SEARCH_MARGIN),
+        goal_bound,
+        best,
+    };
     let at = bump_descent::index_parameters(start.len());
-    let kept = bump_descent::descend(&start, &at, &POLISH, &mut costs);
+    let search = CmaSearch { generations: costs.scorer.settings.search_generations, ..SEARCH };
+    let kept = cma_search::search(&start, &at, &search, &mut costs, goal);
     Ok((costs.best, kept))
 }
 
@@ -443,13 +499,19 @@ impl<'a> Refiner<'a> {
     /// `RmOptions` (a near-singular configuration, where the value is only a bound), and the tip's Jacobian at
     /// least the manipulability bound from a singularity. One kinematics pass for both.
     fn admissible_rm(&mut self, q: &[f64]) -> Option<f64> {
+        let (m, admissible) = self.rm_and_admissible(q).ok()?;
+        admissible.then_some(m)
+    }
+
+    /// RM at `q` and whether `q` is admissible (as [`Self::admissible_rm`] has it).
+    fn rm_and_admissible(&mut self, q: &[f64]) -> Result<(f64, bool)> {
         let tip = self.model.tip_point();
-        let m = reflected_mass(self.model, &mut self.ws, q, &self.settings.direction, &tip, &self.options).ok()?;
+        let m = reflected_mass(self.model, &mut self.ws, q, &self.settings.direction, &tip, &self.options)?;
         // reflected_mass leaves the forward kinematics of q in the workspace.
         let admissible = !m.saturated
             && m.value <= self.rm_ceiling
             && self.manipulability_at_kinematics() >= self.manipulability_bound;
-        admissible.then_some(m.value)
+        Ok((m.value, admissible))
     }
 
     /// The smallest singular value of the tip's linear Jacobian at `q` (m/rad): 0 at a singularity.
@@ -1062,21 +1124,71 @@ mod tests {
         };
         let mut estimate = |q: &[Vec<f64>]| timed_optimally(&model, q).map(|(t, _)| t);
         let mut retime = |q: &[Vec<f64>]| timed_optimally(&model, q);
+        let bound = 1.25 * duration;
         let ((polished, said, score), steps) =
-            polish(&mut scorer, &fits, &mut retime, &mut estimate, (traj.clone(), None, before)).unwrap();
+            polish(&mut scorer, &fits, bound, &mut |_| true, &mut retime, &mut estimate, (traj.clone(), None, before))
+                .unwrap();
         assert!(steps > 0);
         // The output is a re-timing, and its score the metric at that timing.
         assert_eq!(polished.times.last().copied(), said);
-        assert!(polished.times[47] <= 1.25 * duration);
+        assert!(polished.times[47] <= bound);
         assert_eq!(score.rm, cumulative_rm(&model, &polished.positions, &Vector3::x()));
         assert!(score.rm < before.rm - 1e-3, "{} -> {}", before.rm, score.rm);
         assert_eq!(polished.positions[0], traj.positions[0]);
-        assert_eq!(polished.positions[47], traj.positions[47]);
-        // A re-timing that fails every check leaves the best as it was.
+        // The last waypoint may move in the goal's nullspace, and stays on the goal.
+        let error = (tip(&model, &polished.positions[47]) - settings.goal).norm();
+        assert!(error <= settings.goal_tolerance, "{error}");
+        // Holding the goal, the last waypoint stays where it was.
+        let held = RefineSettings { hold_goal: true, ..settings.clone() };
+        let mut holding = Refiner::new(&model, &traj, &limits, &held).unwrap();
+        let ((kept, _, score), _) =
+            polish(&mut holding, &fits, bound, &mut |_| true, &mut retime, &mut estimate, (traj.clone(), None, before))
+                .unwrap();
+        assert_eq!(kept.positions[47], traj.positions[47]);
+        assert!(score.rm < before.rm - 1e-3, "{} -> {}", before.rm, score.rm);
+        // A re-timing that fails every check leaves the best as it was; so does a world where every moved
+        // waypoint collides.
         let mut failing = |_: &[Vec<f64>]| -> Result<(TimedTrajectory, f64)> { Err(Error::Invalid("collides".into())) };
         let ((kept, said, _), steps) =
-            polish(&mut scorer, &fits, &mut failing, &mut estimate, (traj.clone(), None, before)).unwrap();
+            polish(&mut scorer, &fits, bound, &mut |_| true, &mut failing, &mut estimate, (traj.clone(), None, before))
+                .unwrap();
+        assert_eq!((kept, said, steps), (traj.clone(), None, 0));
+        let original = traj.positions.clone();
+        let mut only_the_input = |q: &[f64]| original.iter().any(|p| p.as_slice() == q);
+        let ((kept, said, _), steps) = polish(
+            &mut scorer,
+            &fits,
+            bound,
+            &mut only_the_input,
+            &mut retime,
+            &mut estimate,
+            (traj.clone(), None, before),
+        )
+        .unwrap();
         assert_eq!((kept, said, steps), (traj, None, 0));
+    }
+
+    #[test]
+    fn a_longer_search_is_never_worse_than_its_first_generations() {
+        let model = ur5();
+        let (traj, duration, settings) = bent_and_timed(&model);
+        let limits = timing_limits(&model);
+        let fits = |score: &Score, timed: &TimedTrajectory, than: &Score| {
+            score.rm < than.rm && timed.times[timed.times.len() - 1] <= 1.25 * duration
+        };
+        let mut estimate = |q: &[Vec<f64>]| timed_optimally(&model, q).map(|(t, _)| t);
+        let mut retime = |q: &[Vec<f64>]| timed_optimally(&model, q);
+        let mut rm_after = |generations: usize| {
+            let short = RefineSettings { search_generations: generations, ..settings.clone() };
+            let mut scorer = Refiner::new(&model, &traj, &limits, &short).unwrap();
+            let before = scorer.score_timed(&traj).unwrap();
+            let args = (traj.clone(), None, before);
+            let ((_, _, score), _) =
+                polish(&mut scorer, &fits, 1.25 * duration, &mut |_| true, &mut retime, &mut estimate, args).unwrap();
+            score.rm
+        };
+        let (screened, full) = (rm_after(20), rm_after(80));
+        assert!(full <= screened, "{full} after 80 generations against {screened} after 20");
     }
 
     #[test]
