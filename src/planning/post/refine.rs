@@ -316,7 +316,7 @@ pub fn refine_retimed<T: Clone>(
 }
 
 /// The search of [`polish`]: four bumps per joint (six and eight measured no better within the same number of
-/// samples), 180 generations of 15–17 samples, first steps of 10 mrad (BENCHMARKS.md, issue 17's fourth round).
+/// samples), 180 generations of 13–14 samples, first steps of 10 mrad (BENCHMARKS.md, issue 17's fourth round).
 const SEARCH: CmaSearch = CmaSearch { bumps: 4, generations: 180, sigma: 0.01, check_every: 20, seed: 1 };
 /// The estimates keep their duration this much inside the allowance: the full timing's finer grid gives a
 /// slightly different duration.
