@@ -159,34 +159,51 @@ pub fn descend(positions: &[Vec<f64>], at: &[f64], settings: &BumpDescent, costs
     kept
 }
 
+/// A cost for the searches' tests: a bowl around `target`, accepted where lower than the best and, with
+/// `reject_beyond`, where the middle waypoint's joint 1 stays at most that (a full check the estimate does not know).
+#[cfg(test)]
+pub(crate) struct Bowl {
+    pub target: Vec<Vec<f64>>,
+    pub best: f64,
+    pub best_q: Vec<Vec<f64>>,
+    pub reject_beyond: f64,
+    /// Estimates and full checks asked for.
+    pub calls: usize,
+    pub checks: usize,
+}
+
+#[cfg(test)]
+impl Bowl {
+    /// The bowl around `target`, its best so far `from`.
+    pub fn new(target: Vec<Vec<f64>>, from: &[Vec<f64>]) -> Bowl {
+        let mut bowl =
+            Bowl { target, best: 0.0, best_q: from.to_vec(), reject_beyond: f64::INFINITY, calls: 0, checks: 0 };
+        bowl.best = bowl.cost(from);
+        bowl
+    }
+
+    pub fn cost(&self, q: &[Vec<f64>]) -> f64 {
+        q.iter().zip(&self.target).map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>()).sum()
+    }
+}
+
+#[cfg(test)]
+impl Costs for Bowl {
+    fn estimate(&mut self, q: &[Vec<f64>]) -> Option<f64> {
+        self.calls += 1;
+        Some(self.cost(q))
+    }
+    fn accept(&mut self, q: &[Vec<f64>]) -> bool {
+        self.checks += 1;
+        let cost = self.cost(q);
+        let fits = cost < self.best && q[q.len() / 2][1] <= self.reject_beyond;
+        fits.then(|| (self.best, self.best_q) = (cost, q.to_vec())).is_some()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A bowl around `target` in the interior waypoints; accepted where lower than the best.
-    struct Bowl {
-        target: Vec<Vec<f64>>,
-        best: f64,
-        best_q: Vec<Vec<f64>>,
-        calls: usize,
-    }
-
-    impl Bowl {
-        fn cost(&self, q: &[Vec<f64>]) -> f64 {
-            q.iter().zip(&self.target).map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>()).sum()
-        }
-    }
-
-    impl Costs for Bowl {
-        fn estimate(&mut self, q: &[Vec<f64>]) -> Option<f64> {
-            self.calls += 1;
-            Some(self.cost(q))
-        }
-        fn accept(&mut self, q: &[Vec<f64>]) -> bool {
-            let cost = self.cost(q);
-            (cost < self.best).then(|| (self.best, self.best_q) = (cost, q.to_vec())).is_some()
-        }
-    }
 
     #[test]
     fn the_descent_lowers_a_smooth_cost_and_keeps_the_ends() {
@@ -194,8 +211,7 @@ mod tests {
         let line: Vec<Vec<f64>> = (0..21).map(|k| vec![k as f64 / 20.0, 0.0]).collect();
         let target: Vec<Vec<f64>> =
             line.iter().map(|q| vec![q[0], 0.1 * (std::f64::consts::PI * q[0]).sin()]).collect();
-        let mut bowl = Bowl { target, best: f64::INFINITY, best_q: vec![], calls: 0 };
-        bowl.best = bowl.cost(&line);
+        let mut bowl = Bowl::new(target, &line);
         let before = bowl.best;
         let settings =
             BumpDescent { bumps: 4, iterations: 8, probe: 1e-4, step: 0.05, halvings: 3, quasi_newton: false };
@@ -210,7 +226,7 @@ mod tests {
     #[test]
     fn nothing_is_accepted_at_a_minimum_or_without_interior_waypoints() {
         let line: Vec<Vec<f64>> = (0..5).map(|k| vec![k as f64]).collect();
-        let mut bowl = Bowl { target: line.clone(), best: 0.0, best_q: vec![], calls: 0 };
+        let mut bowl = Bowl::new(line.clone(), &line);
         let settings = BumpDescent { bumps: 3, iterations: 5, probe: 1e-3, step: 0.1, halvings: 2, quasi_newton: true };
         assert_eq!(descend(&line, &arc_length_parameters(&line), &settings, &mut bowl), 0);
         assert_eq!(descend(&line[..2], &index_parameters(2), &settings, &mut bowl), 0);

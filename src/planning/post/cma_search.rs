@@ -189,40 +189,7 @@ pub fn search(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::planning::post::bump_descent::index_parameters;
-
-    /// A bowl around `target`; accepted where lower than the best (and, with `reject_beyond`, where the middle
-    /// waypoint's joint 1 stays below it: a full check the estimate does not know).
-    struct Bowl {
-        target: Vec<Vec<f64>>,
-        best: f64,
-        best_q: Vec<Vec<f64>>,
-        reject_beyond: f64,
-        checks: usize,
-    }
-
-    impl Bowl {
-        fn new(target: Vec<Vec<f64>>, from: &[Vec<f64>]) -> Bowl {
-            let mut bowl = Bowl { target, best: 0.0, best_q: from.to_vec(), reject_beyond: f64::INFINITY, checks: 0 };
-            bowl.best = bowl.cost(from);
-            bowl
-        }
-        fn cost(&self, q: &[Vec<f64>]) -> f64 {
-            q.iter().zip(&self.target).map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>()).sum()
-        }
-    }
-
-    impl Costs for Bowl {
-        fn estimate(&mut self, q: &[Vec<f64>]) -> Option<f64> {
-            Some(self.cost(q))
-        }
-        fn accept(&mut self, q: &[Vec<f64>]) -> bool {
-            self.checks += 1;
-            let cost = self.cost(q);
-            let fits = cost < self.best && q[q.len() / 2][1] <= self.reject_beyond;
-            fits.then(|| (self.best, self.best_q) = (cost, q.to_vec())).is_some()
-        }
-    }
+    use crate::planning::post::bump_descent::{index_parameters, Bowl};
 
     fn line(count: usize) -> Vec<Vec<f64>> {
         (0..count).map(|k| vec![k as f64 / (count - 1) as f64, 0.0]).collect()

@@ -98,19 +98,20 @@ pub fn shorten<T>(
 mod tests {
     use super::*;
 
-    /// The time of a 2-D polyline whose speed drops to a third around (0.5, 0) (a smooth slow region); waypoints
-    /// inside a wall below y = -0.3 fail.
-    fn travel_time(q: &[Vec<f64>]) -> Option<f64> {
-        if q.iter().any(|p| p[1] < -0.3) {
-            return None;
-        }
+    /// The time of a 2-D polyline whose speed drops to `1 / (1 + depth)` around `(x, 0)` (a smooth slow region).
+    fn slowed_time(q: &[Vec<f64>], x: f64, depth: f64) -> f64 {
         let mut time = 0.0;
         for w in q.windows(2) {
-            let mid = [(w[0][0] + w[1][0]) / 2.0 - 0.5, (w[0][1] + w[1][1]) / 2.0];
-            let slow = 1.0 + 2.0 * (-(mid[0] * mid[0] + mid[1] * mid[1]) / 0.02).exp();
+            let mid = [(w[0][0] + w[1][0]) / 2.0 - x, (w[0][1] + w[1][1]) / 2.0];
+            let slow = 1.0 + depth * (-(mid[0] * mid[0] + mid[1] * mid[1]) / 0.02).exp();
             time += slow * (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
         }
-        Some(time)
+        time
+    }
+
+    /// Slowed to a third around (0.5, 0); waypoints inside a wall below y = -0.3 fail.
+    fn travel_time(q: &[Vec<f64>]) -> Option<f64> {
+        (!q.iter().any(|p| p[1] < -0.3)).then(|| slowed_time(q, 0.5, 2.0))
     }
 
     #[test]
@@ -131,15 +132,7 @@ mod tests {
     #[test]
     fn with_a_goal_projection_the_end_leaves_a_slow_region_and_stays_on_the_goal() {
         // The slow region sits on the end (1, 0); the "goal" is the line x = 1.
-        let slow_end = |q: &[Vec<f64>]| -> Option<f64> {
-            let mut time = 0.0;
-            for w in q.windows(2) {
-                let mid = [(w[0][0] + w[1][0]) / 2.0 - 1.0, (w[0][1] + w[1][1]) / 2.0];
-                let slow = 1.0 + 4.0 * (-(mid[0] * mid[0] + mid[1] * mid[1]) / 0.02).exp();
-                time += slow * (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
-            }
-            Some(time)
-        };
+        let slow_end = |q: &[Vec<f64>]| Some(slowed_time(q, 1.0, 4.0));
         let line: Vec<Vec<f64>> = (0..25).map(|k| vec![k as f64 / 24.0, 0.0]).collect();
         let (mut estimate, mut duration) = (slow_end, |q: &[Vec<f64>]| slow_end(q).map(|d| (d, ())));
         let held = shorten(&line, &TIME_DESCENT, &TIME_SEARCH, &mut estimate, &mut duration, None).unwrap();
