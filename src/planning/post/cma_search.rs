@@ -157,12 +157,13 @@ pub fn search(
         let whitened = &eigen.eigenvectors * (eigen.eigenvectors.transpose() * &step).component_div(&scales);
         path_s = &path_s * (1.0 - cs) + whitened * (cs * (2.0 - cs) * mu_eff).sqrt();
         let norm_s = path_s.norm() / (1.0 - (1.0 - cs).powi(2 * (generation as i32 + 1))).sqrt();
-        let stalled = norm_s / chi_n >= 1.4 + 2.0 / (d + 1.0);
+        // Hansen's h_σ = 0: the step-size path is long (σ is growing fast), and the rank-one path pauses.
+        let sigma_rising = norm_s / chi_n >= 1.4 + 2.0 / (d + 1.0);
         path_c = &path_c * (1.0 - cc)
-            + if stalled { DVector::zeros(dims) } else { &step * (cc * (2.0 - cc) * mu_eff).sqrt() };
+            + if sigma_rising { DVector::zeros(dims) } else { &step * (cc * (2.0 - cc) * mu_eff).sqrt() };
         let rank_mu =
             samples.iter().zip(&weights).fold(DMatrix::zeros(dims, dims), |m, ((_, y), w)| m + y * y.transpose() * *w);
-        let correction = if stalled { c1 * cc * (2.0 - cc) } else { 0.0 };
+        let correction = if sigma_rising { c1 * cc * (2.0 - cc) } else { 0.0 };
         covariance = &covariance * (1.0 - c1 - cmu + correction) + &path_c * path_c.transpose() * c1 + rank_mu * cmu;
         sigma *= ((cs / damps) * (path_s.norm() / chi_n - 1.0)).exp();
         let last = generation + 1 == settings.generations
