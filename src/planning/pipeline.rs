@@ -175,6 +175,23 @@ pub fn plan_in(ctx: &Context, spec: &PlanSpec) -> Result<Plan> {
     Ok(plan)
 }
 
+/// The planner's cost of the path of `route` that was post-processed (`used`: which one): its own for the
+/// first, none for a fallback path.
+fn path_cost(route: &Route, used: usize) -> f64 {
+    if used == 0 {
+        route.path_cost
+    } else {
+        f64::NAN
+    }
+}
+
+/// The plan of a route post-processed already, for `route`, which has the same paths.
+fn twin(plan: &Plan, used: usize, route: &Route) -> Plan {
+    let mut plan = plan.clone();
+    plan.path_cost = path_cost(route, used);
+    plan
+}
+
 /// Where several routes compete with a refinement, how many of the best after a screening search are refined again
 /// in full (hybrid's two routes both: the plan is never worse than its best seed refined on its own).
 const FULLY_REFINED_ROUTES: usize = 2;
@@ -190,8 +207,12 @@ fn finish(ctx: &Context, task: &Task, config: &PlanConfig, solution: Solution) -
     let process = |route: &Route, stages: &[Stage], report: &PlannerReport| -> (usize, Result<Plan>) {
         match post_stages::run_first(ctx, task, stages, &route.paths) {
             Ok((used, processed)) => {
-                let path_cost = if used == 0 { route.path_cost } else { f64::NAN };
-                let origin = Origin { planner: config.planner.name(), seed: config.seed, path_cost, report };
+                let origin = Origin {
+                    planner: config.planner.name(),
+                    seed: config.seed,
+                    path_cost: path_cost(route, used),
+                    report,
+                };
                 (used, evaluate(ctx, task, &origin, processed))
             }
             Err(e) => (0, Err(e)),
@@ -205,11 +226,7 @@ fn finish(ctx: &Context, task: &Task, config: &PlanConfig, solution: Solution) -
         // the stages are deterministic, and the refinement is the costly one.
         let same = (0..i).find(|&j| routes[j].paths == route.paths && outcomes[j].is_ok());
         let (used, outcome) = match same {
-            Some(j) => {
-                let mut plan = outcomes[j].as_ref().expect("an Ok outcome").clone();
-                plan.path_cost = if used_paths[j] == 0 { route.path_cost } else { f64::NAN };
-                (used_paths[j], Ok(plan))
-            }
+            Some(j) => (used_paths[j], Ok(twin(outcomes[j].as_ref().expect("an Ok outcome"), used_paths[j], route))),
             None => process(route, first_stages, &report),
         };
         used_paths.push(used);
@@ -237,9 +254,7 @@ fn finish(ctx: &Context, task: &Task, config: &PlanConfig, solution: Solution) -
             // A twin of a route refined in full already (the same paths) takes its plan; others count.
             if let Some(&j) = refined.iter().find(|&&j| routes[j].paths == routes[i].paths) {
                 if let Ok(plan) = &outcomes[j] {
-                    let mut plan = plan.clone();
-                    plan.path_cost = if used_paths[j] == 0 { routes[i].path_cost } else { f64::NAN };
-                    outcomes[i] = Ok(plan);
+                    outcomes[i] = Ok(twin(plan, used_paths[j], &routes[i]));
                 }
                 continue;
             }

@@ -7,10 +7,19 @@ use crate::kinematics::{forward_kinematics, point_jacobian, point_position};
 use crate::robot::RobotModel;
 use crate::workspace::Workspace;
 
-/// Steps at most, the tip error (m) at which they stop, and the damping of `J Jᵀ` (m²).
+/// Steps at most, the tip error (m) at which they stop, and the damping of `J Jᵀ` (m², also the refinement's
+/// goal step's).
 const STEPS: usize = 20;
 const PRECISION: f64 = 1e-10;
-const DAMPING: f64 = 1e-8;
+pub const DAMPING: f64 = 1e-8;
+/// The tip may always be this close to the goal (the IK tolerance), even when it started closer.
+pub const GOAL_SLACK: f64 = 1e-4;
+
+/// How far from the goal a moved end may be (m): within `tolerance`, and no farther than it already is
+/// (`error_now`) or than the IK tolerance.
+pub fn goal_bound(tolerance: f64, error_now: f64) -> f64 {
+    tolerance.min(error_now.max(GOAL_SLACK))
+}
 
 /// Puts configurations' tips on `goal`; one workspace, reused.
 pub struct GoalProjector<'a> {
@@ -25,6 +34,18 @@ pub struct GoalProjector<'a> {
 impl<'a> GoalProjector<'a> {
     pub fn new(model: &'a RobotModel, goal: Vector3<f64>, bound: f64) -> GoalProjector<'a> {
         GoalProjector { model, ws: Workspace::new(model), jacobian: DMatrix::zeros(6, model.dof()), goal, bound }
+    }
+
+    /// A projector whose bound keeps a path's end `last` where it is or closer ([`goal_bound`]).
+    pub fn keeping(model: &'a RobotModel, goal: Vector3<f64>, tolerance: f64, last: &[f64]) -> GoalProjector<'a> {
+        let mut projector = GoalProjector::new(model, goal, tolerance);
+        projector.bound = goal_bound(tolerance, projector.error(last));
+        projector
+    }
+
+    /// How far from the goal a projection may end (m).
+    pub fn bound(&self) -> f64 {
+        self.bound
     }
 
     /// The tip of `q` from the goal (m).

@@ -343,11 +343,8 @@ fn refined_for_time(
 ) -> Result<(SpeedLimited, TimeRefineReport)> {
     let started = std::time::Instant::now();
     // Where the goal is a tip position, the last waypoint may move in its nullspace and is put back on it.
-    let mut projector = positions.last().map(|last| {
-        let mut projector = GoalProjector::new(&ctx.model, task.goal, task.goal_tolerance);
-        let bound = task.goal_tolerance.min(projector.error(last).max(refine::GOAL_SLACK));
-        GoalProjector::new(&ctx.model, task.goal, bound)
-    });
+    let mut projector =
+        positions.last().map(|last| GoalProjector::keeping(&ctx.model, task.goal, task.goal_tolerance, last));
     let mut project = |q: &mut [f64]| projector.as_mut().is_some_and(|p| p.project(q));
     let holds_goal = task.goal_orientation.is_some() || task.goal_joints.is_some();
     let goal: Option<&mut GoalProjection<'_>> = if holds_goal { None } else { Some(&mut project) };

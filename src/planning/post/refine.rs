@@ -38,7 +38,7 @@ use crate::metrics::summed_squared_jerk;
 use crate::objective::{RmNormalization, RmSense};
 use crate::planning::post::bump_descent::{self, Costs};
 use crate::planning::post::cma_search::{self, CmaSearch, GoalProjection};
-use crate::planning::post::goal_projection::GoalProjector;
+use crate::planning::post::goal_projection::{goal_bound, GoalProjector, DAMPING};
 use crate::planning::post::timing::{TimedTrajectory, TimingLimits};
 use crate::reflected_mass::{reflected_mass, reflected_mass_gradient, RmOptions};
 use crate::robot::RobotModel;
@@ -134,13 +134,9 @@ const GRADIENT_TOLERANCE: f64 = 1e-9;
 const MIN_STEP: f64 = 1e-7;
 /// Rounds of holding offending waypoints before a step is halved.
 const HOLD_ROUNDS: usize = 8;
-/// The tip may always be this close to the goal (the IK tolerance), even when it started closer.
-pub const GOAL_SLACK: f64 = 1e-4;
 /// Refined waypoints keep the tip's linear Jacobian's smallest singular value at least this (m/rad), or what
 /// the trajectory had where that is less. The UR5 is at about 0.3 in the middle of its workspace.
 const SINGULARITY_MARGIN: f64 = 0.05;
-/// Damping of the last waypoint's Gauss–Newton goal step (m²).
-const DAMPING: f64 = 1e-8;
 
 /// A refined copy of `trajectory` (waypoints uniform in time, as `smooth_and_time` gives them, within `limits`);
 /// `is_valid` checks one configuration for collisions.
@@ -156,11 +152,8 @@ pub fn refine(
     let before = refiner.evaluate_start()?;
     let jerk_before = summed_squared_jerk(&trajectory.times, &trajectory.positions);
     let error_before = refiner.goal_error(trajectory.positions.last().unwrap());
-    let goal_bound = settings.goal_tolerance.min(error_before.max(GOAL_SLACK));
-    // Towards a singularity RM grows without bound along some directions (and the arm loses a direction of
-    // motion): maximising would run into one. Keep the distance the trajectory has, up to a margin.
-    let least = trajectory.positions.iter().map(|q| refiner.manipulability(q)).fold(f64::INFINITY, f64::min);
-    refiner.manipulability_bound = least.min(SINGULARITY_MARGIN);
+    let goal_bound = goal_bound(settings.goal_tolerance, error_before);
+    refiner.keep_singularity_distance(&trajectory.positions);
     if settings.sense == RmSense::Maximize {
         // Maximising, RM may rise to what the robot reaches at its 99th percentile over the joint space (or the
         // trajectory's own highest), not into the near-singular values that only a singularity gives.
@@ -386,11 +379,10 @@ fn polish<T: Clone>(
         }
     }
     let start = best.0.positions.clone();
-    let last = start.len() - 1;
-    let goal_bound = scorer.settings.goal_tolerance.min(scorer.goal_error(&start[last]).max(GOAL_SLACK));
-    let least = start.iter().map(|q| scorer.manipulability(q)).fold(f64::INFINITY, f64::min);
-    scorer.manipulability_bound = least.min(SINGULARITY_MARGIN);
-    let mut projector = GoalProjector::new(scorer.model, scorer.settings.goal, goal_bound);
+    scorer.keep_singularity_distance(&start);
+    let (goal, tolerance) = (scorer.settings.goal, scorer.settings.goal_tolerance);
+    let mut projector = GoalProjector::keeping(scorer.model, goal, tolerance, &start[start.len() - 1]);
+    let goal_bound = projector.bound();
     let mut project = |q: &mut [f64]| projector.project(q);
     let goal: Option<&mut GoalProjection<'_>> = if scorer.settings.hold_goal { None } else { Some(&mut project) };
     let mut costs = RetimedRm {
@@ -512,6 +504,14 @@ impl<'a> Refiner<'a> {
             && m.value <= self.rm_ceiling
             && self.manipulability_at_kinematics() >= self.manipulability_bound;
         Ok((m.value, admissible))
+    }
+
+    /// Towards a singularity RM grows without bound along some directions (and the arm loses a direction of
+    /// motion): maximising would run into one, and a search finds low RM along others there. Moved waypoints keep
+    /// the distance `positions` have, up to a margin.
+    fn keep_singularity_distance(&mut self, positions: &[Vec<f64>]) {
+        let least = positions.iter().map(|q| self.manipulability(q)).fold(f64::INFINITY, f64::min);
+        self.manipulability_bound = least.min(SINGULARITY_MARGIN);
     }
 
     /// The smallest singular value of the tip's linear Jacobian at `q` (m/rad): 0 at a singularity.
